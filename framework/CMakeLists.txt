@@ -1,0 +1,20 @@
+add_library(pcmpc_framework SHARED
+  control/lqr.cpp
+  control/condensing.cpp
+  sets/lp.cpp
+  sets/polytope.cpp
+  sets/mrpi.cpp
+  sets/invariant.cpp
+  sets/controllable.cpp
+)
+add_library(pcmpc::framework ALIAS pcmpc_framework)
+target_include_directories(pcmpc_framework PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:include/pcmpc>)
+target_link_libraries(pcmpc_framework
+  PUBLIC Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json
+  PRIVATE pcmpc_glpk pcmpc_cdd)
+set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc)
+
+add_executable(pcmpc cli/main.cpp)
+target_link_libraries(pcmpc PRIVATE pcmpc_framework)

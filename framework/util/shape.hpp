@@ -1,0 +1,33 @@
+#pragma once
+// Shape checks with messages that name the argument and both shapes.
+#include <Eigen/Core>
+#include <sstream>
+#include <string>
+
+#include "util/error.hpp"
+
+namespace pcmpc {
+
+inline std::string shapeString(Eigen::Index rows, Eigen::Index cols) {
+  std::ostringstream os;
+  os << rows << "x" << cols;
+  return os.str();
+}
+
+template <class M>
+void requireShape(const M& m, Eigen::Index rows, Eigen::Index cols, const std::string& what) {
+  if (m.rows() != rows || m.cols() != cols) {
+    throw ShapeError(what + ": expected a " + shapeString(rows, cols) + " matrix, got " +
+                     shapeString(m.rows(), m.cols()));
+  }
+}
+
+template <class V>
+void requireSize(const V& v, Eigen::Index size, const std::string& what) {
+  if (v.size() != size) {
+    throw ShapeError(what + ": expected a vector of size " + std::to_string(size) + ", got size " +
+                     std::to_string(v.size()));
+  }
+}
+
+}  // namespace pcmpc

@@ -1,0 +1,12 @@
+include(GoogleTest)
+function(pcmpc_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE pcmpc_framework GTest::gtest_main ${ARGN})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+pcmpc_test(test_lqr)
+pcmpc_test(test_polytope pcmpc_cdd)
+pcmpc_test(test_mrpi)
+pcmpc_test(test_invariant)
+pcmpc_test(test_controllable)

@@ -1,0 +1,208 @@
+// Unit: framework/sets/polytope -- halfspace polytopes, checked against vertex brute force.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <functional>
+#include <random>
+
+#include "sets/polytope.hpp"
+#include "util/error.hpp"
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using pcmpc::sets::Polytope;
+
+namespace {
+// Independent vertex enumeration: every n-subset of facets, solved and kept when feasible.
+MatrixXd bruteVertices(const Polytope& P) {
+  const int n = static_cast<int>(P.dim()), m = static_cast<int>(P.numConstraints());
+  std::vector<VectorXd> out;
+  std::vector<int> idx(static_cast<size_t>(n));
+  std::function<void(int, int)> rec = [&](int start, int depth) {
+    if (depth == n) {
+      MatrixXd M(n, n);
+      VectorXd b(n);
+      for (int i = 0; i < n; ++i) {
+        M.row(i) = P.H().row(idx[static_cast<size_t>(i)]);
+        b(i) = P.h()(idx[static_cast<size_t>(i)]);
+      }
+      Eigen::FullPivLU<MatrixXd> lu(M);
+      if (!lu.isInvertible()) return;
+      const VectorXd x = lu.solve(b);
+      if ((P.H() * x - P.h()).maxCoeff() > 1e-8) return;
+      for (auto& v : out)
+        if ((v - x).norm() < 1e-8) return;
+      out.push_back(x);
+      return;
+    }
+    for (int i = start; i < m; ++i) {
+      idx[static_cast<size_t>(depth)] = i;
+      rec(i + 1, depth + 1);
+    }
+  };
+  rec(0, 0);
+  MatrixXd V(n, static_cast<int>(out.size()));
+  for (size_t j = 0; j < out.size(); ++j) V.col(static_cast<int>(j)) = out[j];
+  return V;
+}
+
+// A random polytope containing the origin: k random unit normals at random distances.
+Polytope randomPolytope(std::mt19937& rng, int n, int k) {
+  std::normal_distribution<double> nd;
+  std::uniform_real_distribution<double> ud(0.5, 2.0);
+  MatrixXd H(k + 2 * n, n);
+  VectorXd h(k + 2 * n);
+  for (int i = 0; i < k; ++i) {
+    VectorXd a = VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+    H.row(i) = a.normalized().transpose();
+    h(i) = ud(rng);
+  }
+  // a bounding box keeps every sample bounded
+  H.bottomRows(2 * n) << MatrixXd::Identity(n, n), -MatrixXd::Identity(n, n);
+  h.tail(2 * n).setConstant(3.0);
+  return Polytope(H, h);
+}
+
+double bruteSupport(const MatrixXd& V, const VectorXd& d) { return (d.transpose() * V).maxCoeff(); }
+}  // namespace
+
+TEST(Polytope, BoxConstructorMembershipAndSupport) {
+  const Polytope B = Polytope::box((VectorXd(2) << -1, -2).finished(), (VectorXd(2) << 3, 4).finished());
+  EXPECT_TRUE(B.contains((VectorXd(2) << 0, 0).finished()));
+  EXPECT_TRUE(B.contains((VectorXd(2) << 3, 4).finished()));
+  EXPECT_FALSE(B.contains((VectorXd(2) << 3.01, 0).finished()));
+  EXPECT_NEAR(B.support((VectorXd(2) << 1, 1).finished()), 7.0, 1e-9);
+  EXPECT_NEAR(B.support((VectorXd(2) << -1, 0).finished()), 1.0, 1e-9);
+  const auto bb = B.boundingBox();
+  EXPECT_NEAR(bb.first(1), -2.0, 1e-9);
+  EXPECT_NEAR(bb.second(0), 3.0, 1e-9);
+  EXPECT_THROW(Polytope::box((VectorXd(1) << 1).finished(), (VectorXd(1) << 0).finished()), pcmpc::Error);
+  EXPECT_THROW(Polytope(MatrixXd::Zero(3, 2), VectorXd::Zero(2)), pcmpc::ShapeError);
+}
+
+TEST(Polytope, VerticesAgreeWithBruteForceInTwoAndThreeDimensions) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 30; ++trial) {
+    const int n = 2 + trial % 2;
+    const Polytope P = randomPolytope(rng, n, 6 + trial % 5);
+    const MatrixXd V = P.vertices(), Vb = bruteVertices(P);
+    ASSERT_EQ(V.cols(), Vb.cols()) << "trial " << trial;
+    for (int j = 0; j < V.cols(); ++j) {
+      double best = 1e9;
+      for (int k = 0; k < Vb.cols(); ++k) best = std::min(best, (V.col(j) - Vb.col(k)).norm());
+      EXPECT_LT(best, 1e-7);
+    }
+  }
+}
+
+TEST(Polytope, SupportFunctionAgreesWithVertexMaximum) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> nd;
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n = 2 + trial % 2;
+    const Polytope P = randomPolytope(rng, n, 8);
+    const MatrixXd V = bruteVertices(P);
+    for (int k = 0; k < 10; ++k) {
+      const VectorXd d = VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+      EXPECT_NEAR(P.support(d), bruteSupport(V, d), 1e-8);
+    }
+  }
+}
+
+TEST(Polytope, MinkowskiSumAgreesWithPairwiseVertexSums) {
+  std::mt19937 rng(17);
+  std::normal_distribution<double> nd;
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n = 2 + trial % 2;
+    const Polytope P = randomPolytope(rng, n, 5), Q = randomPolytope(rng, n, 4);
+    const Polytope S = P.minkowskiSum(Q);
+    const MatrixXd VP = bruteVertices(P), VQ = bruteVertices(Q);
+    for (int k = 0; k < 10; ++k) {
+      const VectorXd d = VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+      // sigma_{P+Q} = sigma_P + sigma_Q, each from brute-force vertices
+      EXPECT_NEAR(S.support(d), bruteSupport(VP, d) + bruteSupport(VQ, d), 1e-7);
+    }
+  }
+}
+
+TEST(Polytope, PontryaginDifferenceMembershipByBruteForce) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> ud(-3, 3);
+  for (int trial = 0; trial < 10; ++trial) {
+    const int n = 2 + trial % 2;
+    const Polytope P = randomPolytope(rng, n, 6);
+    const Polytope Q = randomPolytope(rng, n, 5).scale(0.2);
+    const Polytope D = P.pontryagin(Q);
+    const MatrixXd VQ = bruteVertices(Q);
+    for (int k = 0; k < 200; ++k) {
+      const VectorXd x = VectorXd::NullaryExpr(n, [&] { return ud(rng); });
+      bool allIn = true;  // x in P (-) Q  iff  x + q in P for every vertex q of Q
+      for (int j = 0; j < VQ.cols(); ++j) allIn = allIn && P.contains(VectorXd(x + VQ.col(j)), 1e-9);
+      const double margin = std::abs(D.violation(x));
+      if (margin > 1e-6) {
+        EXPECT_EQ(D.contains(x), allIn) << "trial " << trial;
+      }
+    }
+    // (P (-) Q) (+) Q subset P
+    EXPECT_TRUE(P.contains(D.minkowskiSum(Q), 1e-7));
+  }
+}
+
+TEST(Polytope, DifferenceOfASetWithItselfIsTheOrigin) {
+  std::mt19937 rng(29);
+  const Polytope P = randomPolytope(rng, 2, 7);
+  const Polytope Z = P.pontryagin(P);
+  EXPECT_FALSE(Z.isEmpty());
+  EXPECT_TRUE(Z.contains(VectorXd::Zero(2)));
+  const auto bb = Z.boundingBox();
+  EXPECT_LT(bb.first.cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_LT(bb.second.cwiseAbs().maxCoeff(), 1e-7);
+}
+
+TEST(Polytope, EmptinessChebyshevAndRedundancy) {
+  const Polytope B = Polytope::symmetricBox(VectorXd::Constant(2, 2.0));
+  const auto ball = B.chebyshevBall();
+  EXPECT_NEAR(ball.radius, 2.0, 1e-9);
+  EXPECT_LT(ball.centre.norm(), 1e-9);
+  const Polytope shifted = B.translate((VectorXd(2) << 10, 0).finished());
+  EXPECT_TRUE(B.intersect(shifted).isEmpty());
+  EXPECT_FALSE(B.intersect(B.translate((VectorXd(2) << 3, 0).finished())).isEmpty());
+  // add redundant rows: x1 + x2 <= 10, a duplicate facet
+  MatrixXd H(6, 2);
+  VectorXd h(6);
+  H << B.H(), (MatrixXd(2, 2) << 1, 1, 2, 0).finished();
+  h << B.h(), 10, 4;
+  const Polytope R = Polytope(H, h).removeRedundant();
+  EXPECT_EQ(R.numConstraints(), 4);
+  EXPECT_TRUE(R.contains(B) && B.contains(R));
+  EXPECT_FALSE(B.contains(B.scale(1.1)));
+  EXPECT_TRUE(B.contains(B.scale(0.9)));
+}
+
+TEST(Polytope, AffineImageAndPreimage) {
+  const Polytope B = Polytope::symmetricBox(VectorXd::Ones(2));
+  const MatrixXd A = (MatrixXd(2, 2) << 1, 1, 0, 1).finished();
+  const VectorXd b = (VectorXd(2) << 1, 2).finished();
+  const Polytope I = B.image(A, b);
+  const MatrixXd V = bruteVertices(B);
+  for (int j = 0; j < V.cols(); ++j) EXPECT_TRUE(I.contains(VectorXd(A * V.col(j) + b)));
+  EXPECT_NEAR(I.support(VectorXd::Unit(2, 0)), 3.0, 1e-9);
+  // singular map: projection onto the first axis scaled
+  const MatrixXd S = (MatrixXd(2, 2) << 1, 1, 0, 0).finished();
+  const Polytope Is = B.image(S);
+  EXPECT_NEAR(Is.support(VectorXd::Unit(2, 0)), 2.0, 1e-9);
+  EXPECT_NEAR(Is.support(VectorXd::Unit(2, 1)), 0.0, 1e-9);
+  const Polytope Pre = I.preimage(A, b);
+  EXPECT_TRUE(Pre.contains(B) && B.contains(Pre));
+}
+
+TEST(Polytope, HullOfPointsAndOrderedVertices) {
+  MatrixXd pts(2, 5);
+  pts << 0, 1, 1, 0, 0.5, 0, 0, 1, 1, 0.5;
+  const Polytope H = Polytope::hull(pts);
+  EXPECT_EQ(H.removeRedundant().numConstraints(), 4);
+  const MatrixXd V = H.vertices2dOrdered();
+  EXPECT_EQ(V.cols(), 4);
+  EXPECT_THROW(Polytope::box(VectorXd::Constant(2, -1), VectorXd::Constant(2, std::numeric_limits<double>::infinity())).vertices(),
+               pcmpc::Error);
+}

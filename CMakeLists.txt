@@ -38,9 +38,17 @@ add_library(pcmpc_cdd INTERFACE)
 target_include_directories(pcmpc_cdd SYSTEM INTERFACE ${CDD_INCLUDE_DIR})
 target_link_libraries(pcmpc_cdd INTERFACE ${CDD_LIBRARY})
 
+find_package(Boost 1.74 REQUIRED COMPONENTS filesystem)
+
 set(PCMPC_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
+include(GNUInstallDirs)
+set(PCMPC_INSTALL_PLUGIN_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/pcmpc/plugins)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(PcmpcPlugin)
 
 add_subdirectory(framework)
+add_subdirectory(plugins)
+add_subdirectory(models)
 
 if(PCMPC_BUILD_TESTS)
   enable_testing()

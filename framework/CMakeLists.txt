@@ -6,14 +6,20 @@ add_library(pcmpc_framework SHARED
   sets/mrpi.cpp
   sets/invariant.cpp
   sets/controllable.cpp
+  config/json.cpp
+  plugin/registry.cpp
+  model/model.cpp
+  solver/qp.cpp
 )
 add_library(pcmpc::framework ALIAS pcmpc_framework)
 target_include_directories(pcmpc_framework PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include/pcmpc>)
 target_link_libraries(pcmpc_framework
-  PUBLIC Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json
-  PRIVATE pcmpc_glpk pcmpc_cdd)
+  PUBLIC Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json Boost::headers
+  PRIVATE pcmpc_glpk pcmpc_cdd Boost::filesystem ${CMAKE_DL_LIBS})
+set_source_files_properties(plugin/registry.cpp PROPERTIES COMPILE_DEFINITIONS
+  "PCMPC_BUILD_PLUGIN_DIR=\"${PCMPC_PLUGIN_OUTPUT_DIR}\";PCMPC_INSTALL_PLUGIN_DIR=\"${PCMPC_INSTALL_PLUGIN_DIR}\"")
 set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc)
 
 add_executable(pcmpc cli/main.cpp)

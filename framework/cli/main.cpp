@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "control/lqr.hpp"
+#include "plugin/registry.hpp"
 #include "sets/controllable.hpp"
 #include "sets/invariant.hpp"
 #include "sets/mrpi.hpp"
@@ -24,8 +25,30 @@ int usage() {
                "usage: pcmpc <command> [options]\n"
                "commands:\n"
                "  cs1-sets     print case study 1's tube, tightened constraints and terminal set\n"
+               "  plugins      list the plugins found on the search path, with their options\n"
                "options: --verbose\n");
   return 2;
+}
+
+int listPlugins() {
+  const plugin::Registry reg;
+  std::vector<std::string> problems;
+  const auto all = reg.list(&problems);
+  std::printf("search path:\n");
+  for (const auto& p : reg.searchPath()) std::printf("  %s\n", p.c_str());
+  std::printf("\n%-14s %-20s %-8s %s\n", "family", "name", "version", "description");
+  for (const auto& d : all) {
+    std::printf("%-14s %-20s %-8s %s\n", plugin::toString(d.family), d.name.c_str(), d.version.c_str(), d.description.c_str());
+    if (d.optionsSchema.contains("properties"))
+      for (auto it = d.optionsSchema["properties"].begin(); it != d.optionsSchema["properties"].end(); ++it) {
+        const auto& o = it.value();
+        std::string type = o.contains("type") ? o["type"].dump() : (o.contains("enum") ? o["enum"].dump() : "any");
+        std::string def = o.contains("default") ? " = " + o["default"].dump() : " (required)";
+        std::printf("    %-18s %-10s%s  %s\n", it.key().c_str(), type.c_str(), def.c_str(), o.value("description", "").c_str());
+      }
+  }
+  for (const auto& p : problems) std::printf("not loadable: %s\n", p.c_str());
+  return 0;
 }
 
 int cs1Sets() {
@@ -83,6 +106,7 @@ int main(int argc, char** argv) {
   if (rest.empty()) return usage();
   try {
     if (rest[0] == "cs1-sets") return cs1Sets();
+    if (rest[0] == "plugins") return listPlugins();
     std::fprintf(stderr, "pcmpc: unknown command '%s'\n", rest[0].c_str());
     return usage();
   } catch (const pcmpc::Error& e) {

@@ -1,0 +1,198 @@
+#include "config/json.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "util/shape.hpp"
+
+namespace pcmpc::config {
+
+std::string ptr(const std::string& parent, const std::string& key) {
+  std::string k;
+  for (char c : key) {
+    if (c == '~')
+      k += "~0";
+    else if (c == '/')
+      k += "~1";
+    else
+      k += c;
+  }
+  return parent + "/" + k;
+}
+
+std::string ptr(const std::string& parent, size_t index) { return parent + "/" + std::to_string(index); }
+
+namespace {
+std::string typeName(const Json& v) {
+  if (v.is_number_integer() || v.is_number_unsigned()) return "integer";
+  if (v.is_number()) return "number";
+  return v.type_name();
+}
+
+bool hasType(const Json& v, const std::string& t) {
+  if (t == "object") return v.is_object();
+  if (t == "array") return v.is_array();
+  if (t == "string") return v.is_string();
+  if (t == "boolean") return v.is_boolean();
+  if (t == "null") return v.is_null();
+  if (t == "number") return v.is_number();
+  if (t == "integer") return v.is_number_integer() || v.is_number_unsigned() || (v.is_number_float() && std::floor(v.get<double>()) == v.get<double>());
+  return false;
+}
+}  // namespace
+
+void validate(const Json& value, const Json& schema, const std::string& pointer) {
+  if (!schema.is_object()) return;
+  if (schema.contains("type")) {
+    const Json& t = schema["type"];
+    bool ok = false;
+    std::string expected;
+    if (t.is_string()) {
+      ok = hasType(value, t.get<std::string>());
+      expected = t.get<std::string>();
+    } else {
+      for (const auto& ti : t) {
+        ok = ok || hasType(value, ti.get<std::string>());
+        expected += (expected.empty() ? "" : " or ") + ti.get<std::string>();
+      }
+    }
+    if (!ok) throw ConfigError(pointer, "expected " + expected + ", got " + typeName(value));
+  }
+  if (schema.contains("enum")) {
+    bool found = false;
+    for (const auto& e : schema["enum"]) found = found || e == value;
+    if (!found) throw ConfigError(pointer, "expected one of " + schema["enum"].dump() + ", got " + value.dump());
+  }
+  if (value.is_number()) {
+    const double x = value.get<double>();
+    if (schema.contains("minimum") && x < schema["minimum"].get<double>())
+      throw ConfigError(pointer, "must be >= " + schema["minimum"].dump() + ", got " + value.dump());
+    if (schema.contains("maximum") && x > schema["maximum"].get<double>())
+      throw ConfigError(pointer, "must be <= " + schema["maximum"].dump() + ", got " + value.dump());
+    if (schema.contains("exclusiveMinimum") && x <= schema["exclusiveMinimum"].get<double>())
+      throw ConfigError(pointer, "must be > " + schema["exclusiveMinimum"].dump() + ", got " + value.dump());
+  }
+  if (value.is_array()) {
+    if (schema.contains("minItems") && value.size() < schema["minItems"].get<size_t>())
+      throw ConfigError(pointer, "expected at least " + schema["minItems"].dump() + " items, got " + std::to_string(value.size()));
+    if (schema.contains("maxItems") && value.size() > schema["maxItems"].get<size_t>())
+      throw ConfigError(pointer, "expected at most " + schema["maxItems"].dump() + " items, got " + std::to_string(value.size()));
+    if (schema.contains("items"))
+      for (size_t i = 0; i < value.size(); ++i) validate(value[i], schema["items"], ptr(pointer, i));
+  }
+  if (value.is_object()) {
+    const Json props = schema.value("properties", Json::object());
+    if (schema.contains("required"))
+      for (const auto& r : schema["required"])
+        if (!value.contains(r.get<std::string>()))
+          throw ConfigError(ptr(pointer, r.get<std::string>()), "required key is missing");
+    const bool closed = schema.contains("additionalProperties") && schema["additionalProperties"].is_boolean() &&
+                        !schema["additionalProperties"].get<bool>();
+    for (auto it = value.begin(); it != value.end(); ++it) {
+      if (props.contains(it.key())) {
+        validate(it.value(), props[it.key()], ptr(pointer, it.key()));
+      } else if (closed) {
+        std::string known;
+        for (auto p = props.begin(); p != props.end(); ++p) known += (known.empty() ? "" : ", ") + p.key();
+        throw ConfigError(ptr(pointer, it.key()), "unknown key (known keys: " + known + ")");
+      } else if (schema.contains("additionalProperties") && schema["additionalProperties"].is_object()) {
+        validate(it.value(), schema["additionalProperties"], ptr(pointer, it.key()));
+      }
+    }
+  }
+}
+
+Json applyDefaults(const Json& value, const Json& schema) {
+  if (!value.is_object() || !schema.is_object() || !schema.contains("properties")) return value;
+  Json out = value;
+  for (auto p = schema["properties"].begin(); p != schema["properties"].end(); ++p) {
+    if (!out.contains(p.key()) && p.value().contains("default"))
+      out[p.key()] = p.value()["default"];
+    else if (out.contains(p.key()))
+      out[p.key()] = applyDefaults(out[p.key()], p.value());
+  }
+  return out;
+}
+
+double readNumber(const Json& j, const std::string& pointer) {
+  if (!j.is_number()) throw ConfigError(pointer, "expected a number, got " + typeName(j));
+  const double x = j.get<double>();
+  if (!std::isfinite(x)) throw ConfigError(pointer, "expected a finite number");
+  return x;
+}
+
+int readInt(const Json& j, const std::string& pointer, int minimum) {
+  if (!hasType(j, "integer")) throw ConfigError(pointer, "expected an integer, got " + typeName(j));
+  const double x = j.get<double>();
+  if (x < minimum || x > 1e9) throw ConfigError(pointer, "expected an integer >= " + std::to_string(minimum) + ", got " + j.dump());
+  return static_cast<int>(x);
+}
+
+Eigen::VectorXd readVector(const Json& j, const std::string& pointer) {
+  if (j.is_number()) return Eigen::VectorXd::Constant(1, readNumber(j, pointer));
+  if (!j.is_array()) throw ConfigError(pointer, "expected an array of numbers, got " + typeName(j));
+  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
+  for (size_t i = 0; i < j.size(); ++i) {
+    if (j[i].is_string()) {  // allow "inf"/"-inf" for unbounded coordinates
+      const std::string s = j[i].get<std::string>();
+      if (s == "inf" || s == "+inf")
+        v(static_cast<Eigen::Index>(i)) = std::numeric_limits<double>::infinity();
+      else if (s == "-inf")
+        v(static_cast<Eigen::Index>(i)) = -std::numeric_limits<double>::infinity();
+      else
+        throw ConfigError(ptr(pointer, i), "expected a number or \"inf\"/\"-inf\", got \"" + s + "\"");
+      continue;
+    }
+    v(static_cast<Eigen::Index>(i)) = readNumber(j[i], ptr(pointer, i));
+  }
+  return v;
+}
+
+Eigen::VectorXd readVector(const Json& j, const std::string& pointer, Eigen::Index size) {
+  Eigen::VectorXd v = readVector(j, pointer);
+  if (v.size() != size)
+    throw ConfigError(pointer, "expected a vector of size " + std::to_string(size) + ", got size " + std::to_string(v.size()));
+  return v;
+}
+
+Eigen::MatrixXd readMatrix(const Json& j, const std::string& pointer) {
+  if (j.is_number()) return Eigen::MatrixXd::Constant(1, 1, readNumber(j, pointer));
+  if (!j.is_array() || j.empty()) throw ConfigError(pointer, "expected a matrix (array of rows), got " + typeName(j));
+  if (!j[0].is_array()) {  // a flat array is a single row
+    Eigen::VectorXd v = readVector(j, pointer);
+    return v.transpose();
+  }
+  const size_t cols = j[0].size();
+  Eigen::MatrixXd M(static_cast<Eigen::Index>(j.size()), static_cast<Eigen::Index>(cols));
+  for (size_t r = 0; r < j.size(); ++r) {
+    if (!j[r].is_array() || j[r].size() != cols)
+      throw ConfigError(ptr(pointer, r), "expected a row of " + std::to_string(cols) + " numbers (all rows the same length)");
+    for (size_t c = 0; c < cols; ++c)
+      M(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = readNumber(j[r][c], ptr(ptr(pointer, r), c));
+  }
+  return M;
+}
+
+Eigen::MatrixXd readMatrix(const Json& j, const std::string& pointer, Eigen::Index rows, Eigen::Index cols) {
+  Eigen::MatrixXd M = readMatrix(j, pointer);
+  if ((rows >= 0 && M.rows() != rows) || (cols >= 0 && M.cols() != cols))
+    throw ConfigError(pointer, "expected a " + (rows >= 0 ? std::to_string(rows) : std::string("any")) + "x" +
+                                   (cols >= 0 ? std::to_string(cols) : std::string("any")) + " matrix, got " +
+                                   shapeString(M.rows(), M.cols()));
+  return M;
+}
+
+Json readFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("cannot open '" + path + "' for reading");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    return Json::parse(ss.str());
+  } catch (const Json::parse_error& e) {
+    throw Error("'" + path + "' is not valid JSON: " + e.what());
+  }
+}
+
+}  // namespace pcmpc::config

@@ -1,0 +1,147 @@
+#include "plugin/registry.hpp"
+
+#include <boost/dll/shared_library.hpp>
+#include <boost/filesystem.hpp>
+#include <cstdlib>
+#include <sstream>
+
+#include "config/json.hpp"
+
+#ifndef PCMPC_BUILD_PLUGIN_DIR
+#define PCMPC_BUILD_PLUGIN_DIR ""
+#endif
+#ifndef PCMPC_INSTALL_PLUGIN_DIR
+#define PCMPC_INSTALL_PLUGIN_DIR ""
+#endif
+
+namespace pcmpc::plugin {
+
+namespace fs = boost::filesystem;
+
+const char* toString(Family f) {
+  switch (f) {
+    case Family::Model: return "model";
+    case Family::QpSolver: return "qp_solver";
+    case Family::NlpSolver: return "nlp_solver";
+    case Family::TubeDesigner: return "tube_designer";
+  }
+  return "?";
+}
+
+namespace {
+const char* filePrefix(Family f) {
+  switch (f) {
+    case Family::Model: return "model";
+    case Family::QpSolver: return "qp";
+    case Family::NlpSolver: return "nlp";
+    case Family::TubeDesigner: return "tube";
+  }
+  return "?";
+}
+}  // namespace
+
+std::string Registry::fileName(Family f, const std::string& name) {
+  return std::string("pcmpc-") + filePrefix(f) + "-" + name + ".so";
+}
+
+Registry::Registry(std::vector<std::string> extraPaths) : path_(std::move(extraPaths)) {
+  if (const char* env = std::getenv("PCMPC_PLUGIN_PATH")) {
+    std::stringstream ss(env);
+    std::string item;
+    while (std::getline(ss, item, ':'))
+      if (!item.empty()) path_.push_back(item);
+  }
+  if (std::string(PCMPC_BUILD_PLUGIN_DIR).size()) path_.emplace_back(PCMPC_BUILD_PLUGIN_DIR);
+  if (std::string(PCMPC_INSTALL_PLUGIN_DIR).size()) path_.emplace_back(PCMPC_INSTALL_PLUGIN_DIR);
+}
+
+namespace {
+struct Loaded {
+  std::shared_ptr<boost::dll::shared_library> lib;
+  const PluginInfo* info = nullptr;
+};
+
+// Loads one library and checks its exports; throws PluginError with the reason.
+Loaded loadLibrary(const fs::path& file) {
+  Loaded l;
+  try {
+    l.lib = std::make_shared<boost::dll::shared_library>(file, boost::dll::load_mode::rtld_lazy | boost::dll::load_mode::rtld_local);
+  } catch (const std::exception& e) {
+    throw PluginError("cannot load: " + std::string(e.what()));
+  }
+  if (!l.lib->has("pcmpc_plugin_info"))
+    throw PluginError("not a pcmpc plugin: symbol 'pcmpc_plugin_info' is missing (export it with PCMPC_PLUGIN)");
+  if (!l.lib->has("pcmpc_plugin_create"))
+    throw PluginError("factory symbol 'pcmpc_plugin_create' is missing (export it with PCMPC_PLUGIN)");
+  l.info = l.lib->get_alias<InfoFn>("pcmpc_plugin_info")();
+  if (!l.info) throw PluginError("pcmpc_plugin_info returned null");
+  if (l.info->abiVersion != kAbiVersion)
+    throw PluginError("plugin ABI version " + std::to_string(l.info->abiVersion) + " does not match pcmpc's ABI version " +
+                      std::to_string(kAbiVersion) + "; rebuild the plugin against this pcmpc");
+  return l;
+}
+}  // namespace
+
+std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std::string& name, const nlohmann::json& options,
+                                                            const std::string& pointer) const {
+  const std::string file = fileName(f, name);
+  std::vector<std::string> tried;
+  for (const auto& dir : path_) {
+    const fs::path candidate = fs::path(dir) / file;
+    if (!fs::exists(candidate)) {
+      tried.push_back(candidate.string() + ": not found");
+      continue;
+    }
+    Loaded l;
+    try {
+      l = loadLibrary(candidate);
+    } catch (const PluginError& e) {
+      tried.push_back(candidate.string() + ": " + e.what());
+      continue;
+    }
+    if (l.info->family != f || name != l.info->name) {
+      tried.push_back(candidate.string() + ": declares " + toString(l.info->family) + " plugin '" + l.info->name + "'");
+      continue;
+    }
+    const nlohmann::json schema = nlohmann::json::parse(l.info->optionsSchema ? l.info->optionsSchema : "{}");
+    const nlohmann::json opts = options.is_null() ? nlohmann::json::object() : options;
+    config::validate(opts, schema, pointer);  // ConfigError names the bad key
+    const nlohmann::json filled = config::applyDefaults(opts, schema);
+    void* obj = l.lib->get_alias<CreateFn>("pcmpc_plugin_create")(filled);
+    if (!obj) throw PluginError(std::string(toString(f)) + " plugin '" + name + "': factory returned null");
+    return {obj, std::static_pointer_cast<void>(l.lib)};
+  }
+  std::ostringstream os;
+  os << toString(f) << " plugin '" << name << "' not found; searched:";
+  for (const auto& t : tried) os << "\n  " << t;
+  if (tried.empty()) os << " (empty search path: set PCMPC_PLUGIN_PATH or plugin_paths)";
+  throw PluginError(os.str());
+}
+
+std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems) const {
+  std::vector<PluginDescription> out;
+  std::vector<std::string> seen;
+  for (const auto& dir : path_) {
+    if (!fs::is_directory(dir)) continue;
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(dir)) {
+      const std::string fn = e.path().filename().string();
+      if (fn.rfind("pcmpc-", 0) == 0 && e.path().extension() == ".so") files.push_back(e.path());
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& file : files) {
+      if (std::find(seen.begin(), seen.end(), file.filename().string()) != seen.end()) continue;  // shadowed
+      try {
+        const Loaded l = loadLibrary(file);
+        seen.push_back(file.filename().string());
+        out.push_back({file.string(), l.info->name, l.info->version, l.info->description, l.info->family,
+                       nlohmann::json::parse(l.info->optionsSchema ? l.info->optionsSchema : "{}")});
+      } catch (const std::exception& e) {
+        if (problems) problems->push_back(file.string() + ": " + e.what());
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace pcmpc::plugin

@@ -1,0 +1,57 @@
+#pragma once
+// Finds plugins by family and name, checks their ABI, validates options against their schema,
+// and creates objects whose lifetime keeps the library loaded.
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "plugin/plugin_api.hpp"
+#include "util/error.hpp"
+
+namespace pcmpc::plugin {
+
+class PluginError : public Error {
+ public:
+  using Error::Error;
+};
+
+struct PluginDescription {
+  std::string path, name, version, description;
+  Family family;
+  nlohmann::json optionsSchema;
+};
+
+class Registry {
+ public:
+  /// Search path, in order: extraPaths (the config's plugin_paths), $PCMPC_PLUGIN_PATH
+  /// (colon-separated), the build tree's plugin folder, the install prefix's lib/pcmpc/plugins.
+  explicit Registry(std::vector<std::string> extraPaths = {});
+
+  const std::vector<std::string>& searchPath() const { return path_; }
+
+  /// Creates an object of `Interface` (which must name its family as `kPluginFamily`).
+  /// `pointer` is the JSON pointer of the options, used in error messages.
+  template <class Interface>
+  std::shared_ptr<Interface> create(const std::string& name, const nlohmann::json& options,
+                                    const std::string& pointer = "") const {
+    auto [ptr, lib] = createRaw(Interface::kPluginFamily, name, options, pointer);
+    auto* obj = static_cast<Interface*>(ptr);
+    return std::shared_ptr<Interface>(obj, [lib = std::move(lib)](Interface* p) mutable {
+      delete p;     // runs the plugin's destructor ...
+      lib.reset();  // ... before the library may be unloaded
+    });
+  }
+
+  /// Every plugin found on the search path (libraries that fail to load are reported in `problems`).
+  std::vector<PluginDescription> list(std::vector<std::string>* problems = nullptr) const;
+
+  static std::string fileName(Family f, const std::string& name);
+
+ private:
+  std::pair<void*, std::shared_ptr<void>> createRaw(Family f, const std::string& name, const nlohmann::json& options,
+                                                    const std::string& pointer) const;
+  std::vector<std::string> path_;
+};
+
+}  // namespace pcmpc::plugin

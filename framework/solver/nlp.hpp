@@ -1,0 +1,60 @@
+#pragma once
+// Dense smooth NLPs:  min f(x)  s.t.  gl <= c(x) <= gu,  xl <= x <= xu.
+// Dense derivatives are enough for the short-horizon problems of a Child level.
+#include <Eigen/Core>
+#include <string>
+
+#include "plugin/family.hpp"
+
+namespace pcmpc::solver {
+
+class NlpProblem {
+ public:
+  virtual ~NlpProblem() = default;
+  virtual Eigen::Index numVariables() const = 0;
+  virtual Eigen::Index numConstraints() const = 0;
+  virtual void bounds(Eigen::VectorXd& xl, Eigen::VectorXd& xu, Eigen::VectorXd& gl, Eigen::VectorXd& gu) const = 0;
+  virtual double objective(const Eigen::VectorXd& x) const = 0;
+  virtual void gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) const = 0;
+  virtual void constraints(const Eigen::VectorXd& x, Eigen::VectorXd& c) const = 0;
+  /// Dense Jacobian (numConstraints x numVariables).
+  virtual void jacobian(const Eigen::VectorXd& x, Eigen::MatrixXd& J) const = 0;
+  /// Hessian of sigma f + sum lambda_i c_i (dense, symmetric). Returns false when not provided.
+  virtual bool hessian(const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda, Eigen::MatrixXd& Hess) const {
+    (void)x, (void)sigma, (void)lambda, (void)Hess;
+    return false;
+  }
+  /// Gauss-Newton Hessian of the objective (for least-squares costs). Returns false when not provided.
+  virtual bool gaussNewtonHessian(const Eigen::VectorXd& x, Eigen::MatrixXd& Hess) const {
+    (void)x, (void)Hess;
+    return false;
+  }
+};
+
+enum class NlpStatus { Optimal, Infeasible, IterationLimit, TimeLimit, Failed };
+const char* toString(NlpStatus s);
+
+struct NlpResult {
+  NlpStatus status = NlpStatus::Failed;
+  Eigen::VectorXd x;
+  Eigen::VectorXd lambda;  ///< constraint multipliers
+  Eigen::VectorXd zl, zu;  ///< bound multipliers
+  double objective = 0.0;
+  int iterations = 0;
+  bool ok() const { return status == NlpStatus::Optimal; }
+};
+
+struct NlpWarmStart {
+  Eigen::VectorXd x;
+  Eigen::VectorXd lambda, zl, zu;  ///< empty when only a primal guess is known
+};
+
+class NlpSolver {
+ public:
+  static constexpr plugin::Family kPluginFamily = plugin::Family::NlpSolver;
+  virtual ~NlpSolver() = default;
+  virtual std::string name() const = 0;
+  virtual NlpResult solve(const NlpProblem& p, const NlpWarmStart& warm) = 0;
+};
+
+}  // namespace pcmpc::solver

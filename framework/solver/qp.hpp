@@ -1,0 +1,53 @@
+#pragma once
+// Dense convex QPs:  min 1/2 x'Hx + g'x  s.t.  Aeq x = beq,  Ain x <= bin.
+#include <Eigen/Core>
+#include <string>
+
+#include "plugin/family.hpp"
+#include <vector>
+
+namespace pcmpc::solver {
+
+struct QpProblem {
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  Eigen::MatrixXd Aeq;
+  Eigen::VectorXd beq;
+  Eigen::MatrixXd Ain;
+  Eigen::VectorXd bin;
+  Eigen::Index numVariables() const { return H.rows(); }
+};
+
+enum class QpStatus { Optimal, Infeasible, IterationLimit, TimeLimit, NumericalFailure };
+const char* toString(QpStatus s);
+
+struct QpSolution {
+  QpStatus status = QpStatus::NumericalFailure;
+  Eigen::VectorXd x;
+  double objective = 0.0;
+  Eigen::VectorXd lambdaEq;   ///< multipliers of Aeq x = beq
+  Eigen::VectorXd lambdaIn;   ///< multipliers (>= 0) of Ain x <= bin
+  std::vector<int> activeSet; ///< indices into Ain of the active inequalities
+  int iterations = 0;
+  bool ok() const { return status == QpStatus::Optimal; }
+};
+
+struct QpWarmStart {
+  std::vector<int> activeSet;  ///< inequalities to try first (e.g. the previous solve's)
+};
+
+class QpSolver {
+ public:
+  static constexpr plugin::Family kPluginFamily = plugin::Family::QpSolver;
+  virtual ~QpSolver() = default;
+  virtual std::string name() const = 0;
+  virtual QpSolution solve(const QpProblem& p, const QpWarmStart* warm = nullptr) = 0;
+};
+
+/// Largest violation of the KKT conditions (stationarity, primal and dual feasibility,
+/// complementarity), each scaled to be comparable; used to check any solver's answer.
+double kktResidual(const QpProblem& p, const QpSolution& s);
+/// Throws ShapeError naming the offending matrix when the problem's shapes disagree.
+void checkShapes(const QpProblem& p);
+
+}  // namespace pcmpc::solver

@@ -1,0 +1,26 @@
+// model plugin "linear": x+ = A x + B u with A, B from JSON.
+#include "config/json.hpp"
+#include "util/shape.hpp"
+#include "model/model.hpp"
+#include "plugin/plugin_api.hpp"
+
+namespace {
+std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
+  using pcmpc::config::readMatrix;
+  const Eigen::MatrixXd A = readMatrix(o.at("A"), "/A");
+  if (A.rows() != A.cols()) throw pcmpc::config::ConfigError("/A", "A must be square, got " + pcmpc::shapeString(A.rows(), A.cols()));
+  const Eigen::MatrixXd B = readMatrix(o.at("B"), "/B", A.rows(), -1);
+  return std::make_unique<pcmpc::model::LinearModel>(A, B, "linear", o.at("Ts").get<double>());
+}
+
+constexpr const char* kSchema = R"JSON({
+  "type": "object", "additionalProperties": false, "required": ["A", "B"],
+  "properties": {
+    "A": {"type": "array", "description": "n x n state matrix (array of rows)"},
+    "B": {"type": "array", "description": "n x m input matrix (array of rows)"},
+    "Ts": {"type": "number", "exclusiveMinimum": 0, "default": 1, "description": "sampling time [s]"}
+  }
+})JSON";
+}  // namespace
+
+PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "linear", "1.0.0", "linear discrete-time model x+ = A x + B u", kSchema, create)

@@ -1,0 +1,2 @@
+add_subdirectory(qp-dense-active-set)
+add_subdirectory(ipopt)

@@ -1,0 +1,6 @@
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+add_library(pcmpc_ipopt_adapter STATIC ipopt_adapter.cpp)
+target_link_libraries(pcmpc_ipopt_adapter PUBLIC pcmpc::framework PkgConfig::IPOPT)
+set_target_properties(pcmpc_ipopt_adapter PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+pcmpc_add_plugin(NAME ipopt FAMILY nlp SOURCES nlp_plugin.cpp LIBRARIES pcmpc_ipopt_adapter)
+pcmpc_add_plugin(NAME ipopt FAMILY qp SOURCES qp_plugin.cpp LIBRARIES pcmpc_ipopt_adapter)

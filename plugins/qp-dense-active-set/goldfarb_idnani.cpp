@@ -1,0 +1,258 @@
+#include "goldfarb_idnani.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace pcmpc::plugins {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using solver::QpProblem;
+using solver::QpSolution;
+using solver::QpStatus;
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+}
+
+void GoldfarbIdnani::resize(Index n, Index m) {
+  J_.resize(n, n);
+  R_.resize(n, n);
+  N_.resize(n, m);
+  b0_.resize(m);
+  rowNorm_.resize(m);
+  s_.resize(m);
+  x_.resize(n);
+  z_.resize(n);
+  d_.resize(n);
+  r_.resize(n);
+  u_.resize(m);
+  gvec_.resize(n);
+  active_.clear();
+  active_.reserve(static_cast<size_t>(n));
+}
+
+bool GoldfarbIdnani::addToFactorization(const VectorXd& normal) {
+  d_.noalias() = J_.transpose() * normal;
+  // Givens rotations zero d(q+1..n-1) into d(q); the same rotations act on J's columns.
+  for (Index j = n_ - 1; j > q_; --j) {
+    const double a = d_(j - 1), b = d_(j);
+    if (b == 0.0) continue;
+    const double h = std::hypot(a, b), c = a / h, s = b / h;
+    d_(j - 1) = h;
+    d_(j) = 0.0;
+    for (Index i = 0; i < n_; ++i) {
+      const double p = J_(i, j - 1), q = J_(i, j);
+      J_(i, j - 1) = c * p + s * q;
+      J_(i, j) = -s * p + c * q;
+    }
+  }
+  if (std::abs(d_(q_)) <= 1e-12 * std::max(1.0, d_.head(q_ + 1).norm())) return false;  // dependent
+  R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
+  ++q_;
+  return true;
+}
+
+void GoldfarbIdnani::dropFromFactorization(int k) {
+  // remove column k of R, then restore upper-triangular form with Givens on rows (columns of J)
+  for (int j = k; j < q_ - 1; ++j) R_.col(j).head(j + 2) = R_.col(j + 1).head(j + 2);
+  for (int j = k; j < q_ - 1; ++j) {
+    const double a = R_(j, j), b = R_(j + 1, j);
+    if (b == 0.0) continue;
+    const double h = std::hypot(a, b), c = a / h, s = b / h;
+    for (int col = j; col < q_ - 1; ++col) {
+      const double p = R_(j, col), q = R_(j + 1, col);
+      R_(j, col) = c * p + s * q;
+      R_(j + 1, col) = -s * p + c * q;
+    }
+    R_(j + 1, j) = 0.0;
+    for (Index i = 0; i < n_; ++i) {
+      const double p = J_(i, j), q = J_(i, j + 1);
+      J_(i, j) = c * p + s * q;
+      J_(i, j + 1) = -s * p + c * q;
+    }
+  }
+  active_.erase(active_.begin() + k);
+  for (int j = k; j < q_ - 1; ++j) u_(j) = u_(j + 1);
+  --q_;
+}
+
+void GoldfarbIdnani::facePoint() {
+  // Optimum on the face N_A' x = b_A:  x = J1 R^{-T} b_A - J2 J2' g,  u = R^{-1} (R^{-T} b_A + J1' g)
+  VectorXd bA(q_);
+  for (int j = 0; j < q_; ++j) bA(j) = b0_(active_[static_cast<size_t>(j)]);
+  const auto Rq = R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>();
+  const VectorXd y1 = Rq.transpose().solve(bA);
+  const VectorXd J2g = J_.rightCols(n_ - q_).transpose() * gvec_;
+  x_ = J_.leftCols(q_) * y1 - J_.rightCols(n_ - q_) * J2g;
+  u_.head(q_) = Rq.solve(VectorXd(y1 + J_.leftCols(q_).transpose() * gvec_));
+}
+
+QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm) {
+  solver::checkShapes(p);
+  const auto t0 = std::chrono::steady_clock::now();
+  QpSolution out;
+  n_ = p.H.rows();
+  meq_ = p.beq.size();
+  m_ = meq_ + p.bin.size();
+  resize(n_, m_);
+  gvec_ = p.g;
+  // Constraints in Goldfarb-Idnani's form n_i' x >= b0_i, rows scaled to unit norm:
+  // equalities a'x = b as is, inequalities a'x <= b as (-a)'x >= -b.
+  for (Index i = 0; i < meq_; ++i) {
+    const double nr = p.Aeq.row(i).norm();
+    rowNorm_(i) = nr > 0 ? nr : 1.0;
+    N_.col(i) = p.Aeq.row(i).transpose() / rowNorm_(i);
+    b0_(i) = p.beq(i) / rowNorm_(i);
+  }
+  for (Index i = 0; i < p.bin.size(); ++i) {
+    const double nr = p.Ain.row(i).norm();
+    rowNorm_(meq_ + i) = nr > 0 ? nr : 1.0;
+    N_.col(meq_ + i) = -p.Ain.row(i).transpose() / rowNorm_(meq_ + i);
+    b0_(meq_ + i) = -p.bin(i) / rowNorm_(meq_ + i);
+  }
+  llt_.compute(p.H);
+  if (llt_.info() != Eigen::Success) {
+    out.status = QpStatus::NumericalFailure;
+    return out;
+  }
+  // J = L^{-T}
+  J_.setIdentity();
+  llt_.matrixU().solveInPlace(J_);
+  q_ = 0;
+  x_ = llt_.solve(-p.g);  // unconstrained minimum
+  int iterations = 0;
+  auto timeUp = [&] {
+    return opt_.timeLimit > 0 &&
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > opt_.timeLimit;
+  };
+  auto slack = [&](Index i) { return N_.col(i).dot(x_) - b0_(i); };
+  auto tol = [&](Index i) { return opt_.tolerance * (1.0 + std::abs(b0_(i)) + x_.lpNorm<Eigen::Infinity>()); };
+
+  // The full-step / partial-step loop for one constraint p (Goldfarb-Idnani step 2).
+  // Returns false when the problem is infeasible.
+  auto addConstraint = [&](Index pc, bool equality) -> bool {
+    double up = 0.0;  // multiplier of the constraint being added
+    for (;;) {
+      ++iterations;
+      d_.noalias() = J_.transpose() * N_.col(pc);
+      z_.noalias() = J_.rightCols(n_ - q_) * d_.tail(n_ - q_);
+      if (q_ > 0) r_.head(q_) = R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solve(d_.head(q_));
+      // partial step: largest t keeping the active inequalities' multipliers >= 0
+      double t1 = kInf;
+      int k = -1;
+      if (!equality)
+        for (int j = 0; j < q_; ++j)
+          if (active_[static_cast<size_t>(j)] >= meq_ && r_(j) > 0.0 && u_(j) / r_(j) < t1) {
+            t1 = u_(j) / r_(j);
+            k = j;
+          }
+      // full step: the step that makes constraint pc active
+      const double zn = z_.dot(N_.col(pc));
+      const double sp = slack(pc);
+      const double t2 = (z_.norm() > 1e-14 && std::abs(zn) > 1e-300) ? -sp / zn : kInf;
+      if (equality && !std::isfinite(t2)) return std::abs(sp) <= tol(pc);  // dependent equality
+      const double t = std::min(t1, t2);
+      if (!std::isfinite(t)) return false;  // no step can satisfy pc: infeasible
+      if (!std::isfinite(t2)) {
+        // dual step only, then drop constraint k
+        for (int j = 0; j < q_; ++j) u_(j) -= t * r_(j);
+        up += t;
+        dropFromFactorization(k);
+        continue;
+      }
+      x_ += t * z_;
+      for (int j = 0; j < q_; ++j) u_(j) -= t * r_(j);
+      up += t;
+      if (t == t2) {
+        if (!addToFactorization(N_.col(pc))) return false;
+        active_.push_back(static_cast<int>(pc));
+        u_(q_ - 1) = up;
+        return true;
+      }
+      dropFromFactorization(k);
+    }
+  };
+
+  for (Index i = 0; i < meq_; ++i) {
+    if (!addConstraint(i, true)) {
+      out.status = QpStatus::Infeasible;
+      out.iterations = iterations;
+      return out;
+    }
+  }
+  // Warm start: put the previous active inequalities on the face, then drop those with
+  // negative multipliers until the face optimum is dual feasible.
+  if (warm && !warm->activeSet.empty()) {
+    for (int idx : warm->activeSet) {
+      const Index c = meq_ + idx;
+      if (idx < 0 || c >= m_ || q_ >= n_) continue;
+      if (std::find(active_.begin(), active_.end(), static_cast<int>(c)) != active_.end()) continue;
+      if (addToFactorization(N_.col(c))) active_.push_back(static_cast<int>(c));
+    }
+    for (;;) {
+      facePoint();
+      int worst = -1;
+      double mostNeg = -1e-12;
+      for (int j = 0; j < q_; ++j)
+        if (active_[static_cast<size_t>(j)] >= meq_ && u_(j) < mostNeg) {
+          mostNeg = u_(j);
+          worst = j;
+        }
+      if (worst < 0) break;
+      ++iterations;
+      dropFromFactorization(worst);
+    }
+  }
+
+  for (;;) {
+    if (iterations >= opt_.maxIterations) {
+      out.status = QpStatus::IterationLimit;
+      break;
+    }
+    if (timeUp()) {
+      out.status = QpStatus::TimeLimit;
+      break;
+    }
+    // the most violated inequality (rows are normalised, so slacks are distances)
+    Index pc = -1;
+    double worst = 0.0;
+    for (Index i = meq_; i < m_; ++i) {
+      const double si = slack(i);
+      if (si < -tol(i) && si < worst) {
+        worst = si;
+        pc = i;
+      }
+    }
+    if (pc < 0) {
+      out.status = QpStatus::Optimal;
+      break;
+    }
+    if (!addConstraint(pc, false)) {
+      out.status = QpStatus::Infeasible;
+      break;
+    }
+  }
+  out.iterations = iterations;
+  out.x = x_;
+  out.objective = 0.5 * x_.dot(p.H * x_) + p.g.dot(x_);
+  out.lambdaEq = VectorXd::Zero(meq_);
+  out.lambdaIn = VectorXd::Zero(p.bin.size());
+  for (int j = 0; j < q_; ++j) {
+    const int c = active_[static_cast<size_t>(j)];
+    // H x + g = sum u_j n_j: equalities' multipliers are -u (for H x + g + Aeq' mu = 0)
+    if (c < meq_)
+      out.lambdaEq(c) = -u_(j) / rowNorm_(c);
+    else {
+      out.lambdaIn(c - meq_) = u_(j) / rowNorm_(c);
+      out.activeSet.push_back(static_cast<int>(c - meq_));
+    }
+  }
+  if (out.status == QpStatus::Optimal && solver::kktResidual(p, out) > opt_.kktTolerance)
+    out.status = QpStatus::NumericalFailure;
+  return out;
+}
+
+}  // namespace pcmpc::plugins

@@ -1,0 +1,41 @@
+#pragma once
+// Dual active-set QP solver of Goldfarb & Idnani (1983) for strictly convex dense QPs.
+// Numerically stable form: H = L L', J = L^{-T} Q, J' N_A = [R; 0] with Givens updates.
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <chrono>
+#include <vector>
+
+#include "solver/qp.hpp"
+
+namespace pcmpc::plugins {
+
+struct GoldfarbIdnaniOptions {
+  int maxIterations = 2000;
+  double tolerance = 1e-9;      ///< primal feasibility, relative to each row's scale
+  double timeLimit = 0.0;       ///< seconds, 0 = none
+  double kktTolerance = 1e-6;   ///< the returned point's KKT residual must be below this
+};
+
+class GoldfarbIdnani {
+ public:
+  explicit GoldfarbIdnani(GoldfarbIdnaniOptions opt = {}) : opt_(opt) {}
+  solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm);
+
+ private:
+  bool addToFactorization(const Eigen::VectorXd& normal);  // false when linearly dependent
+  void dropFromFactorization(int k);
+  void facePoint();  // x, u from the current active set (warm start)
+  void resize(Eigen::Index n, Eigen::Index m);
+
+  GoldfarbIdnaniOptions opt_;
+  // workspace, reused across solves of the same size
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Eigen::MatrixXd J_, R_, N_;  // N_: constraint normals in ">=" form, rows normalised (column per constraint)
+  Eigen::VectorXd b0_, rowNorm_, x_, z_, d_, r_, u_, s_, gvec_;
+  std::vector<int> active_;    // constraint indices (0..meq-1 equalities, then inequalities)
+  Eigen::Index n_ = 0, meq_ = 0, m_ = 0;
+  int q_ = 0;
+};
+
+}  // namespace pcmpc::plugins

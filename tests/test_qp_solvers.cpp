@@ -1,0 +1,173 @@
+// Unit: the two qp_solver plugins (dense-active-set, ipopt), loaded through the registry.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "control/condensing.hpp"
+#include "plugin/registry.hpp"
+#include "solver/qp.hpp"
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using namespace pcmpc;
+using solver::QpProblem;
+using solver::QpStatus;
+
+namespace {
+std::shared_ptr<solver::QpSolver> load(const std::string& name, nlohmann::json opts = nlohmann::json::object()) {
+  return plugin::Registry().create<solver::QpSolver>(name, opts);
+}
+
+// Strictly convex QP with a known feasible point; `infeasible` adds a contradictory pair of rows.
+QpProblem randomQp(std::mt19937& rng, int n, int m, int meq, bool infeasible) {
+  std::normal_distribution<double> nd;
+  std::uniform_real_distribution<double> ud(0, 1);
+  QpProblem p;
+  const MatrixXd M = MatrixXd::NullaryExpr(n, n, [&] { return nd(rng); });
+  p.H = M * M.transpose() / n + 0.1 * MatrixXd::Identity(n, n);
+  p.g = 5 * VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+  const VectorXd xf = VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+  p.Aeq = MatrixXd::NullaryExpr(meq, n, [&] { return nd(rng); });
+  p.beq = p.Aeq * xf;
+  p.Ain = MatrixXd::NullaryExpr(m, n, [&] { return nd(rng); });
+  p.bin = p.Ain * xf + VectorXd::NullaryExpr(m, [&] { return ud(rng) < 0.3 ? 0.0 : ud(rng); });
+  if (infeasible && m >= 2) {
+    p.Ain.row(1) = -p.Ain.row(0);
+    p.bin(1) = -p.bin(0) - 1.0;  // a'x <= b and a'x >= b + 1
+  }
+  return p;
+}
+}  // namespace
+
+TEST(QpSolvers, FiveHundredRandomQpsAgreeWithIpopt) {
+  auto fast = load("dense-active-set");
+  auto ref = load("ipopt", {{"tolerance", 1e-11}, {"max_iterations", 200}});
+  std::mt19937 rng(42);
+  std::uniform_int_distribution<int> dn(2, 60);
+  int infeasibleSeen = 0;
+  double worstObj = 0, worstX = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    const int n = trial < 10 ? 150 : dn(rng);  // ten at the full size, the rest smaller (Ipopt is slow)
+    const int m = std::min(600, 4 * n);
+    const int meq = trial % 3 == 0 ? n / 4 : 0;
+    const bool infeasible = trial % 10 == 9;
+    const QpProblem p = randomQp(rng, n, m, meq, infeasible);
+    const auto a = fast->solve(p);
+    const auto b = ref->solve(p);
+    if (infeasible) {
+      EXPECT_EQ(a.status, QpStatus::Infeasible) << "trial " << trial;
+      EXPECT_NE(b.status, QpStatus::Optimal) << "trial " << trial;
+      ++infeasibleSeen;
+      continue;
+    }
+    ASSERT_EQ(a.status, QpStatus::Optimal) << "trial " << trial << " n=" << n;
+    ASSERT_EQ(b.status, QpStatus::Optimal) << "trial " << trial << " n=" << n;
+    const double dObj = std::abs(a.objective - b.objective) / (1.0 + std::abs(b.objective));
+    const double dX = (a.x - b.x).lpNorm<Eigen::Infinity>() / (1.0 + b.x.lpNorm<Eigen::Infinity>());
+    worstObj = std::max(worstObj, dObj);
+    worstX = std::max(worstX, dX);
+    EXPECT_LT(dObj, 1e-6) << "trial " << trial;
+    EXPECT_LT(dX, 1e-6) << "trial " << trial;
+    EXPECT_LT(solver::kktResidual(p, a), 1e-7) << "trial " << trial;
+  }
+  EXPECT_EQ(infeasibleSeen, 50);
+  std::printf("worst relative objective difference %.2e, worst solution difference %.2e\n", worstObj, worstX);
+}
+
+TEST(QpSolvers, WarmStartGivesTheSameAnswerInFewerIterations) {
+  auto fast = load("dense-active-set");
+  std::mt19937 rng(9);
+  std::normal_distribution<double> nd;
+  int coldTotal = 0, warmTotal = 0;
+  for (int trial = 0; trial < 50; ++trial) {
+    QpProblem p = randomQp(rng, 40, 160, 0, false);
+    const auto first = fast->solve(p);
+    ASSERT_TRUE(first.ok());
+    p.g += 0.01 * VectorXd::NullaryExpr(40, [&] { return nd(rng); });  // the next MPC step's problem
+    const auto cold = fast->solve(p);
+    solver::QpWarmStart w{first.activeSet};
+    const auto warm = fast->solve(p, &w);
+    ASSERT_TRUE(cold.ok() && warm.ok());
+    EXPECT_LT((cold.x - warm.x).lpNorm<Eigen::Infinity>(), 1e-8);
+    EXPECT_LE(warm.iterations, cold.iterations);
+    coldTotal += cold.iterations;
+    warmTotal += warm.iterations;
+  }
+  EXPECT_LT(warmTotal, coldTotal / 2);
+}
+
+TEST(QpSolvers, BadlyScaledCondensedMpcQpOfCaseStudy1) {
+  // states ~1e3, objective ~1e8, inputs of a few units, terminal equality z_N = 0. From 2700 the
+  // problem is infeasible (2 sqrt(2700 / 2.86) = 61.5 > 60 steps), from 2000 it is feasible.
+  const MatrixXd A = (MatrixXd(2, 2) << 1, 1, 0, 1).finished();
+  const MatrixXd B = (MatrixXd(2, 1) << 0, 1).finished();
+  const int N = 60;
+  const auto pred = control::condense(A, B, control::blockPattern(N, 1));
+  for (const double start : {2000.0, 2700.0}) {
+  const VectorXd x0 = (VectorXd(2) << start, 0).finished();
+  const MatrixXd Qbar = MatrixXd::Identity(2 * (N + 1), 2 * (N + 1));
+  QpProblem p;
+  p.H = 2 * (pred.Gamma.transpose() * Qbar * pred.Gamma + MatrixXd::Identity(N, N));
+  p.g = 2 * pred.Gamma.transpose() * Qbar * pred.Phi * x0;
+  // -40.77 <= z1, |z2| <= 9996, |v| <= 2.86, z_N = 0
+  std::vector<std::pair<VectorXd, double>> rows;
+  for (int i = 1; i <= N; ++i) {
+    const MatrixXd G = pred.Gamma.middleRows(2 * i, 2);
+    const VectorXd f = pred.Phi.middleRows(2 * i, 2) * x0;
+    rows.emplace_back(-G.row(0).transpose(), 40.77 + f(0));
+    rows.emplace_back(G.row(1).transpose(), 9996 - f(1));
+    rows.emplace_back(-G.row(1).transpose(), 9996 + f(1));
+  }
+  for (int j = 0; j < N; ++j) {
+    rows.emplace_back(VectorXd::Unit(N, j), 2.86);
+    rows.emplace_back(-VectorXd::Unit(N, j), 2.86);
+  }
+  p.Ain.resize(static_cast<int>(rows.size()), N);
+  p.bin.resize(static_cast<int>(rows.size()));
+  for (size_t r = 0; r < rows.size(); ++r) {
+    p.Ain.row(static_cast<int>(r)) = rows[r].first.transpose();
+    p.bin(static_cast<int>(r)) = rows[r].second;
+  }
+  p.Aeq = pred.Gamma.bottomRows(2);
+  p.beq = -pred.Phi.bottomRows(2) * x0;
+  const auto a = load("dense-active-set")->solve(p);
+  const auto b = load("ipopt", {{"tolerance", 1e-12}})->solve(p);
+  if (start > 2500) {
+    EXPECT_EQ(a.status, QpStatus::Infeasible);
+    EXPECT_NE(b.status, QpStatus::Optimal);
+    continue;
+  }
+  ASSERT_EQ(a.status, QpStatus::Optimal);
+  ASSERT_EQ(b.status, QpStatus::Optimal);
+  EXPECT_LT(std::abs(a.objective - b.objective) / std::abs(b.objective), 1e-6);
+  EXPECT_LT((a.x - b.x).lpNorm<Eigen::Infinity>(), 1e-4);
+  EXPECT_LT(solver::kktResidual(p, a), 1e-7);
+  }
+}
+
+TEST(QpSolvers, EqualityOnlyAndUnconstrainedProblems) {
+  auto fast = load("dense-active-set");
+  QpProblem p;
+  p.H = MatrixXd::Identity(3, 3);
+  p.g = VectorXd::Zero(3);
+  p.Aeq = (MatrixXd(1, 3) << 1, 1, 1).finished();
+  p.beq = VectorXd::Constant(1, 3.0);
+  const auto s = fast->solve(p);
+  ASSERT_TRUE(s.ok());
+  EXPECT_LT((s.x - VectorXd::Ones(3)).norm(), 1e-12);  // projection of 0 onto x1+x2+x3 = 3
+  EXPECT_NEAR(s.lambdaEq(0), -1.0, 1e-12);
+  QpProblem u;
+  u.H = 2 * MatrixXd::Identity(2, 2);
+  u.g = (VectorXd(2) << -2, 4).finished();
+  const auto su = fast->solve(u);
+  EXPECT_LT((su.x - (VectorXd(2) << 1, -2).finished()).norm(), 1e-12);
+  EXPECT_THROW(fast->solve(QpProblem{MatrixXd::Identity(2, 2), VectorXd::Zero(3), {}, {}, {}, {}}), pcmpc::ShapeError);
+}
+
+TEST(QpSolvers, IterationCapIsReported) {
+  auto capped = load("dense-active-set", {{"max_iterations", 2}});
+  std::mt19937 rng(3);
+  const auto s = capped->solve(randomQp(rng, 30, 120, 0, false));
+  EXPECT_EQ(s.status, QpStatus::IterationLimit);
+}

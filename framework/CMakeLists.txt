@@ -10,6 +10,10 @@ add_library(pcmpc_framework SHARED
   plugin/registry.cpp
   model/model.cpp
   solver/qp.cpp
+  hierarchy/level.cpp
+  hierarchy/stack.cpp
+  config/hierarchy.cpp
+  sim/closed_loop.cpp
 )
 add_library(pcmpc::framework ALIAS pcmpc_framework)
 target_include_directories(pcmpc_framework PUBLIC
@@ -24,3 +28,4 @@ set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc)
 
 add_executable(pcmpc cli/main.cpp)
 target_link_libraries(pcmpc PRIVATE pcmpc_framework)
+target_compile_definitions(pcmpc PRIVATE PCMPC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot.py")

@@ -1,36 +1,193 @@
-// pcmpc command-line tool.
+// pcmpc command-line tool: run, validate, sets, plugins, plot.
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
-#include <Eigen/Dense>
+#include <atomic>
+#include <csignal>
 #include <cstdio>
-#include <iostream>
+#include <filesystem>
 #include <string>
 #include <vector>
 
-#include "control/lqr.hpp"
+#include "config/hierarchy.hpp"
 #include "plugin/registry.hpp"
-#include "sets/controllable.hpp"
-#include "sets/invariant.hpp"
-#include "sets/mrpi.hpp"
+#include "sim/closed_loop.hpp"
 #include "util/error.hpp"
+
+#ifndef PCMPC_PLOT_SCRIPT
+#define PCMPC_PLOT_SCRIPT ""
+#endif
 
 namespace {
 
-using Eigen::MatrixXd;
-using Eigen::VectorXd;
 using namespace pcmpc;
+namespace fs = std::filesystem;
+
+std::atomic<bool> gInterrupted{false};
+void onSignal(int) { gInterrupted = true; }
 
 int usage() {
   std::fprintf(stderr,
-               "usage: pcmpc <command> [options]\n"
-               "commands:\n"
-               "  cs1-sets     print case study 1's tube, tightened constraints and terminal set\n"
-               "  plugins      list the plugins found on the search path, with their options\n"
-               "options: --verbose\n");
+               "usage: pcmpc <command> [arguments]\n"
+               "  run CONFIG [-o DIR] [--controller NAME]...  closed-loop runs, summary table, DIR/<controller>/{summary.json,trajectory.csv}\n"
+               "  validate CONFIG                             check a hierarchy file (and build every controller)\n"
+               "  sets CONFIG [-o DIR]                        tubes, tightened sets, terminal sets, ray-shooting distances (JSON)\n"
+               "  plugins                                     list the plugins on the search path with their options\n"
+               "  plot DIR                                    draw the figures of a run folder (python3 + matplotlib)\n"
+               "options: --verbose (solver and phase logs), --no-progress\n");
   return 2;
 }
 
-int listPlugins() {
+struct Args {
+  std::string command, config, out;
+  std::vector<std::string> controllers;
+  bool progress = true;
+};
+
+Args parse(const std::vector<std::string>& a) {
+  Args r;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const std::string& s = a[i];
+    if (s == "--verbose" || s == "-v") {
+      spdlog::set_level(spdlog::level::debug);
+    } else if (s == "--no-progress") {
+      r.progress = false;
+    } else if (s == "-o" || s == "--output") {
+      if (i + 1 >= a.size()) throw Error(s + " needs a folder");
+      r.out = a[++i];
+    } else if (s == "--controller") {
+      if (i + 1 >= a.size()) throw Error("--controller needs a name");
+      r.controllers.push_back(a[++i]);
+    } else if (!s.empty() && s[0] == '-') {
+      throw Error("unknown option '" + s + "'");
+    } else if (r.command.empty()) {
+      r.command = s;
+    } else if (r.config.empty()) {
+      r.config = s;
+    } else {
+      throw Error("unexpected argument '" + s + "'");
+    }
+  }
+  return r;
+}
+
+config::Setup load(const Args& a) {
+  if (a.config.empty()) throw Error(a.command + ": a CONFIG file is required");
+  const config::Json cfg = config::readFile(a.config);
+  const std::string base = fs::path(a.config).parent_path().string();
+  try {
+    return config::loadSetup(cfg, base, a.controllers);
+  } catch (const config::ConfigError& e) {
+    throw Error(a.config + ": " + e.what());
+  }
+}
+
+std::string outDir(const Args& a, const config::Setup& s) {
+  if (!a.out.empty()) return a.out;
+  if (!s.outputDirectory.empty()) return s.outputDirectory;
+  return "out/" + fs::path(a.config).stem().string();
+}
+
+config::Json setsReport(const config::Setup& s) {
+  config::Json j = {{"controllers", config::Json::object()}, {"warnings", s.warnings}};
+  for (const auto& c : s.controllers) j["controllers"][c.name] = c.sets;
+  j["x0"] = std::vector<double>(s.simulation.x0.data(), s.simulation.x0.data() + s.simulation.x0.size());
+  return j;
+}
+
+void ensureDir(const std::string& d) {
+  std::error_code ec;
+  fs::create_directories(d, ec);
+  if (ec || !fs::is_directory(d)) throw Error("cannot create output folder '" + d + "': " + ec.message());
+  const fs::path probe = fs::path(d) / ".pcmpc-write-test";
+  FILE* f = std::fopen(probe.c_str(), "w");
+  if (!f) throw Error("output folder '" + d + "' is not writable");
+  std::fclose(f);
+  fs::remove(probe, ec);
+}
+
+int cmdRun(const Args& a) {
+  config::Setup s = load(a);
+  const std::string dir = outDir(a, s);
+  ensureDir(dir);
+  sim::writeFileAtomic((fs::path(dir) / "sets.json").string(), setsReport(s).dump(2) + "\n");
+  const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
+  {
+    std::string csv;
+    for (int k = 0; k < w.cols(); ++k) {
+      for (int i = 0; i < w.rows(); ++i) csv += (i ? "," : "") + std::to_string(w(i, k));
+      csv += "\n";
+    }
+    sim::writeFileAtomic((fs::path(dir) / "disturbance.csv").string(), csv);
+  }
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  const bool bar = a.progress && isatty(STDERR_FILENO);
+  std::vector<config::Json> summaries;
+  for (auto& c : s.controllers) {
+    auto progress = [&](int k) {
+      if (!bar) return;
+      const int width = 30, filled = width * k / s.simulation.steps;
+      std::fprintf(stderr, "\r%-16s [%s%s] %d/%d", c.name.c_str(), std::string(static_cast<size_t>(filled), '#').c_str(),
+                   std::string(static_cast<size_t>(width - filled), '.').c_str(), k, s.simulation.steps);
+      if (k == s.simulation.steps) std::fprintf(stderr, "\n");
+    };
+    sim::RunResult r = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w, &gInterrupted, progress);
+    std::vector<std::string> names;
+    for (const auto& st : c.controller->stats()) names.push_back(st.name);
+    sim::writeResults(dir, r, names);
+    summaries.push_back(r.summary);
+    if (!r.complete) {
+      if (bar) std::fprintf(stderr, "\n");
+      break;
+    }
+  }
+  std::printf("\n%-16s %5s %12s %5s %9s %6s %6s %6s %-10s %9s %9s\n", "controller", "steps", "total_cost", "conv",
+              "max_viol", "tube_v", "infeas", "fallb", "switches", "ms_median", "ms_p95");
+  for (const auto& j : summaries) {
+    int tube = 0;
+    for (auto& [k, v] : j["tube_violations"].items()) tube += v.get<int>(), (void)k;
+    std::string sw;
+    for (const auto& x : j["phase_switch_steps"]) sw += (sw.empty() ? "" : ",") + std::to_string(x.get<long>());
+    std::printf("%-16s %5d %12.2f %5s %9.2e %6d %6d %6d %-10s %9.3f %9.3f%s\n", j["controller"].get<std::string>().c_str(),
+                j["steps"].get<int>(), j["total_cost"].get<double>(), j["converged"].get<bool>() ? "yes" : "no",
+                j["max_constraint_violation"].get<double>(), tube, j["infeasible_solves"].get<int>(),
+                j["fallbacks"].get<int>(), sw.empty() ? "-" : sw.c_str(),
+                j["solve_time_ms"]["per_iteration"]["median"].get<double>(),
+                j["solve_time_ms"]["per_iteration"]["p95"].get<double>(), j["complete"].get<bool>() ? "" : "  (incomplete)");
+  }
+  std::printf("\nresults in %s\n", dir.c_str());
+  if (gInterrupted) {
+    std::fprintf(stderr, "pcmpc: interrupted; the steps already done are saved, summaries marked incomplete\n");
+    return 130;
+  }
+  return 0;
+}
+
+int cmdValidate(const Args& a) {
+  config::Setup s = load(a);
+  std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
+  for (const auto& c : s.controllers) std::printf(" %s", c.name.c_str());
+  std::printf("\n");
+  for (const auto& w : s.warnings) std::printf("warning: %s\n", w.c_str());
+  return 0;
+}
+
+int cmdSets(const Args& a) {
+  config::Setup s = load(a);
+  const std::string text = setsReport(s).dump(2) + "\n";
+  if (a.out.empty()) {
+    std::fputs(text.c_str(), stdout);
+  } else {
+    ensureDir(a.out);
+    sim::writeFileAtomic((fs::path(a.out) / "sets.json").string(), text);
+    std::printf("wrote %s\n", (fs::path(a.out) / "sets.json").c_str());
+  }
+  return 0;
+}
+
+int cmdPlugins() {
   const plugin::Registry reg;
   std::vector<std::string> problems;
   const auto all = reg.list(&problems);
@@ -42,8 +199,8 @@ int listPlugins() {
     if (d.optionsSchema.contains("properties"))
       for (auto it = d.optionsSchema["properties"].begin(); it != d.optionsSchema["properties"].end(); ++it) {
         const auto& o = it.value();
-        std::string type = o.contains("type") ? o["type"].dump() : (o.contains("enum") ? o["enum"].dump() : "any");
-        std::string def = o.contains("default") ? " = " + o["default"].dump() : " (required)";
+        const std::string type = o.contains("type") ? o["type"].dump() : (o.contains("enum") ? o["enum"].dump() : "any");
+        const std::string def = o.contains("default") ? " = " + o["default"].dump() : " (required)";
         std::printf("    %-18s %-10s%s  %s\n", it.key().c_str(), type.c_str(), def.c_str(), o.value("description", "").c_str());
       }
   }
@@ -51,63 +208,32 @@ int listPlugins() {
   return 0;
 }
 
-int cs1Sets() {
-  MatrixXd A(2, 2), B(2, 1);
-  A << 1, 1, 0, 1;
-  B << 0, 1;
-  const auto lqr10 = control::dlqr(A, B, MatrixXd::Identity(2, 2), MatrixXd::Constant(1, 1, 10.0));
-  const auto lqr1 = control::dlqr(A, B, MatrixXd::Identity(2, 2), MatrixXd::Identity(1, 1));
-  MatrixXd K(1, 2);
-  K << -0.2054, -0.7835;
-  const sets::Polytope W = sets::Polytope::symmetricBox(VectorXd::Ones(2));
-  const sets::MrpiOuter E(A + B * K, W, {1e-4, 5000});
-  const sets::Polytope X = sets::Polytope::box(VectorXd((VectorXd(2) << -50, -10000).finished()),
-                                               VectorXd((VectorXd(2) << 10000, 10000).finished()));
-  const sets::Polytope U = sets::Polytope::symmetricBox(VectorXd::Constant(1, 5.0));
-  std::printf("Case study 1: double integrator, W = [-1,1]^2, K = [%.4f, %.4f]\n", K(0, 0), K(0, 1));
-  std::printf("  dlqr(Q=I, R=10): K = [%.4f, %.4f]\n", lqr10.K(0, 0), lqr10.K(0, 1));
-  std::printf("  dlqr(Q=I, R=1):  P = [%.3f %.3f; %.3f %.3f]\n", lqr1.P(0, 0), lqr1.P(0, 1), lqr1.P(1, 0), lqr1.P(1, 1));
-  std::printf("Tube E (mRPI outer approximation, epsilon=%.0e): s = %d, alpha = %.3e\n", E.epsilon(), E.terms(), E.alpha());
-  std::printf("  max |e1| = %.4f, max |e2| = %.4f, max |K e| = %.4f\n", E.support(VectorXd::Unit(2, 0)),
-              E.support(VectorXd::Unit(2, 1)), E.support(K.row(0).transpose()));
-  const sets::Polytope Xt = X.pontryagin(E);
-  const double kE = E.support(K.row(0).transpose());
-  std::printf("Tightened constraints X (-) E, U (-) K E:\n");
-  std::printf("  %.2f <= z1 <= %.2f,  %.2f <= z2 <= %.2f,  |v| <= %.2f\n", -Xt.h()(1), Xt.h()(0), -Xt.h()(3), Xt.h()(2),
-              5.0 - kE);
-  std::printf("  (paper: -40.77 <= z1 <= 9990.77, |z2| <= 9996.41, |v| <= 2.86)\n");
-  const sets::Polytope V = sets::Polytope::symmetricBox(VectorXd::Constant(1, 5.0 - kE));
-  // Terminal set on the symmetric part |z1| <= 40.77 as in the paper, with the LQR(Q=I,R=1) gain.
-  const double z1 = std::min(Xt.h()(1), Xt.h()(0));
-  const sets::Polytope Xs = sets::Polytope::symmetricBox(VectorXd((VectorXd(2) << z1, Xt.h()(2)).finished()));
-  const auto O = sets::maxPositiveInvariant(A + B * lqr1.K, sets::feedbackAdmissible(Xs, V, lqr1.K));
-  const auto bb = O.set.boundingBox();
-  std::printf("Terminal set (max. positively invariant, K_f = dlqr(Q=I,R=1)): %ld facets, determined at k* = %d\n",
-              static_cast<long>(O.set.numConstraints()), O.determinedness);
-  std::printf("  bounding box: [%.2f, %.2f] x [%.2f, %.2f]\n", bb.first(0), bb.second(0), bb.first(1), bb.second(1));
-  sets::LinearMpcSpec spec{A, B, 60, 1, Xt, V, O.set, E.polytope()};
-  const auto ray = sets::rayShoot(spec, VectorXd::Zero(2), VectorXd::Unit(2, 0));
-  std::printf("TMPC (N = 60) largest start x1 at zero velocity (ray shooting): %.1f\n", ray.t);
+int cmdPlot(const Args& a) {
+  if (a.config.empty()) throw Error("plot: the run folder is required (pcmpc plot DIR)");
+  std::string script = PCMPC_PLOT_SCRIPT;
+  if (const char* e = std::getenv("PCMPC_PLOT_SCRIPT")) script = e;
+  if (script.empty() || !fs::exists(script)) throw Error("plot: cannot find the plotting script (set PCMPC_PLOT_SCRIPT)");
+  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + a.config + "'";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) throw Error("plot: '" + cmd + "' failed (is python3-matplotlib installed?)");
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> args(argv + 1, argv + argc);
+  spdlog::set_default_logger(spdlog::stderr_color_mt("pcmpc"));
+  spdlog::set_pattern("[%l] %v");
   spdlog::set_level(spdlog::level::warn);
-  std::vector<std::string> rest;
-  for (const auto& a : args) {
-    if (a == "--verbose" || a == "-v")
-      spdlog::set_level(spdlog::level::debug);
-    else
-      rest.push_back(a);
-  }
-  if (rest.empty()) return usage();
   try {
-    if (rest[0] == "cs1-sets") return cs1Sets();
-    if (rest[0] == "plugins") return listPlugins();
-    std::fprintf(stderr, "pcmpc: unknown command '%s'\n", rest[0].c_str());
+    const Args a = parse(std::vector<std::string>(argv + 1, argv + argc));
+    if (a.command.empty()) return usage();
+    if (a.command == "run") return cmdRun(a);
+    if (a.command == "validate") return cmdValidate(a);
+    if (a.command == "sets") return cmdSets(a);
+    if (a.command == "plugins") return cmdPlugins();
+    if (a.command == "plot") return cmdPlot(a);
+    std::fprintf(stderr, "pcmpc: unknown command '%s'\n", a.command.c_str());
     return usage();
   } catch (const pcmpc::Error& e) {
     std::fprintf(stderr, "pcmpc: error: %s\n", e.what());

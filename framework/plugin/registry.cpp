@@ -108,6 +108,7 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
     config::validate(opts, schema, pointer);  // ConfigError names the bad key
     const nlohmann::json filled = config::applyDefaults(opts, schema);
     void* obj = l.lib->get_alias<CreateFn>("pcmpc_plugin_create")(filled);
+    loaded_.emplace_back(candidate.string(), std::static_pointer_cast<void>(l.lib));
     if (!obj) throw PluginError(std::string(toString(f)) + " plugin '" + name + "': factory returned null");
     return {obj, std::static_pointer_cast<void>(l.lib)};
   }

@@ -52,6 +52,9 @@ class Registry {
   std::pair<void*, std::shared_ptr<void>> createRaw(Family f, const std::string& name, const nlohmann::json& options,
                                                     const std::string& pointer) const;
   std::vector<std::string> path_;
+  // Libraries stay loaded at least as long as the registry: values a plugin creates besides the
+  // object itself (e.g. a shared_ptr made inside the plugin) may refer to its code.
+  mutable std::vector<std::pair<std::string, std::shared_ptr<void>>> loaded_;
 };
 
 }  // namespace pcmpc::plugin

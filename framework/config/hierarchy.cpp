@@ -1,0 +1,487 @@
+#include "config/hierarchy.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <sstream>
+
+#include "control/lqr.hpp"
+#include "sets/controllable.hpp"
+#include "sets/invariant.hpp"
+#include "tube/tube_designer.hpp"
+#include "util/error.hpp"
+
+namespace pcmpc::config {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using sets::Polytope;
+
+const Json& hierarchySchema() {
+  static const Json schema = Json::parse(R"JSON({
+  "type": "object", "additionalProperties": false, "required": ["system", "cost", "controllers", "simulation"],
+  "definitions": {},
+  "properties": {
+    "description": {"type": "string"},
+    "plugin_paths": {"type": "array", "items": {"type": "string"}},
+    "system": {"type": "object", "additionalProperties": false, "required": ["model", "state_bounds", "input_bounds"],
+      "properties": {
+        "model": {"type": "object", "additionalProperties": false, "required": ["plugin"],
+                  "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
+        "state_bounds": {"type": "object", "additionalProperties": false, "required": ["lower", "upper"],
+                         "properties": {"lower": {"type": "array"}, "upper": {"type": "array"}}},
+        "input_bounds": {"type": "object", "additionalProperties": false, "required": ["lower", "upper"],
+                         "properties": {"lower": {"type": "array"}, "upper": {"type": "array"}}},
+        "disturbance": {"type": "object", "additionalProperties": false, "required": ["lower", "upper"],
+                        "properties": {"lower": {"type": "array"}, "upper": {"type": "array"}}}}},
+    "cost": {"type": "object", "additionalProperties": false, "required": ["Q", "R"],
+             "properties": {"Q": {"type": "array"}, "R": {"type": "array"}}},
+    "controllers": {"type": "object", "minItems": 1, "additionalProperties": {"type": "object"}},
+    "simulation": {"type": "object", "additionalProperties": false, "required": ["x0", "steps"],
+      "properties": {
+        "x0": {"type": "array"},
+        "steps": {"type": "integer", "minimum": 1},
+        "disturbance": {"type": "object", "additionalProperties": false,
+          "properties": {"kind": {"enum": ["uniform", "vertices", "zero", "file"]},
+                         "seed": {"type": "integer", "minimum": 0}, "file": {"type": "string"}}}}},
+    "output": {"type": "object", "additionalProperties": false, "properties": {"directory": {"type": "string"}}}
+  }})JSON");
+  return schema;
+}
+
+namespace {
+
+const Json& levelSchema() {
+  static const Json s = Json::parse(R"JSON({
+  "type": "object", "additionalProperties": false,
+  "properties": {
+    "type": {"enum": ["tmpc", "stack"]},
+    "description": {"type": "string"},
+    "role": {"enum": ["parent", "child"]},
+    "horizon": {"type": "integer", "minimum": 1},
+    "blocking": {"type": "integer", "minimum": 1},
+    "update_every": {"type": "integer", "minimum": 1},
+    "target": {"type": "array"},
+    "model": {"type": "object", "additionalProperties": false, "required": ["plugin"],
+              "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
+    "ancillary": {"type": "object", "additionalProperties": false,
+                  "properties": {"K": {"type": "array"},
+                                 "lqr": {"type": "object", "additionalProperties": false, "required": ["Q", "R"],
+                                         "properties": {"Q": {"type": "array"}, "R": {"type": "array"}}}}},
+    "tube": {"type": "object", "additionalProperties": false, "required": ["designer"],
+             "properties": {"designer": {"type": "string"}, "options": {"type": "object"}}},
+    "terminal": {"type": "object", "additionalProperties": false,
+                 "properties": {"set": {"enum": ["max-invariant", "box", "point", "none"]},
+                                "gain": {"type": ["string", "object"]},
+                                "half_widths": {"type": "array"},
+                                "symmetric": {"type": "boolean"},
+                                "cost": {"type": "array"},
+                                "max_iterations": {"type": "integer", "minimum": 1}}},
+    "solver": {"type": "object", "additionalProperties": false, "required": ["plugin"],
+               "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
+    "input_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
+                  "properties": {"half_widths": {"type": "array"}}},
+    "levels": {"type": "array", "minItems": 2, "items": {"type": "object"}},
+    "secondary": {"type": "object"}
+  }})JSON");
+  return s;
+}
+
+// Support of K E: sigma_{KE}(d) = sigma_E(K' d).
+class ImageSupport final : public sets::SupportSet {
+ public:
+  ImageSupport(const MatrixXd& K, std::shared_ptr<const sets::SupportSet> E) : K_(K), E_(std::move(E)) {}
+  Index dim() const override { return K_.rows(); }
+  double support(const VectorXd& d) const override { return E_->support(K_.transpose() * d); }
+
+ private:
+  MatrixXd K_;
+  std::shared_ptr<const sets::SupportSet> E_;
+};
+
+Polytope readBox(const Json& j, const std::string& p, Index n) {
+  const VectorXd lo = readVector(j.at("lower"), ptr(p, "lower"), n);
+  const VectorXd hi = readVector(j.at("upper"), ptr(p, "upper"), n);
+  for (Index i = 0; i < n; ++i)
+    if (lo(i) > hi(i)) throw ConfigError(ptr(ptr(p, "lower"), static_cast<size_t>(i)), "lower bound exceeds the upper bound");
+  return Polytope::box(lo, hi);
+}
+
+Json boxJson(const Polytope& P) {
+  if (P.isEmpty()) return {{"empty", true}};
+  const auto bb = P.boundingBox();
+  return {{"lower", std::vector<double>(bb.first.data(), bb.first.data() + bb.first.size())},
+          {"upper", std::vector<double>(bb.second.data(), bb.second.data() + bb.second.size())},
+          {"facets", P.numConstraints()}};
+}
+
+Json matrixJson(const MatrixXd& M) {
+  Json rows = Json::array();
+  for (Index i = 0; i < M.rows(); ++i) {
+    Json r = Json::array();
+    for (Index j = 0; j < M.cols(); ++j) r.push_back(M(i, j));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+Json verticesJson(const Polytope& P) {
+  if (P.dim() != 2 || P.isEmpty()) return Json::array();
+  try {
+    return matrixJson(P.vertices2dOrdered().transpose());
+  } catch (const std::exception&) {
+    return Json::array();
+  }
+}
+
+struct Below {  // what a level inherits from the level below (the system for the Child)
+  Polytope X, V;
+  std::shared_ptr<const sets::SupportSet> unusedForLint;
+};
+
+class Builder {
+ public:
+  Builder(Setup& s, const Json& cfg) : s_(s), cfg_(cfg) {}
+
+  // Linear prediction model (A, B) of a model: its structure, else its linearisation at r.
+  static std::pair<MatrixXd, MatrixXd> predictionModel(const model::Model& m, const VectorXd& r, const VectorXd& vss) {
+    if (auto st = m.structure()) return {st->A, st->B};
+    return m.linearize(r, vss);
+  }
+
+  MatrixXd gain(const Json& j, const std::string& p, const MatrixXd& A, const MatrixXd& B, const std::string& what) {
+    MatrixXd K;
+    if (j.is_string()) {
+      if (j.get<std::string>() != "lqr") throw ConfigError(p, "expected \"lqr\" or an object {\"K\": ...} / {\"lqr\": {...}}");
+      K = control::dlqr(A, B, s_.system.Q, s_.system.R).K;
+    } else if (j.contains("K")) {
+      K = readMatrix(j["K"], ptr(p, "K"), B.cols(), A.rows());
+    } else if (j.contains("lqr")) {
+      const MatrixXd Q = readMatrix(j["lqr"].at("Q"), ptr(ptr(p, "lqr"), "Q"), A.rows(), A.rows());
+      const MatrixXd R = readMatrix(j["lqr"].at("R"), ptr(ptr(p, "lqr"), "R"), B.cols(), B.cols());
+      K = control::dlqr(A, B, Q, R).K;
+    } else {
+      throw ConfigError(p, "expected {\"K\": [[...]]} or {\"lqr\": {\"Q\": ..., \"R\": ...}}");
+    }
+    const double rho = control::spectralRadius(A + B * K);
+    if (!(rho < 1.0)) {
+      std::ostringstream os;
+      os << what << " does not stabilise the level's model: spectral radius of A + B K is " << rho
+         << " (pcmpc's convention is u = v + K (x - z); MATLAB's dlqr gain K enters here as -K)";
+      throw ConfigError(j.is_object() && j.contains("K") ? ptr(p, "K") : p, os.str());
+    }
+    return K;
+  }
+
+  hierarchy::LevelSpec level(const Json& j, const std::string& p, const std::string& name, const Below& below,
+                             bool isChild, bool needTerminal, Json& report) {
+    validate(j, levelSchema(), p);
+    hierarchy::LevelSpec s;
+    s.name = name;
+    const System& sys = s_.system;
+    // model
+    if (j.contains("model")) {
+      s.model = s_.registry->create<model::Model>(j["model"].at("plugin").get<std::string>(),
+                                                  j["model"].value("options", Json::object()), ptr(ptr(p, "model"), "options"));
+    } else if (isChild) {
+      s.model = sys.model;
+    } else {
+      // a Parent without its own model predicts with the system's linear part (A, B)
+      const auto st = sys.model->structure();
+      if (!st) throw ConfigError(ptr(p, "model"), "the system model has no linear structure (A, B); give the Parent a model");
+      s.model = std::make_shared<model::LinearModel>(st->A, st->B, "linear part of " + sys.model->name(), sys.model->samplingTime());
+    }
+    const Index n = s.model->nx(), m = s.model->nu();
+    if (n != sys.model->nx() || m != sys.model->nu())
+      throw ConfigError(ptr(p, "model"), "model '" + s.model->name() + "' has " + std::to_string(n) + " states and " +
+                                             std::to_string(m) + " inputs; the system has " + std::to_string(sys.model->nx()) +
+                                             " and " + std::to_string(sys.model->nu()));
+    const auto st = s.model->structure();
+    s.linear = st && st->linear;
+    s.horizon = readInt(j.value("horizon", Json(10)), ptr(p, "horizon"), 1);
+    s.blocking = readInt(j.value("blocking", Json(1)), ptr(p, "blocking"), 1);
+    s.updateEvery = readInt(j.value("update_every", Json(1)), ptr(p, "update_every"), 1);
+    s.target = j.contains("target") ? readVector(j["target"], ptr(p, "target"), n) : VectorXd::Zero(n);
+    s.Q = sys.Q;
+    s.R = sys.R;
+    // steady input at the target: (A - I) r + B v = 0 (least squares), checked on the real model
+    {
+      const auto [A0, B0] = predictionModel(*s.model, s.target, VectorXd::Zero(m));
+      s.vss = B0.completeOrthogonalDecomposition().solve(VectorXd(s.target - A0 * s.target));
+      const VectorXd res = s.model->step(s.target, s.vss) - s.target;
+      if (res.lpNorm<Eigen::Infinity>() > 1e-8 * (1 + s.target.lpNorm<Eigen::Infinity>()))
+        throw ConfigError(ptr(p, "target"), "the target is not a steady state of model '" + s.model->name() +
+                                                "' (no input keeps it there)");
+    }
+    const auto [A, B] = s.linear ? std::make_pair(st->A, st->B) : s.model->linearize(s.target, s.vss);
+    if (s.linear) {
+      s.A = A;
+      s.B = B;
+    }
+    // ancillary gain
+    if (!j.contains("ancillary")) throw ConfigError(ptr(p, "ancillary"), "required key is missing (give {\"K\": ...} or {\"lqr\": ...})");
+    s.K = gain(j["ancillary"], ptr(p, "ancillary"), A, B, "the ancillary gain");
+    // tube
+    tube::TubeContext ctx{A, B, s.K, isChild ? sys.W : Polytope::point(VectorXd::Zero(n))};
+    const Json tj = j.value("tube", Json{{"designer", "mrpi-outer"}});
+    auto designer = s_.registry->create<tube::TubeDesigner>(tj.at("designer").get<std::string>(),
+                                                             tj.value("options", Json::object()), ptr(ptr(p, "tube"), "options"));
+    try {
+      s.tube = designer->design(ctx);
+    } catch (const ConfigError& e) {
+      throw ConfigError(ptr(ptr(p, "tube"), "options") + e.pointer(), e.what());
+    } catch (const Error& e) {
+      throw ConfigError(ptr(p, "tube"), e.what());
+    }
+    // tightened sets: X_l = X_{l-1} (-) E_l, V_l = V_{l-1} (-) K_l E_l (paper eqs. state, input)
+    s.X = below.X.pontryagin(*s.tube.support);
+    if (s.X.isEmpty()) throw ConfigError(ptr(p, "tube"), "the tightened state set X (-) E is empty: the tube is too large for the state constraints");
+    s.V = below.V.pontryagin(ImageSupport(s.K, s.tube.support));
+    if (j.contains("input_set")) {
+      const VectorXd hw = readVector(j["input_set"].at("half_widths"), ptr(ptr(p, "input_set"), "half_widths"), m);
+      const Polytope given = Polytope::symmetricBox(hw);
+      if (!s.V.contains(given, 1e-9))
+        s_.warnings.push_back(name + ": input_set is larger than U (-) K E; the actual input may leave U");
+      s.V = given;
+    }
+    if (s.V.isEmpty()) throw ConfigError(ptr(p, "tube"), "the tightened input set V (-) K E is empty: K E does not fit in the input constraints");
+    // terminal set and cost
+    const Json term = j.value("terminal", Json::object());
+    const std::string tp = ptr(p, "terminal");
+    const std::string kind = term.value("set", needTerminal ? "max-invariant" : "none");
+    s.Kf = term.contains("gain") ? gain(term["gain"], ptr(tp, "gain"), A, B, "the terminal gain")
+                                 : control::dlqr(A, B, s.Q, s.R).K;
+    if (kind == "max-invariant") {
+      Polytope Xr = s.X.translate(-s.target);
+      if (term.value("symmetric", false)) {
+        const auto bb = Xr.boundingBox();
+        Xr = Polytope::symmetricBox(bb.first.cwiseAbs().cwiseMin(bb.second.cwiseAbs()));
+      }
+      const Polytope Ve = s.V.translate(-s.vss);
+      sets::InvariantOptions io;
+      io.maxIterations = term.value("max_iterations", 500);
+      try {
+        s.terminal = sets::maxPositiveInvariant(A + B * s.Kf, sets::feedbackAdmissible(Xr, Ve, s.Kf), io).set.translate(s.target);
+      } catch (const Error& e) {
+        throw ConfigError(tp, e.what());
+      }
+    } else if (kind == "box") {
+      if (!term.contains("half_widths")) throw ConfigError(ptr(tp, "half_widths"), "required for a box terminal set");
+      s.terminal = Polytope::symmetricBox(readVector(term["half_widths"], ptr(tp, "half_widths"), n)).translate(s.target);
+    } else if (kind == "point") {
+      s.terminal = Polytope::point(s.target);
+    }
+    if (s.terminal && s.terminal->isEmpty()) throw ConfigError(tp, "the terminal set is empty");
+    if (needTerminal && !s.terminal) throw ConfigError(ptr(tp, "set"), "this level is a top level and needs a terminal set");
+    s.P = term.contains("cost") ? readMatrix(term["cost"], ptr(tp, "cost"), n, n) : control::terminalCost(A, B, s.Kf, s.Q, s.R);
+    // solver
+    const Json sj = j.value("solver", Json{{"plugin", s.linear ? "dense-active-set" : "ipopt"}});
+    const std::string sp = ptr(p, "solver");
+    if (s.linear)
+      s.qp = s_.registry->create<solver::QpSolver>(sj.at("plugin").get<std::string>(), sj.value("options", Json::object()), ptr(sp, "options"));
+    else
+      s.nlp = s_.registry->create<solver::NlpSolver>(sj.at("plugin").get<std::string>(), sj.value("options", Json::object()), ptr(sp, "options"));
+    // report
+    report = {{"name", name},
+              {"model", s.model->name()},
+              {"linear", s.linear},
+              {"horizon", s.horizon},
+              {"blocking", s.blocking},
+              {"update_every", s.updateEvery},
+              {"target", std::vector<double>(s.target.data(), s.target.data() + n)},
+              {"K", matrixJson(s.K)},
+              {"K_terminal", matrixJson(s.Kf)},
+              {"P", matrixJson(s.P)},
+              {"tube", s.tube.report},
+              {"tube_box", boxJson(s.tube.polytope)},
+              {"tube_support", {{"max_abs_e", Json::array()}, {"max_abs_Ke", Json::array()}}},
+              {"tube_vertices", verticesJson(s.tube.polytope)},
+              {"tightened_state_box", boxJson(s.X)},
+              {"tightened_input_box", boxJson(s.V)}};
+    for (Index i = 0; i < n; ++i)
+      report["tube_support"]["max_abs_e"].push_back(std::max(s.tube.support->support(VectorXd::Unit(n, i)),
+                                                             s.tube.support->support(-VectorXd::Unit(n, i))));
+    for (Index i = 0; i < m; ++i)
+      report["tube_support"]["max_abs_Ke"].push_back(s.tube.support->support(s.K.row(i).transpose()));
+    if (s.terminal) {
+      report["terminal_box"] = boxJson(*s.terminal);
+      report["terminal_vertices"] = verticesJson(*s.terminal);
+    }
+    return s;
+  }
+
+  // The MPC problem of a linear level as a top level, for ray shooting and controllable sets.
+  static sets::LinearMpcSpec mpcSpec(const hierarchy::LevelSpec& s, bool withTube) {
+    sets::LinearMpcSpec spec;
+    spec.A = s.A;
+    spec.B = s.B;
+    spec.horizon = s.horizon;
+    spec.blocking = s.blocking;
+    spec.stateSet = s.X;
+    spec.inputSet = s.V;
+    spec.terminalSet = s.terminal;
+    if (withTube) spec.initialTube = s.tube.polytope;
+    return spec;
+  }
+
+  void addController(const std::string& name, const Json& c, const std::string& p) {
+    validate(c, levelSchema(), p);
+    const std::string type = c.value("type", "tmpc");
+    ControllerSetup cs;
+    cs.name = name;
+    Json report = {{"controller", name}, {"type", type}, {"levels", Json::array()}};
+    const Below sysBelow{s_.system.X, s_.system.U, nullptr};
+    if (type == "tmpc") {
+      if (c.contains("levels") || c.contains("secondary")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
+      Json lr;
+      hierarchy::LevelSpec spec = level(c, p, name, sysBelow, true, true, lr);
+      report["levels"].push_back(lr);
+      if (spec.linear) {
+        const auto ray = rayFrom(spec);
+        report["ray_distance"] = ray;
+      }
+      cs.controller = std::make_unique<hierarchy::StackController>(name, std::vector<hierarchy::LevelSpec>{std::move(spec)}, std::nullopt);
+    } else {
+      if (!c.contains("levels")) throw ConfigError(ptr(p, "levels"), "required key is missing");
+      const Json& L = c["levels"];
+      const std::string lp = ptr(p, "levels");
+      const size_t nl = L.size();
+      for (size_t i = 0; i < nl; ++i) {
+        const std::string want = i + 1 == nl ? "child" : "parent";
+        if (L[i].value("role", want) != want)
+          throw ConfigError(ptr(ptr(lp, i), "role"), "levels are listed from the top Parent down to the Child: expected \"" + want + "\"");
+      }
+      std::vector<hierarchy::LevelSpec> specs;
+      std::vector<Json> reports;
+      Below below = sysBelow;
+      for (size_t idx = nl; idx-- > 0;) {  // Child first: tightening runs upwards
+        const bool isChild = idx + 1 == nl;
+        const int levelNo = static_cast<int>(nl - 1 - idx);
+        Json lr;
+        const std::string lname = name + "/" + (isChild ? std::string("child") : "parent " + std::to_string(levelNo));
+        specs.push_back(level(L[idx], ptr(lp, idx), lname, below, isChild, idx == 0, lr));
+        reports.push_back(lr);
+        below = Below{specs.back().X, specs.back().V, nullptr};
+      }
+      // secondary: a short tube MPC on the Child's model with a terminal set
+      Json sec = c.value("secondary", Json::object());
+      const std::string secp = ptr(p, "secondary");
+      Json secLevel = L[nl - 1];
+      secLevel.erase("role");
+      secLevel.erase("update_every");
+      secLevel.erase("blocking");
+      for (auto it = sec.begin(); it != sec.end(); ++it) {
+        if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set")
+          throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set)");
+        secLevel[it.key()] = it.value();
+      }
+      if (!secLevel.contains("terminal") || !secLevel["terminal"].contains("set"))
+        secLevel["terminal"]["set"] = "max-invariant";
+      Json sr;
+      hierarchy::LevelSpec secSpec = level(secLevel, secp, name + "/secondary", sysBelow, true, true, sr);
+      // the Child as a top level uses the secondary's terminal set (for the design checks)
+      specs.front().terminal = secSpec.terminal;
+      // start-up checks
+      for (size_t l = 1; l < specs.size(); ++l) {
+        const auto& up = specs[l];
+        const auto& low = specs[l - 1];
+        const std::string upPtr = ptr(lp, nl - 1 - l);
+        if (up.updateEvery >= up.horizon - low.horizon)
+          throw ConfigError(ptr(upPtr, "update_every"), "must be below N_parent - N_child = " + std::to_string(up.horizon) + " - " +
+                                                            std::to_string(low.horizon) + " = " + std::to_string(up.horizon - low.horizon) +
+                                                            " so the Parent's corridor covers the level below until its next solve");
+        if (up.updateEvery % low.updateEvery != 0)
+          throw ConfigError(ptr(upPtr, "update_every"), "update periods must nest: a multiple of the level below's (" +
+                                                            std::to_string(low.updateEvery) + ")");
+        reports[l]["ep_stability"] = epStability(up, low, l == 1 ? secSpec.terminal : low.terminal);
+        if (!reports[l]["ep_stability"].value("shown", false))
+          s_.warnings.push_back(up.name + ": could not show E subset of the controllable set of the level below (paper eq. EP_stability): " +
+                                reports[l]["ep_stability"].value("reason", std::string()));
+      }
+      if (specs.back().linear) report["ray_distance"] = rayFrom(specs.back());
+      for (auto it = reports.rbegin(); it != reports.rend(); ++it) report["levels"].push_back(*it);
+      report["secondary"] = sr;
+      cs.controller = std::make_unique<hierarchy::StackController>(name, std::move(specs), std::move(secSpec));
+    }
+    cs.sets = report;
+    s_.controllers.push_back(std::move(cs));
+  }
+
+  // Largest t with x0 * t / |x0| feasible for the controller's top problem (x0 direction).
+  Json rayFrom(const hierarchy::LevelSpec& top) {
+    const VectorXd x0 = s_.simulation.x0;
+    const VectorXd d = x0.norm() > 0 ? VectorXd(x0 / x0.norm()) : VectorXd::Unit(x0.size(), 0);
+    const auto r = sets::rayShoot(mpcSpec(top, true), VectorXd::Zero(x0.size()), d, 1e7);
+    return {{"direction", std::vector<double>(d.data(), d.data() + d.size())}, {"distance", r.feasible ? r.t : 0.0},
+            {"feasible_at_origin", r.feasible}, {"x0_distance", x0.norm()}, {"x0_feasible", r.feasible && r.t >= x0.norm()}};
+  }
+
+  // paper eq. (EP_stability): r_up (+) E_up inside the N_low-step controllable set of the level below.
+  Json epStability(const hierarchy::LevelSpec& up, const hierarchy::LevelSpec& low, const std::optional<Polytope>& lowTerminal) {
+    if (!low.linear) return {{"shown", false}, {"reason", "the level below is nonlinear; checked empirically in the run"}};
+    if (!lowTerminal) return {{"shown", false}, {"reason", "the level below has no terminal set"}};
+    if (up.tube.polytope.dim() > 3) return {{"shown", false}, {"reason", "dimension above 3 (vertices not enumerated)"}};
+    sets::LinearMpcSpec spec = mpcSpec(low, false);
+    spec.terminalSet = lowTerminal;
+    const MatrixXd V = up.tube.polytope.vertices();
+    for (Index j = 0; j < V.cols(); ++j) {
+      const VectorXd v = V.col(j) + up.target;
+      if (!sets::rayShoot(spec, v, VectorXd::Zero(v.size()), 1.0).feasible) {
+        std::ostringstream os;
+        os << "vertex [" << v.transpose() << "] of r (+) E is not steerable into the terminal set in " << low.horizon << " steps";
+        return {{"shown", false}, {"reason", os.str()}};
+      }
+    }
+    return {{"shown", true}, {"vertices_checked", V.cols()}};
+  }
+
+ private:
+  Setup& s_;
+  const Json& cfg_;
+};
+
+}  // namespace
+
+Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only) {
+  validate(cfg, hierarchySchema(), "");
+  Setup s;
+  s.baseDirectory = baseDirectory;
+  std::vector<std::string> paths;
+  for (const auto& pth : cfg.value("plugin_paths", Json::array())) {
+    std::string q = pth.get<std::string>();
+    if (!q.empty() && q[0] != '/' && !baseDirectory.empty()) q = baseDirectory + "/" + q;
+    paths.push_back(q);
+  }
+  s.registry = std::make_shared<plugin::Registry>(paths);
+  const Json& sys = cfg["system"];
+  s.system.model = s.registry->create<model::Model>(sys["model"].at("plugin").get<std::string>(),
+                                                    sys["model"].value("options", Json::object()), "/system/model/options");
+  const Index n = s.system.model->nx(), m = s.system.model->nu();
+  s.system.X = readBox(sys["state_bounds"], "/system/state_bounds", n);
+  s.system.U = readBox(sys["input_bounds"], "/system/input_bounds", m);
+  s.system.W = sys.contains("disturbance") ? readBox(sys["disturbance"], "/system/disturbance", n)
+                                           : Polytope::point(VectorXd::Zero(n));
+  s.system.Q = readMatrix(cfg["cost"]["Q"], "/cost/Q", n, n);
+  s.system.R = readMatrix(cfg["cost"]["R"], "/cost/R", m, m);
+  if (Eigen::LLT<MatrixXd>(s.system.R).info() != Eigen::Success) throw ConfigError("/cost/R", "R must be symmetric positive definite");
+  const Json& sim = cfg["simulation"];
+  s.simulation.x0 = readVector(sim["x0"], "/simulation/x0", n);
+  s.simulation.steps = readInt(sim["steps"], "/simulation/steps", 1);
+  s.simulation.disturbance = sim.value("disturbance", Json{{"kind", "uniform"}, {"seed", 0}});
+  if (s.simulation.disturbance.value("kind", "uniform") == "file" && !s.simulation.disturbance.contains("file"))
+    throw ConfigError("/simulation/disturbance/file", "required when kind is \"file\"");
+  if (!s.system.X.contains(s.simulation.x0)) throw ConfigError("/simulation/x0", "the initial state violates the state bounds");
+  s.outputDirectory = cfg.value("output", Json::object()).value("directory", "");
+  Builder b(s, cfg);
+  for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
+    if (!only.empty() && std::find(only.begin(), only.end(), it.key()) == only.end()) continue;
+    b.addController(it.key(), it.value(), ptr("/controllers", it.key()));
+  }
+  if (s.controllers.empty()) throw ConfigError("/controllers", "no controller to run");
+  for (const auto& w : s.warnings) spdlog::warn("{}", w);
+  return s;
+}
+
+}  // namespace pcmpc::config

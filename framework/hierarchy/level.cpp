@@ -1,0 +1,361 @@
+#include "hierarchy/level.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "control/condensing.hpp"
+#include "util/error.hpp"
+
+namespace pcmpc::hierarchy {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+// Multiple-shooting form of one request: y = [z_0; ...; z_N; w_0; ...; w_{nb-1}],
+// v_i = Kp z_i + w_blk(i) + o_i, linear rows C y <= d, cost 1/2 y'Hy + g'y.
+struct Level::Structure {
+  int N = 0, nb = 0;
+  Index n = 0, m = 0, ny = 0;
+  std::vector<int> blk;
+  MatrixXd Kp, o;
+  MatrixXd C;
+  VectorXd d;
+  MatrixXd H;
+  VectorXd g;
+  Index zCol(int i) const { return n * i; }
+  Index wCol(int b) const { return n * (N + 1) + m * b; }
+};
+
+Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
+  if (spec_.linear && !spec_.qp) throw Error(spec_.name + ": a linear level needs a qp_solver plugin");
+  if (!spec_.linear && !spec_.nlp) throw Error(spec_.name + ": a nonlinear level needs an nlp_solver plugin");
+}
+
+Level::Structure Level::build(const LevelRequest& req) const {
+  const LevelSpec& s = spec_;
+  Structure st;
+  st.N = s.horizon;
+  st.n = s.model->nx();
+  st.m = s.model->nu();
+  st.blk = control::blockPattern(st.N, s.blocking, req.k);
+  st.nb = st.blk.back() + 1;
+  st.ny = st.n * (st.N + 1) + st.m * st.nb;
+  const Index n = st.n, m = st.m;
+  const int N = st.N;
+  const bool underParent = req.parent != nullptr;
+  st.Kp = underParent ? req.parentSpec->K : MatrixXd::Zero(m, n);
+  st.o = MatrixXd::Zero(m, N);
+  if (underParent) {
+    if (!req.parent->covers(req.k, N))
+      throw Error(s.name + ": the parent's plan (times " + std::to_string(req.parent->k0) + ".." +
+                  std::to_string(req.parent->lastState()) + ") does not cover times " + std::to_string(req.k) + ".." +
+                  std::to_string(req.k + N) + "; update_every must be below N_parent - N_child");
+    for (int i = 0; i < N; ++i)  // paper eq. (input_increment): v = v^P + K_P (z - z^P) + dv
+      st.o.col(i) = req.parent->input(req.k + i) - st.Kp * req.parent->state(req.k + i);
+  }
+  // ---- linear constraint rows
+  const sets::Polytope& E = s.tube.polytope;
+  std::vector<std::pair<Eigen::RowVectorXd, double>> rows;
+  rows.reserve(static_cast<size_t>(E.numConstraints() + N * (s.X.numConstraints() + 8)));
+  auto zRow = [&](int i, const Eigen::RowVectorXd& a, double b) {
+    Eigen::RowVectorXd r = Eigen::RowVectorXd::Zero(st.ny);
+    r.segment(st.zCol(i), n) = a;
+    rows.emplace_back(std::move(r), b);
+  };
+  // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
+  for (Index r = 0; r < E.numConstraints(); ++r) zRow(0, -E.H().row(r), E.h()(r) - E.H().row(r).dot(req.anchor));
+  // paper eq. (state): z_i in X_l for i = 1..N
+  for (int i = 1; i <= N; ++i)
+    for (Index r = 0; r < s.X.numConstraints(); ++r) zRow(i, s.X.H().row(r), s.X.h()(r));
+  if (underParent) {
+    // paper eq. (child_nominal_input): v^P_i + dv_i in V_P
+    const sets::Polytope& VP = req.parentSpec->V;
+    for (int i = 0; i < N; ++i)
+      for (Index r = 0; r < VP.numConstraints(); ++r) {
+        Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(st.ny);
+        row.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) = VP.H().row(r);
+        rows.emplace_back(std::move(row), VP.h()(r) - VP.H().row(r).dot(req.parent->input(req.k + i)));
+      }
+    // paper eq. (state2): z_j in {z^P_j} (+) E_P for j = 0..N
+    const sets::Polytope& EP = req.parentSpec->tube.polytope;
+    for (int j = 0; j <= N; ++j)
+      for (Index r = 0; r < EP.numConstraints(); ++r)
+        zRow(j, EP.H().row(r), EP.h()(r) + EP.H().row(r).dot(req.parent->state(req.k + j)));
+  } else {
+    // paper eq. (input): v in V_l, one input per block
+    for (int b = 0; b < st.nb; ++b)
+      for (Index r = 0; r < s.V.numConstraints(); ++r) {
+        Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(st.ny);
+        row.segment(st.wCol(b), m) = s.V.H().row(r);
+        rows.emplace_back(std::move(row), s.V.h()(r));
+      }
+    // paper eq. (ter): z_N in Z^f
+    if (!s.terminal) throw Error(s.name + ": the level is the top but has no terminal set");
+    for (Index r = 0; r < s.terminal->numConstraints(); ++r) zRow(N, s.terminal->H().row(r), s.terminal->h()(r));
+  }
+  st.C.resize(static_cast<Index>(rows.size()), st.ny);
+  st.d.resize(static_cast<Index>(rows.size()));
+  for (size_t r = 0; r < rows.size(); ++r) {
+    st.C.row(static_cast<Index>(r)) = rows[r].first;
+    st.d(static_cast<Index>(r)) = rows[r].second;
+  }
+  // ---- cost, paper eq. (cost_fun2): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
+  MatrixXd Sv = MatrixXd::Zero(m * N, st.ny);
+  VectorXd sv(m * N);
+  for (int i = 0; i < N; ++i) {
+    Sv.block(m * i, st.zCol(i), m, n) = st.Kp;
+    Sv.block(m * i, st.wCol(st.blk[static_cast<size_t>(i)]), m, m) += MatrixXd::Identity(m, m);
+    sv.segment(m * i, m) = st.o.col(i) - s.vss;
+  }
+  st.H = MatrixXd::Zero(st.ny, st.ny);
+  st.g = VectorXd::Zero(st.ny);
+  for (int i = 0; i <= N; ++i) {
+    const MatrixXd& W = i < N ? s.Q : s.P;
+    st.H.block(st.zCol(i), st.zCol(i), n, n) += 2 * W;
+    st.g.segment(st.zCol(i), n) -= 2 * W * s.target;
+  }
+  for (int i = 0; i < N; ++i) {
+    const auto rowsI = Sv.middleRows(m * i, m);
+    st.H.noalias() += 2 * rowsI.transpose() * s.R * rowsI;
+    st.g.noalias() += 2 * rowsI.transpose() * s.R * sv.segment(m * i, m);
+  }
+  return st;
+}
+
+Plan Level::warmStart(const LevelRequest& req) const {
+  const LevelSpec& s = spec_;
+  const int N = s.horizon;
+  const Index n = s.model->nx(), m = s.model->nu();
+  Plan p;
+  p.k0 = req.k;
+  p.z.resize(n, N + 1);
+  p.v.resize(m, N);
+  auto data = s.model->createData();
+  const VectorXd z0 = req.warmStartState.size() == n ? req.warmStartState : req.anchor;
+  p.z.col(0) = z0;
+  for (int i = 0; i < N; ++i) {
+    const long t = req.k + i;
+    const VectorXd zi = p.z.col(i);
+    if (req.parent) {
+      // Theorem 2: the parent's ancillary law, v = v^P + K_P (z - z^P)
+      p.v.col(i) = req.parent->input(t) + req.parentSpec->K * (zi - req.parent->state(t));
+    } else if (req.previous && req.previous->valid() && t >= req.previous->k0 && t < req.previous->lastState()) {
+      p.v.col(i) = req.previous->input(t);  // shifted previous plan
+    } else {
+      p.v.col(i) = s.vss + s.Kf * (zi - s.target);  // terminal law beyond the previous plan
+    }
+    s.model->calc(*data, zi, p.v.col(i));
+    p.z.col(i + 1) = data->xnext;
+  }
+  return p;
+}
+
+double Level::violation(const LevelRequest& req, const Plan& plan) const {
+  const Structure st = build(req);
+  VectorXd y(st.ny);
+  for (int i = 0; i <= st.N; ++i) y.segment(st.zCol(i), st.n) = plan.z.col(i);
+  for (int b = 0; b < st.nb; ++b) {
+    int first = 0;
+    while (st.blk[static_cast<size_t>(first)] != b) ++first;
+    y.segment(st.wCol(b), st.m) = plan.v.col(first) - st.Kp * plan.z.col(first) - st.o.col(first);
+  }
+  double viol = st.C.rows() ? (st.C * y - st.d).maxCoeff() : -kInf;
+  // inputs that the block parametrisation cannot represent count as violations too
+  for (int i = 0; i < st.N; ++i) {
+    const VectorXd vi = st.Kp * plan.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), st.m) + st.o.col(i);
+    viol = std::max(viol, (vi - plan.v.col(i)).lpNorm<Eigen::Infinity>() - 1e-9);
+  }
+  return viol;
+}
+
+namespace {
+
+// The nonlinear level's NLP over y: dynamics z_{i+1} = f(z_i, v_i) as equalities, then C y <= d.
+class LevelNlp final : public solver::NlpProblem {
+ public:
+  LevelNlp(const Level::Structure& st, const model::Model& m)
+      : st_(st), model_(m), data_(m.createData()), dataFd_(m.createData()) {}
+  Index numVariables() const override { return st_.ny; }
+  Index numConstraints() const override { return st_.n * st_.N + st_.C.rows(); }
+  void bounds(VectorXd& xl, VectorXd& xu, VectorXd& gl, VectorXd& gu) const override {
+    xl = VectorXd::Constant(st_.ny, -kInf);
+    xu = VectorXd::Constant(st_.ny, kInf);
+    gl.resize(numConstraints());
+    gu.resize(numConstraints());
+    gl.head(st_.n * st_.N).setZero();
+    gu.head(st_.n * st_.N).setZero();
+    gl.tail(st_.C.rows()).setConstant(-kInf);
+    gu.tail(st_.C.rows()) = st_.d;
+  }
+  double objective(const VectorXd& y) const override { return 0.5 * y.dot(st_.H * y) + st_.g.dot(y); }
+  void gradient(const VectorXd& y, VectorXd& grad) const override { grad = st_.H * y + st_.g; }
+  VectorXd input(const VectorXd& y, int i) const {
+    return st_.Kp * y.segment(st_.zCol(i), st_.n) + y.segment(st_.wCol(st_.blk[static_cast<size_t>(i)]), st_.m) +
+           st_.o.col(i);
+  }
+  void constraints(const VectorXd& y, VectorXd& c) const override {
+    c.resize(numConstraints());
+    for (int i = 0; i < st_.N; ++i) {  // paper eq. (model2): z_{i+1} = f(z_i, v_i)
+      model_.calc(*data_, y.segment(st_.zCol(i), st_.n), input(y, i));
+      c.segment(st_.n * i, st_.n) = y.segment(st_.zCol(i + 1), st_.n) - data_->xnext;
+    }
+    c.tail(st_.C.rows()) = st_.C * y;
+  }
+  void jacobian(const VectorXd& y, MatrixXd& J) const override {
+    J.setZero(numConstraints(), st_.ny);
+    for (int i = 0; i < st_.N; ++i) {
+      model_.calcDiff(*data_, y.segment(st_.zCol(i), st_.n), input(y, i));
+      const Index r = st_.n * i;
+      J.block(r, st_.zCol(i + 1), st_.n, st_.n).setIdentity();
+      J.block(r, st_.zCol(i), st_.n, st_.n) = -(data_->Fx + data_->Fu * st_.Kp);
+      J.block(r, st_.wCol(st_.blk[static_cast<size_t>(i)]), st_.n, st_.m) -= data_->Fu;
+    }
+    J.bottomRows(st_.C.rows()) = st_.C;
+  }
+  // Hessian of the Lagrangian: the cost's (constant) plus -lambda_i' f's second derivatives,
+  // by central differences of the model's exact first derivatives.
+  bool hessian(const VectorXd& y, double sigma, const VectorXd& lambda, MatrixXd& Hess) const override {
+    Hess = sigma * st_.H;
+    const Index n = st_.n, m = st_.m;
+    MatrixXd Hzv(n + m, n + m);
+    for (int i = 0; i < st_.N; ++i) {
+      const VectorXd lam = lambda.segment(n * i, n);
+      if (lam.lpNorm<Eigen::Infinity>() == 0.0) continue;
+      VectorXd zv(n + m);
+      zv << y.segment(st_.zCol(i), n), input(y, i);
+      for (Index j = 0; j < n + m; ++j) {
+        const double h = 1e-5 * std::max(1.0, std::abs(zv(j)));
+        VectorXd a = zv, b = zv;
+        a(j) += h;
+        b(j) -= h;
+        model_.calcDiff(*dataFd_, a.head(n), a.tail(m));
+        VectorXd ga(n + m);
+        ga << dataFd_->Fx.transpose() * lam, dataFd_->Fu.transpose() * lam;
+        model_.calcDiff(*dataFd_, b.head(n), b.tail(m));
+        VectorXd gb(n + m);
+        gb << dataFd_->Fx.transpose() * lam, dataFd_->Fu.transpose() * lam;
+        Hzv.col(j) = (ga - gb) / (2 * h);
+      }
+      Hzv = 0.5 * (Hzv + Hzv.transpose()).eval();
+      // (z, v) -> (z_i, w_b): v = Kp z + w + o
+      MatrixXd T = MatrixXd::Zero(n + m, n + m);
+      T.topLeftCorner(n, n).setIdentity();
+      T.bottomLeftCorner(m, n) = st_.Kp;
+      T.bottomRightCorner(m, m).setIdentity();
+      const MatrixXd Hzw = -(T.transpose() * Hzv * T);  // constraint is z_{i+1} - f
+      const Index zc = st_.zCol(i), wc = st_.wCol(st_.blk[static_cast<size_t>(i)]);
+      Hess.block(zc, zc, n, n) += Hzw.topLeftCorner(n, n);
+      Hess.block(zc, wc, n, m) += Hzw.topRightCorner(n, m);
+      Hess.block(wc, zc, m, n) += Hzw.bottomLeftCorner(m, n);
+      Hess.block(wc, wc, m, m) += Hzw.bottomRightCorner(m, m);
+    }
+    return true;
+  }
+
+ private:
+  const Level::Structure& st_;
+  const model::Model& model_;
+  std::unique_ptr<model::ModelData> data_, dataFd_;
+};
+
+}  // namespace
+
+LevelResult Level::solve(const LevelRequest& req) {
+  const auto t0 = std::chrono::steady_clock::now();
+  LevelResult res;
+  const Structure st = build(req);
+  res.warmStart = warmStart(req);
+  {
+    // warm-start check of Theorem 2 (on the problem's own rows)
+    VectorXd y(st.ny);
+    for (int i = 0; i <= st.N; ++i) y.segment(st.zCol(i), st.n) = res.warmStart.z.col(i);
+    for (int b = 0; b < st.nb; ++b) {
+      int first = 0;
+      while (st.blk[static_cast<size_t>(first)] != b) ++first;
+      y.segment(st.wCol(b), st.m) = res.warmStart.v.col(first) - st.Kp * res.warmStart.z.col(first) - st.o.col(first);
+    }
+    res.warmStartViolation = st.C.rows() ? (st.C * y - st.d).maxCoeff() : 0.0;
+  }
+  const Index n = st.n, m = st.m;
+  VectorXd y;
+  if (spec_.linear) {
+    // Condense: y = M yc + m0 with yc = [z_0; w], z_{i+1} = (A + B Kp) z_i + B w_blk(i) + B o_i.
+    const MatrixXd Ac = spec_.A + spec_.B * st.Kp;
+    const control::Prediction pred = control::condense(Ac, spec_.B, st.blk);
+    const Index nc = n + m * st.nb;
+    MatrixXd M = MatrixXd::Zero(st.ny, nc);
+    VectorXd m0 = VectorXd::Zero(st.ny);
+    M.topLeftCorner(n * (st.N + 1), n) = pred.Phi;
+    M.block(0, n, n * (st.N + 1), m * st.nb) = pred.Gamma;
+    M.bottomRightCorner(m * st.nb, m * st.nb).setIdentity();
+    for (int i = 0; i < st.N; ++i)
+      m0.segment(n * (i + 1), n) = Ac * m0.segment(n * i, n) + spec_.B * st.o.col(i);
+    solver::QpProblem qp;
+    qp.H = M.transpose() * st.H * M;
+    qp.H = 0.5 * (qp.H + qp.H.transpose()).eval();
+    qp.g = M.transpose() * (st.H * m0 + st.g);
+    qp.Ain = st.C * M;
+    qp.bin = st.d - st.C * m0;
+    solver::QpWarmStart ws{lastActiveSet_};
+    const solver::QpSolution sol = spec_.qp->solve(qp, &ws);
+    res.status = solver::toString(sol.status);
+    res.iterations = sol.iterations;
+    res.infeasible = sol.status == solver::QpStatus::Infeasible;
+    if (sol.ok()) {
+      res.solved = true;
+      lastActiveSet_ = sol.activeSet;
+      y = M * sol.x + m0;
+    }
+  } else {
+    LevelNlp nlp(st, *spec_.model);
+    solver::NlpWarmStart ws;
+    ws.x.resize(st.ny);
+    for (int i = 0; i <= st.N; ++i) ws.x.segment(st.zCol(i), n) = res.warmStart.z.col(i);
+    for (int b = 0; b < st.nb; ++b) {
+      int first = 0;
+      while (st.blk[static_cast<size_t>(first)] != b) ++first;
+      ws.x.segment(st.wCol(b), m) = res.warmStart.v.col(first) - st.Kp * res.warmStart.z.col(first) - st.o.col(first);
+    }
+    if (lastNlp_.lambda.size() == nlp.numConstraints()) {
+      ws.lambda = lastNlp_.lambda;
+      ws.zl = lastNlp_.zl;
+      ws.zu = lastNlp_.zu;
+    }
+    const solver::NlpResult r = spec_.nlp->solve(nlp, ws);
+    res.status = solver::toString(r.status);
+    res.iterations = r.iterations;
+    res.infeasible = r.status == solver::NlpStatus::Infeasible;
+    if (r.ok()) {
+      res.solved = true;
+      y = r.x;
+      lastNlp_.lambda = r.lambda;
+      lastNlp_.zl = r.zl;
+      lastNlp_.zu = r.zu;
+    } else {
+      lastNlp_ = {};
+    }
+  }
+  if (res.solved) {
+    res.plan.k0 = req.k;
+    res.plan.z.resize(n, st.N + 1);
+    res.plan.v.resize(m, st.N);
+    for (int i = 0; i <= st.N; ++i) res.plan.z.col(i) = y.segment(st.zCol(i), n);
+    for (int i = 0; i < st.N; ++i)
+      res.plan.v.col(i) = st.Kp * res.plan.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
+  } else {
+    res.plan = res.warmStart;  // the documented fallback (feasible by Theorem 2 under a parent)
+  }
+  res.solveMs = msSince(t0);
+  return res;
+}
+
+}  // namespace pcmpc::hierarchy

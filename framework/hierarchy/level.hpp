@@ -1,0 +1,99 @@
+#pragma once
+// One level of a Parent-Child stack (or a conventional tube MPC, which is a one-level stack).
+//
+// The level's nominal problem at time k (paper eqs. Parent and Child; ../docs/architecture.md):
+//   decision variables z_0 and w (one input per block of `blocking` steps, anchored to absolute time)
+//   v_i = w_blk(i)                                     when the level is the top
+//   v_i = v^P_i + K_P (z_i - z^P_i) + w_blk(i)         under a parent P (w = Delta v)
+//   z_{i+1} = f(z_i, v_i) (nonlinear) or A z_i + B v_i
+//   anchor in {z_0} (+) E                              (x_k for the Child, the level below's prediction for a Parent)
+//   z_i in X_l (i = 1..N), and v^P_i + w_blk(i) in V_P or w in V_l (top)
+//   z_j in {z^P_j} (+) E_P (j = 0..N) under a parent, z_N in Z^f when the top
+//   cost  sum_i |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
+#include <Eigen/Core>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/model.hpp"
+#include "sets/polytope.hpp"
+#include "solver/nlp.hpp"
+#include "solver/qp.hpp"
+#include "tube/tube_designer.hpp"
+
+namespace pcmpc::hierarchy {
+
+/// A level's nominal plan anchored at absolute time k0: z_{k0..k0+N}, v_{k0..k0+N-1}.
+struct Plan {
+  long k0 = 0;
+  Eigen::MatrixXd z;  ///< n x (N+1)
+  Eigen::MatrixXd v;  ///< m x N
+  bool valid() const { return z.cols() > 0; }
+  long lastState() const { return k0 + z.cols() - 1; }
+  bool covers(long k, int steps) const { return valid() && k >= k0 && k + steps <= lastState(); }
+  Eigen::VectorXd state(long k) const { return z.col(k - k0); }
+  Eigen::VectorXd input(long k) const { return v.col(k - k0); }
+};
+
+struct LevelSpec {
+  std::string name;  ///< e.g. "parent-child/level 1"
+  std::shared_ptr<const model::Model> model;
+  bool linear = true;
+  Eigen::MatrixXd A, B;  ///< prediction model when linear
+  int horizon = 1, blocking = 1, updateEvery = 1;
+  tube::Tube tube;       ///< E_l
+  Eigen::MatrixXd K;     ///< ancillary gain of this level (u = v + K (x - z))
+  Eigen::MatrixXd Kf;    ///< terminal gain (terminal set, terminal cost, warm-start tails)
+  Eigen::VectorXd target, vss;  ///< r and the steady input at r
+  sets::Polytope X;      ///< tightened state set X_l
+  sets::Polytope V;      ///< tightened nominal input set V_l
+  std::optional<sets::Polytope> terminal;  ///< Z^f, used when the level is the top
+  Eigen::MatrixXd Q, R, P;
+  std::shared_ptr<solver::QpSolver> qp;
+  std::shared_ptr<solver::NlpSolver> nlp;
+};
+
+/// How the level is asked at time k.
+struct LevelRequest {
+  long k = 0;
+  Eigen::VectorXd anchor;                 ///< must lie in z_0 (+) E_l
+  const Plan* parent = nullptr;           ///< plan of the level above (nullptr: the level is the top)
+  const LevelSpec* parentSpec = nullptr;  ///< spec of the level above
+  Eigen::VectorXd warmStartState;         ///< z_0 of the warm start (the level's own prediction for k)
+  const Plan* previous = nullptr;         ///< the level's previous plan (top levels: shifted as warm start)
+};
+
+struct LevelResult {
+  Plan plan;                     ///< the solution, or the warm start after a fallback
+  bool solved = false;           ///< the solver reported success
+  bool infeasible = false;       ///< the solver reported the problem infeasible
+  std::string status;
+  double solveMs = 0.0;
+  int iterations = 0;
+  double warmStartViolation = 0.0;  ///< largest constraint violation of the warm start (Theorem 2: <= 0)
+  Plan warmStart;
+};
+
+/// Builds, solves (QP or NLP) and checks one level's problem. Not thread-safe (workspace).
+class Level {
+ public:
+  explicit Level(LevelSpec spec);
+  const LevelSpec& spec() const { return spec_; }
+  LevelResult solve(const LevelRequest& req);
+  /// Theorem 2 warm start: the level's own model from warmStartState under the parent's
+  /// ancillary law (top level: shifted previous plan, then the terminal gain).
+  Plan warmStart(const LevelRequest& req) const;
+  /// Largest violation of the level's constraints by a plan (<= 0 when feasible).
+  double violation(const LevelRequest& req, const Plan& plan) const;
+
+  struct Structure;  // the problem's affine structure for one request (defined in level.cpp)
+
+ private:
+  Structure build(const LevelRequest& req) const;
+  LevelSpec spec_;
+  std::vector<int> lastActiveSet_;
+  solver::NlpWarmStart lastNlp_;
+};
+
+}  // namespace pcmpc::hierarchy

@@ -1,0 +1,168 @@
+#include "hierarchy/stack.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+
+#include "util/error.hpp"
+
+namespace pcmpc::hierarchy {
+
+using Eigen::VectorXd;
+
+StackController::StackController(std::string name, std::vector<LevelSpec> levels, std::optional<LevelSpec> secondary)
+    : name_(std::move(name)) {
+  if (levels.empty()) throw Error(name_ + ": a controller needs at least one level");
+  for (auto& l : levels) levels_.emplace_back(std::move(l));
+  if (secondary) secondary_.emplace(std::move(*secondary));
+  reset();
+}
+
+void StackController::reset() {
+  plans_.assign(levels_.size(), Plan{});
+  secondaryPlan_ = Plan{};
+  lastSolve_.assign(levels_.size(), -1);
+  stats_.assign(levels_.size() + (secondary_ ? 1 : 0), LevelStats{});
+  for (size_t l = 0; l < levels_.size(); ++l) stats_[l].name = levels_[l].spec().name;
+  if (secondary_) stats_.back().name = secondary_->spec().name;
+  switches_.clear();
+  top_ = static_cast<int>(levels_.size()) - 1;
+  inSecondary_ = false;
+  forceAll_ = false;
+  triggered_ = 0;
+}
+
+bool StackController::nominalInTerminal(const VectorXd& z) const {
+  const LevelSpec& s = secondary_ ? secondary_->spec() : levels_.front().spec();
+  return s.terminal && s.terminal->contains(z, 1e-6);
+}
+
+StepRecord StackController::step(long k, const VectorXd& x) {
+  const auto t0 = std::chrono::steady_clock::now();
+  StepRecord rec;
+  rec.k = k;
+  rec.levelMs.assign(stats_.size(), 0.0);
+  const LevelSpec& child = levels_.front().spec();
+
+  // Tube check of the Child (or secondary): x_k in z_{k|k-1} (+) E_0 (paper Theorem 2's premise).
+  const Plan& lowPlan = inSecondary_ ? secondaryPlan_ : plans_.front();
+  const size_t lowIdx = inSecondary_ ? stats_.size() - 1 : 0;
+  if (lowPlan.valid() && lowPlan.covers(k, 0) && !child.tube.polytope.contains(VectorXd(x - lowPlan.state(k)), 1e-7)) {
+    ++stats_[lowIdx].tubeViolations;
+    spdlog::debug("{}: k={} the state left the Child tube", name_, k);
+    if (!inSecondary_ && top_ > 0) {
+      forceAll_ = true;  // paper section C-MPC: the Child invokes the Parent to re-solve
+      ++triggered_;
+    }
+  }
+
+  if (inSecondary_) {
+    LevelRequest req;
+    req.k = k;
+    req.anchor = x;
+    req.previous = &secondaryPlan_;
+    if (secondaryPlan_.covers(k, 0)) req.warmStartState = secondaryPlan_.state(k);
+    LevelResult r = secondary_->solve(req);
+    LevelStats& st = stats_.back();
+    ++st.solves;
+    st.solveMs.push_back(r.solveMs);
+    rec.levelMs.back() = r.solveMs;
+    if (!r.solved) {
+      st.infeasible += r.infeasible;
+      ++st.fallbacks;
+      spdlog::info("{}: k={} secondary solve {}; applying the shifted plan", name_, k, r.status);
+    }
+    secondaryPlan_ = r.plan;
+    rec.phase = "secondary";
+    rec.z = secondaryPlan_.state(k);
+    rec.u = secondaryPlan_.input(k) + child.K * (x - rec.z);  // actual input from the ancillary law
+    rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return rec;
+  }
+
+  // Which levels re-solve: a due level forces every level below it (re-solve order, DESIGN section 3).
+  std::vector<bool> due(levels_.size(), false);
+  bool below = forceAll_;
+  for (int l = top_; l >= 0; --l) {
+    const LevelSpec& s = levels_[static_cast<size_t>(l)].spec();
+    const bool mine = l == 0 || lastSolve_[static_cast<size_t>(l)] < 0 || k - lastSolve_[static_cast<size_t>(l)] >= s.updateEvery;
+    below = below || mine;
+    due[static_cast<size_t>(l)] = below;
+  }
+  forceAll_ = false;
+  for (int l = top_; l >= 0; --l) {
+    if (!due[static_cast<size_t>(l)]) continue;
+    Level& L = levels_[static_cast<size_t>(l)];
+    Plan& mine = plans_[static_cast<size_t>(l)];
+    LevelRequest req;
+    req.k = k;
+    if (l == 0) {
+      req.anchor = x;
+    } else {
+      const Plan& lower = plans_[static_cast<size_t>(l - 1)];
+      req.anchor = lower.covers(k, 0) ? lower.state(k) : x;  // the level below's latest prediction
+    }
+    req.warmStartState = mine.covers(k, 0) ? mine.state(k) : req.anchor;
+    if (l < top_) {
+      req.parent = &plans_[static_cast<size_t>(l + 1)];
+      req.parentSpec = &levels_[static_cast<size_t>(l + 1)].spec();
+    }
+    req.previous = &mine;
+    LevelResult r = L.solve(req);
+    LevelStats& st = stats_[static_cast<size_t>(l)];
+    ++st.solves;
+    st.solveMs.push_back(r.solveMs);
+    rec.levelMs[static_cast<size_t>(l)] = r.solveMs;
+    if (req.parent) st.maxWarmStartViolation = std::max(st.maxWarmStartViolation, r.warmStartViolation);
+    lastSolve_[static_cast<size_t>(l)] = k;
+    if (r.solved) {
+      mine = r.plan;
+      continue;
+    }
+    st.infeasible += r.infeasible;
+    ++st.fallbacks;
+    const int belowHorizon = l > 0 ? levels_[static_cast<size_t>(l - 1)].spec().horizon : 0;
+    if (l == top_ && l > 0 && mine.covers(k, belowHorizon)) {
+      spdlog::info("{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, r.status);
+    } else {
+      spdlog::info("{}: k={} {} solve {}; applying the warm start (Theorem 2)", name_, k, L.spec().name, r.status);
+      mine = r.plan;
+    }
+    if (l == 0 && top_ > 0) {
+      forceAll_ = true;  // the Child invokes the Parent
+      ++triggered_;
+    }
+  }
+  // Theorem 1: each level's nominal stays in its parent's tube.
+  for (int l = 1; l <= top_; ++l) {
+    const Plan& lower = plans_[static_cast<size_t>(l - 1)];
+    const Plan& upper = plans_[static_cast<size_t>(l)];
+    if (lower.covers(k, 0) && upper.covers(k, 0) &&
+        !levels_[static_cast<size_t>(l)].spec().tube.polytope.contains(VectorXd(lower.state(k) - upper.state(k)), 1e-6))
+      ++stats_[static_cast<size_t>(l)].tubeViolations;
+  }
+  const Plan& cp = plans_.front();
+  rec.phase = top_ > 0 ? "P" + std::to_string(top_) : (levels_.size() == 1 ? "tmpc" : "child");
+  rec.z = cp.state(k);
+  rec.u = cp.input(k) + child.K * (x - rec.z);  // u_k = v^C_k + K_0 (x_k - z^C_k)
+
+  // Phases: the top is dropped once the level below's nominal enters r_top (+) E_top.
+  if (top_ > 0) {
+    const LevelSpec& ts = levels_[static_cast<size_t>(top_)].spec();
+    const VectorXd zb = plans_[static_cast<size_t>(top_ - 1)].state(k);
+    if (ts.tube.polytope.contains(VectorXd(zb - ts.target), 1e-9)) {
+      spdlog::info("{}: k={} {} dropped (level below entered its tube at the target)", name_, k, ts.name);
+      switches_.push_back(k);
+      --top_;
+      forceAll_ = true;
+      if (top_ == 0 && secondary_) {
+        inSecondary_ = true;
+        secondaryPlan_ = plans_.front();
+      }
+    }
+  }
+  rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return rec;
+}
+
+}  // namespace pcmpc::hierarchy

@@ -1,0 +1,194 @@
+#include "sim/closed_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <sstream>
+
+#include "util/error.hpp"
+
+namespace pcmpc::sim {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using nlohmann::json;
+
+MatrixXd makeDisturbance(const json& spec, const sets::Polytope& W, int steps, const std::string& baseDirectory) {
+  const std::string kind = spec.value("kind", "uniform");
+  const auto bb = W.boundingBox();
+  const Index n = W.dim();
+  MatrixXd w = MatrixXd::Zero(n, steps);
+  std::mt19937_64 rng(spec.value("seed", 0u));
+  std::uniform_real_distribution<double> ud(0.0, 1.0);
+  if (kind == "zero") return w;
+  if (kind == "uniform" || kind == "vertices") {
+    for (int k = 0; k < steps; ++k)
+      for (Index i = 0; i < n; ++i) {
+        const double t = kind == "uniform" ? ud(rng) : (ud(rng) < 0.5 ? 0.0 : 1.0);
+        w(i, k) = bb.first(i) + t * (bb.second(i) - bb.first(i));
+      }
+    return w;
+  }
+  if (kind == "file") {
+    std::string path = spec.at("file").get<std::string>();
+    if (!path.empty() && path[0] != '/' && !baseDirectory.empty()) path = baseDirectory + "/" + path;
+    std::ifstream in(path);
+    if (!in) throw Error("/simulation/disturbance/file: cannot open '" + path + "'");
+    std::string line;
+    int k = 0, lineNo = 0;
+    while (k < steps && std::getline(in, line)) {
+      ++lineNo;
+      if (line.empty() || line[0] == '#') continue;
+      std::stringstream ss(line);
+      std::string cell;
+      std::vector<double> vals;
+      while (std::getline(ss, cell, ',')) {
+        try {
+          vals.push_back(std::stod(cell));
+        } catch (const std::exception&) {
+          if (k == 0 && vals.empty()) break;  // a header line
+          throw Error(path + ":" + std::to_string(lineNo) + ": '" + cell + "' is not a number");
+        }
+      }
+      if (vals.empty()) continue;
+      if (static_cast<Index>(vals.size()) != n)
+        throw Error(path + ":" + std::to_string(lineNo) + ": expected " + std::to_string(n) + " columns (one per state), got " +
+                    std::to_string(vals.size()));
+      for (Index i = 0; i < n; ++i) w(i, k) = vals[static_cast<size_t>(i)];
+      ++k;
+    }
+    if (k < steps)
+      throw Error(path + ": holds " + std::to_string(k) + " disturbance rows, the run needs " + std::to_string(steps));
+    return w;
+  }
+  throw Error("/simulation/disturbance/kind: unknown kind '" + kind + "'");
+}
+
+json timeStats(std::vector<double> v) {
+  if (v.empty()) return {{"median", 0.0}, {"p95", 0.0}, {"max", 0.0}, {"mean", 0.0}, {"count", 0}};
+  std::sort(v.begin(), v.end());
+  auto q = [&](double p) { return v[std::min(v.size() - 1, static_cast<size_t>(std::floor(p * (v.size() - 1) + 0.5)))]; };
+  double sum = 0;
+  for (double x : v) sum += x;
+  return {{"median", q(0.5)}, {"p95", q(0.95)}, {"max", v.back()}, {"mean", sum / v.size()}, {"count", v.size()}};
+}
+
+RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys, const VectorXd& x0, const MatrixXd& w,
+                        const std::atomic<bool>* interrupted, const std::function<void(int)>& progress) {
+  RunResult r;
+  r.controller = c.name();
+  c.reset();
+  const int steps = static_cast<int>(w.cols());
+  r.x.resize(x0.size(), steps + 1);
+  r.x.col(0) = x0;
+  auto data = sys.model->createData();
+  double cost = 0.0, maxViol = 0.0;
+  int k = 0;
+  for (; k < steps; ++k) {
+    if (interrupted && interrupted->load()) break;
+    const VectorXd x = r.x.col(k);
+    hierarchy::StepRecord rec = c.step(k, x);
+    // paper eq. (cost_linear): sum x'Qx + u'Ru of the actual system
+    rec.stageCost = x.dot(sys.Q * x) + rec.u.dot(sys.R * rec.u);
+    cost += rec.stageCost;
+    maxViol = std::max({maxViol, sys.X.violation(x), sys.U.violation(rec.u)});
+    sys.model->calc(*data, x, rec.u);
+    r.x.col(k + 1) = data->xnext + w.col(k);  // the real plant: nominal model plus disturbance
+    if (!r.x.col(k + 1).allFinite()) throw Error(c.name() + ": the state became non-finite at step " + std::to_string(k + 1));
+    r.steps.push_back(std::move(rec));
+    if (progress) progress(k + 1);
+  }
+  r.complete = k == steps;
+  const VectorXd xf = r.x.col(k);
+  maxViol = std::max(maxViol, sys.X.violation(xf));
+  json tube = json::object(), times = json::object(), warm = json::object();
+  int infeasible = 0, fallbacks = 0;
+  std::vector<double> total;
+  for (const auto& s : r.steps) total.push_back(s.totalMs);
+  for (const auto& st : c.stats()) {
+    tube[st.name] = st.tubeViolations;
+    times[st.name] = timeStats(st.solveMs);
+    if (std::isfinite(st.maxWarmStartViolation)) warm[st.name] = st.maxWarmStartViolation;
+    infeasible += st.infeasible;
+    fallbacks += st.fallbacks;
+  }
+  times["per_iteration"] = timeStats(total);
+  json infeasiblePer = json::object(), fallbackPer = json::object();
+  for (const auto& st : c.stats()) {
+    infeasiblePer[st.name] = st.infeasible;
+    fallbackPer[st.name] = st.fallbacks;
+  }
+  r.summary = {{"controller", r.controller},
+               {"steps", k},
+               {"complete", r.complete},
+               {"total_cost", cost},
+               {"converged", !r.steps.empty() && c.nominalInTerminal(r.steps.back().z)},
+               {"final_state", std::vector<double>(xf.data(), xf.data() + xf.size())},
+               {"max_constraint_violation", std::max(0.0, maxViol)},
+               {"tube_violations", tube},
+               {"infeasible_solves", infeasible},
+               {"infeasible_solves_per_level", infeasiblePer},
+               {"fallbacks", fallbacks},
+               {"fallbacks_per_level", fallbackPer},
+               {"triggered_parent_resolves", c.triggeredResolves()},
+               {"phase_switch_steps", c.phaseSwitchSteps()},
+               {"warm_start_max_violation", warm},
+               {"solve_time_ms", times}};
+  return r;
+}
+
+void writeFileAtomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) throw Error("cannot write '" + tmp + "' (is the output folder writable?)");
+    out << text;
+    out.flush();
+    if (!out) throw Error("writing '" + tmp + "' failed (disk full?)");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error("cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
+}
+
+void writeResults(const std::string& dir, const RunResult& r, const std::vector<std::string>& levelNames) {
+  namespace fs = std::filesystem;
+  const fs::path d = fs::path(dir) / r.controller;
+  std::error_code ec;
+  fs::create_directories(d, ec);
+  if (ec) throw Error("cannot create output folder '" + d.string() + "': " + ec.message());
+  writeFileAtomic((d / "summary.json").string(), r.summary.dump(2) + "\n");
+  std::ostringstream csv;
+  const Index n = r.x.rows();
+  const Index m = r.steps.empty() ? 0 : r.steps.front().u.size();
+  csv << "k,phase";
+  for (Index i = 0; i < n; ++i) csv << ",x" << i + 1;
+  for (Index i = 0; i < m; ++i) csv << ",u" << i + 1;
+  for (Index i = 0; i < n; ++i) csv << ",z" << i + 1;
+  csv << ",stage_cost,cumulative_cost";
+  for (const auto& ln : levelNames) csv << ",ms[" << ln << "]";
+  csv << ",ms_total\n";
+  csv.precision(10);
+  double cum = 0;
+  for (size_t k = 0; k < r.steps.size(); ++k) {
+    const auto& s = r.steps[k];
+    const VectorXd x = r.x.col(static_cast<Index>(k));
+    csv << s.k << "," << s.phase;
+    for (Index i = 0; i < n; ++i) csv << "," << x(i);
+    for (Index i = 0; i < m; ++i) csv << "," << s.u(i);
+    for (Index i = 0; i < n; ++i) csv << "," << s.z(i);
+    csv << "," << s.stageCost;
+    cum += s.stageCost;
+    csv << "," << cum;
+    for (size_t l = 0; l < levelNames.size(); ++l) csv << "," << (l < s.levelMs.size() ? s.levelMs[l] : 0.0);
+    csv << "," << s.totalMs << "\n";
+  }
+  writeFileAtomic((d / "trajectory.csv").string(), csv.str());
+}
+
+}  // namespace pcmpc::sim

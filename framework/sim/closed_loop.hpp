@@ -1,0 +1,41 @@
+#pragma once
+// Closed-loop simulation of a controller against a disturbance sequence, and its results.
+#include <Eigen/Core>
+#include <atomic>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "config/hierarchy.hpp"
+#include "hierarchy/stack.hpp"
+
+namespace pcmpc::sim {
+
+/// Disturbance sequence (n x steps): "uniform" in the box W, "vertices" of W at random, "zero",
+/// or "file" (CSV, one row per step, n columns). Same seed, same sequence, for every controller.
+Eigen::MatrixXd makeDisturbance(const nlohmann::json& spec, const sets::Polytope& W, int steps,
+                                const std::string& baseDirectory);
+
+struct RunResult {
+  std::string controller;
+  std::vector<hierarchy::StepRecord> steps;
+  Eigen::MatrixXd x;  ///< n x (steps+1) states
+  bool complete = false;
+  nlohmann::json summary;
+};
+
+/// Runs `steps` steps; stops early (complete = false) when `interrupted` becomes true.
+RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys, const Eigen::VectorXd& x0,
+                        const Eigen::MatrixXd& w, const std::atomic<bool>* interrupted = nullptr,
+                        const std::function<void(int)>& progress = {});
+
+/// Writes DIR/<controller>/summary.json and trajectory.csv atomically (temporary file, then rename).
+void writeResults(const std::string& dir, const RunResult& r, const std::vector<std::string>& levelNames);
+
+/// Writes `text` to `path` atomically; throws pcmpc::Error naming the path on failure.
+void writeFileAtomic(const std::string& path, const std::string& text);
+
+/// median, p95, max, mean of a sample (empty sample: zeros).
+nlohmann::json timeStats(std::vector<double> v);
+
+}  // namespace pcmpc::sim

@@ -83,6 +83,8 @@ const Json& levelSchema() {
                "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
     "input_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
                   "properties": {"half_widths": {"type": "array"}}},
+    "state_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
+                  "properties": {"half_widths": {"type": "array"}}},
     "levels": {"type": "array", "minItems": 2, "items": {"type": "object"}},
     "secondary": {"type": "object"}
   }})JSON");
@@ -237,6 +239,14 @@ class Builder {
     }
     // tightened sets: X_l = X_{l-1} (-) E_l, V_l = V_{l-1} (-) K_l E_l (paper eqs. state, input)
     s.X = below.X.pontryagin(*s.tube.support);
+    if (j.contains("state_set")) {
+      // a smaller nominal state set than X (-) E (e.g. the domain where a Parent's model error holds)
+      const VectorXd hw = readVector(j["state_set"].at("half_widths"), ptr(ptr(p, "state_set"), "half_widths"), n);
+      const Polytope given = Polytope::symmetricBox(hw);
+      if (!s.X.contains(given, 1e-9))
+        throw ConfigError(ptr(p, "state_set"), "must lie inside the tightened state set X (-) E");
+      s.X = given;
+    }
     if (s.X.isEmpty()) throw ConfigError(ptr(p, "tube"), "the tightened state set X (-) E is empty: the tube is too large for the state constraints");
     s.V = below.V.pontryagin(ImageSupport(s.K, s.tube.support));
     if (j.contains("input_set")) {

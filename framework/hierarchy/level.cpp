@@ -27,7 +27,14 @@ struct Level::Structure {
   Index n = 0, m = 0, ny = 0;
   std::vector<int> blk;
   MatrixXd Kp, o;
-  MatrixXd C;
+  // Each linear row touches one z_i (zi >= 0) or one input block (wb >= 0): a' (.) <= b.
+  struct Row {
+    int zi, wb;
+    Eigen::RowVectorXd a;
+    double b;
+  };
+  std::vector<Row> rows;
+  MatrixXd C;  ///< dense rows over y (assembled for the NLP and the checks)
   VectorXd d;
   MatrixXd H;
   VectorXd g;
@@ -40,7 +47,7 @@ Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
   if (!spec_.linear && !spec_.nlp) throw Error(spec_.name + ": a nonlinear level needs an nlp_solver plugin");
 }
 
-Level::Structure Level::build(const LevelRequest& req) const {
+Level::Structure Level::build(const LevelRequest& req, bool dense) const {
   const LevelSpec& s = spec_;
   Structure st;
   st.N = s.horizon;
@@ -64,13 +71,10 @@ Level::Structure Level::build(const LevelRequest& req) const {
   }
   // ---- linear constraint rows
   const sets::Polytope& E = s.tube.polytope;
-  std::vector<std::pair<Eigen::RowVectorXd, double>> rows;
+  auto& rows = st.rows;
   rows.reserve(static_cast<size_t>(E.numConstraints() + N * (s.X.numConstraints() + 8)));
-  auto zRow = [&](int i, const Eigen::RowVectorXd& a, double b) {
-    Eigen::RowVectorXd r = Eigen::RowVectorXd::Zero(st.ny);
-    r.segment(st.zCol(i), n) = a;
-    rows.emplace_back(std::move(r), b);
-  };
+  auto zRow = [&](int i, const Eigen::RowVectorXd& a, double b) { rows.push_back({i, -1, a, b}); };
+  auto wRow = [&](int blk, const Eigen::RowVectorXd& a, double b) { rows.push_back({-1, blk, a, b}); };
   // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
   for (Index r = 0; r < E.numConstraints(); ++r) zRow(0, -E.H().row(r), E.h()(r) - E.H().row(r).dot(req.anchor));
   // paper eq. (state): z_i in X_l for i = 1..N
@@ -80,11 +84,8 @@ Level::Structure Level::build(const LevelRequest& req) const {
     // paper eq. (child_nominal_input): v^P_i + dv_i in V_P
     const sets::Polytope& VP = req.parentSpec->V;
     for (int i = 0; i < N; ++i)
-      for (Index r = 0; r < VP.numConstraints(); ++r) {
-        Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(st.ny);
-        row.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) = VP.H().row(r);
-        rows.emplace_back(std::move(row), VP.h()(r) - VP.H().row(r).dot(req.parent->input(req.k + i)));
-      }
+      for (Index r = 0; r < VP.numConstraints(); ++r)
+        wRow(st.blk[static_cast<size_t>(i)], VP.H().row(r), VP.h()(r) - VP.H().row(r).dot(req.parent->input(req.k + i)));
     // paper eq. (state2): z_j in {z^P_j} (+) E_P for j = 0..N
     const sets::Polytope& EP = req.parentSpec->tube.polytope;
     for (int j = 0; j <= N; ++j)
@@ -93,21 +94,24 @@ Level::Structure Level::build(const LevelRequest& req) const {
   } else {
     // paper eq. (input): v in V_l, one input per block
     for (int b = 0; b < st.nb; ++b)
-      for (Index r = 0; r < s.V.numConstraints(); ++r) {
-        Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(st.ny);
-        row.segment(st.wCol(b), m) = s.V.H().row(r);
-        rows.emplace_back(std::move(row), s.V.h()(r));
-      }
+      for (Index r = 0; r < s.V.numConstraints(); ++r) wRow(b, s.V.H().row(r), s.V.h()(r));
     // paper eq. (ter): z_N in Z^f
     if (!s.terminal) throw Error(s.name + ": the level is the top but has no terminal set");
     for (Index r = 0; r < s.terminal->numConstraints(); ++r) zRow(N, s.terminal->H().row(r), s.terminal->h()(r));
   }
-  st.C.resize(static_cast<Index>(rows.size()), st.ny);
-  st.d.resize(static_cast<Index>(rows.size()));
-  for (size_t r = 0; r < rows.size(); ++r) {
-    st.C.row(static_cast<Index>(r)) = rows[r].first;
-    st.d(static_cast<Index>(r)) = rows[r].second;
+  if (dense) {
+    st.C = MatrixXd::Zero(static_cast<Index>(rows.size()), st.ny);
+    st.d.resize(static_cast<Index>(rows.size()));
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const auto& row = rows[r];
+      if (row.zi >= 0)
+        st.C.block(static_cast<Index>(r), st.zCol(row.zi), 1, n) = row.a;
+      else
+        st.C.block(static_cast<Index>(r), st.wCol(row.wb), 1, m) = row.a;
+      st.d(static_cast<Index>(r)) = row.b;
+    }
   }
+  if (!dense) return st;  // the QP path condenses the cost itself
   // ---- cost, paper eq. (cost_fun2): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
   MatrixXd Sv = MatrixXd::Zero(m * N, st.ny);
   VectorXd sv(m * N);
@@ -151,7 +155,14 @@ Plan Level::warmStart(const LevelRequest& req) const {
     } else if (req.previous && req.previous->valid() && t >= req.previous->k0 && t < req.previous->lastState()) {
       p.v.col(i) = req.previous->input(t);  // shifted previous plan
     } else {
-      p.v.col(i) = s.vss + s.Kf * (zi - s.target);  // terminal law beyond the previous plan
+      // terminal law beyond the previous plan, kept inside V along the ray from v_ss
+      const VectorXd dv = s.Kf * (zi - s.target);
+      double alpha = 1.0;
+      for (Index r = 0; r < s.V.numConstraints(); ++r) {
+        const double rate = s.V.H().row(r).dot(dv);
+        if (rate > 1e-15) alpha = std::min(alpha, std::max(0.0, (s.V.h()(r) - s.V.H().row(r).dot(s.vss)) / rate));
+      }
+      p.v.col(i) = s.vss + alpha * dv;
     }
     s.model->calc(*data, zi, p.v.col(i));
     p.z.col(i + 1) = data->xnext;
@@ -159,23 +170,34 @@ Plan Level::warmStart(const LevelRequest& req) const {
   return p;
 }
 
-double Level::violation(const LevelRequest& req, const Plan& plan) const {
-  const Structure st = build(req);
-  VectorXd y(st.ny);
-  for (int i = 0; i <= st.N; ++i) y.segment(st.zCol(i), st.n) = plan.z.col(i);
+namespace {
+// w of a plan: v - Kp z - o at each block's first step.
+VectorXd blockInputs(const Level::Structure& st, const Plan& p) {
+  VectorXd w(st.m * st.nb);
   for (int b = 0; b < st.nb; ++b) {
     int first = 0;
     while (st.blk[static_cast<size_t>(first)] != b) ++first;
-    y.segment(st.wCol(b), st.m) = plan.v.col(first) - st.Kp * plan.z.col(first) - st.o.col(first);
+    w.segment(st.m * b, st.m) = p.v.col(first) - st.Kp * p.z.col(first) - st.o.col(first);
   }
-  double viol = st.C.rows() ? (st.C * y - st.d).maxCoeff() : -kInf;
-  // inputs that the block parametrisation cannot represent count as violations too
+  return w;
+}
+// Largest violation of the structured rows, and of the block parametrisation, by a plan.
+double rowsViolation(const Level::Structure& st, const Plan& p) {
+  const VectorXd w = blockInputs(st, p);
+  double viol = -kInf;
+  for (const auto& row : st.rows) {
+    const double lhs = row.zi >= 0 ? row.a.dot(p.z.col(row.zi)) : row.a.dot(w.segment(st.m * row.wb, st.m));
+    viol = std::max(viol, lhs - row.b);
+  }
   for (int i = 0; i < st.N; ++i) {
-    const VectorXd vi = st.Kp * plan.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), st.m) + st.o.col(i);
-    viol = std::max(viol, (vi - plan.v.col(i)).lpNorm<Eigen::Infinity>() - 1e-9);
+    const VectorXd vi = st.Kp * p.z.col(i) + w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i);
+    viol = std::max(viol, (vi - p.v.col(i)).lpNorm<Eigen::Infinity>() - 1e-9);
   }
   return viol;
 }
+}  // namespace
+
+double Level::violation(const LevelRequest& req, const Plan& plan) const { return rowsViolation(build(req, false), plan); }
 
 namespace {
 
@@ -272,39 +294,54 @@ class LevelNlp final : public solver::NlpProblem {
 LevelResult Level::solve(const LevelRequest& req) {
   const auto t0 = std::chrono::steady_clock::now();
   LevelResult res;
-  const Structure st = build(req);
+  const Structure st = build(req, !spec_.linear);
   res.warmStart = warmStart(req);
-  {
-    // warm-start check of Theorem 2 (on the problem's own rows)
-    VectorXd y(st.ny);
-    for (int i = 0; i <= st.N; ++i) y.segment(st.zCol(i), st.n) = res.warmStart.z.col(i);
-    for (int b = 0; b < st.nb; ++b) {
-      int first = 0;
-      while (st.blk[static_cast<size_t>(first)] != b) ++first;
-      y.segment(st.wCol(b), st.m) = res.warmStart.v.col(first) - st.Kp * res.warmStart.z.col(first) - st.o.col(first);
-    }
-    res.warmStartViolation = st.C.rows() ? (st.C * y - st.d).maxCoeff() : 0.0;
-  }
+  res.warmStartViolation = rowsViolation(st, res.warmStart);  // Theorem 2: <= 0 under a parent
   const Index n = st.n, m = st.m;
   VectorXd y;
   if (spec_.linear) {
-    // Condense: y = M yc + m0 with yc = [z_0; w], z_{i+1} = (A + B Kp) z_i + B w_blk(i) + B o_i.
+    // Condense: z_i = Phi_i z_0 + Gamma_i w + psi_i with z_{i+1} = (A + B Kp) z_i + B w_blk(i) + B o_i,
+    // decision vector yc = [z_0; w]; rows and cost are mapped stage by stage.
     const MatrixXd Ac = spec_.A + spec_.B * st.Kp;
     const control::Prediction pred = control::condense(Ac, spec_.B, st.blk);
     const Index nc = n + m * st.nb;
-    MatrixXd M = MatrixXd::Zero(st.ny, nc);
-    VectorXd m0 = VectorXd::Zero(st.ny);
-    M.topLeftCorner(n * (st.N + 1), n) = pred.Phi;
-    M.block(0, n, n * (st.N + 1), m * st.nb) = pred.Gamma;
-    M.bottomRightCorner(m * st.nb, m * st.nb).setIdentity();
+    MatrixXd T(n * (st.N + 1), nc);  // [Phi Gamma]
+    T.leftCols(n) = pred.Phi;
+    T.rightCols(m * st.nb) = pred.Gamma;
+    VectorXd psi = VectorXd::Zero(n * (st.N + 1));
     for (int i = 0; i < st.N; ++i)
-      m0.segment(n * (i + 1), n) = Ac * m0.segment(n * i, n) + spec_.B * st.o.col(i);
+      psi.segment(n * (i + 1), n) = Ac * psi.segment(n * i, n) + spec_.B * st.o.col(i);
     solver::QpProblem qp;
-    qp.H = M.transpose() * st.H * M;
+    qp.Ain.resize(static_cast<Index>(st.rows.size()), nc);
+    qp.bin.resize(static_cast<Index>(st.rows.size()));
+    for (size_t r = 0; r < st.rows.size(); ++r) {
+      const auto& row = st.rows[r];
+      if (row.zi >= 0) {
+        qp.Ain.row(static_cast<Index>(r)).noalias() = row.a * T.middleRows(n * row.zi, n);
+        qp.bin(static_cast<Index>(r)) = row.b - row.a.dot(psi.segment(n * row.zi, n));
+      } else {
+        qp.Ain.row(static_cast<Index>(r)).setZero();
+        qp.Ain.block(static_cast<Index>(r), n + m * row.wb, 1, m) = row.a;
+        qp.bin(static_cast<Index>(r)) = row.b;
+      }
+    }
+    // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
+    qp.H = MatrixXd::Zero(nc, nc);
+    qp.g = VectorXd::Zero(nc);
+    MatrixXd Sv(m, nc);
+    for (int i = 0; i <= st.N; ++i) {
+      const auto Ti = T.middleRows(n * i, n);
+      const MatrixXd& W = i < st.N ? spec_.Q : spec_.P;
+      qp.H.noalias() += 2 * Ti.transpose() * W * Ti;
+      qp.g.noalias() += 2 * Ti.transpose() * W * (psi.segment(n * i, n) - spec_.target);
+      if (i == st.N) break;
+      Sv.noalias() = st.Kp * Ti;  // v_i = Sv yc + sv
+      Sv.block(0, n + m * st.blk[static_cast<size_t>(i)], m, m) += MatrixXd::Identity(m, m);
+      const VectorXd sv = st.Kp * psi.segment(n * i, n) + st.o.col(i) - spec_.vss;
+      qp.H.noalias() += 2 * Sv.transpose() * spec_.R * Sv;
+      qp.g.noalias() += 2 * Sv.transpose() * spec_.R * sv;
+    }
     qp.H = 0.5 * (qp.H + qp.H.transpose()).eval();
-    qp.g = M.transpose() * (st.H * m0 + st.g);
-    qp.Ain = st.C * M;
-    qp.bin = st.d - st.C * m0;
     solver::QpWarmStart ws{lastActiveSet_};
     const solver::QpSolution sol = spec_.qp->solve(qp, &ws);
     res.status = solver::toString(sol.status);
@@ -313,7 +350,10 @@ LevelResult Level::solve(const LevelRequest& req) {
     if (sol.ok()) {
       res.solved = true;
       lastActiveSet_ = sol.activeSet;
-      y = M * sol.x + m0;
+      y.resize(st.ny);
+      const VectorXd Z = T * sol.x + psi;
+      y.head(n * (st.N + 1)) = Z;
+      y.tail(m * st.nb) = sol.x.tail(m * st.nb);
     }
   } else {
     LevelNlp nlp(st, *spec_.model);

@@ -90,7 +90,7 @@ class Level {
   struct Structure;  // the problem's affine structure for one request (defined in level.cpp)
 
  private:
-  Structure build(const LevelRequest& req) const;
+  Structure build(const LevelRequest& req, bool dense) const;
   LevelSpec spec_;
   std::vector<int> lastActiveSet_;
   solver::NlpWarmStart lastNlp_;

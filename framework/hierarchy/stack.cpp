@@ -37,6 +37,18 @@ bool StackController::nominalInTerminal(const VectorXd& z) const {
   return s.terminal && s.terminal->contains(z, 1e-6);
 }
 
+bool StackController::converged(const VectorXd& x, const sets::Polytope& W) const {
+  const LevelSpec& s = secondary_ ? secondary_->spec() : levels_.front().spec();
+  if (!s.terminal) return false;
+  const Eigen::Index n = x.size();
+  VectorXd r(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const VectorXd e = VectorXd::Unit(n, i);
+    r(i) = std::max(s.tube.support->support(e), s.tube.support->support(-e)) + std::max(W.support(e), W.support(-e));
+  }
+  return !s.terminal->intersect(sets::Polytope::box(x - r, x + r)).isEmpty(1e-9);
+}
+
 StepRecord StackController::step(long k, const VectorXd& x) {
   const auto t0 = std::chrono::steady_clock::now();
   StepRecord rec;

@@ -40,6 +40,9 @@ class StackController {
   int triggeredResolves() const { return triggered_; }
   /// The nominal state's terminal region of the lowest level (secondary or TMPC): "converged".
   bool nominalInTerminal(const Eigen::VectorXd& z) const;
+  /// The actual state within the lowest level's terminal set enlarged by its tube and one
+  /// disturbance step (infinity-norm box): the neighbourhood of the target the run should reach.
+  bool converged(const Eigen::VectorXd& x, const sets::Polytope& W) const;
   int numLevels() const { return static_cast<int>(levels_.size()); }
   const Level& level(int l) const { return levels_[static_cast<size_t>(l)]; }
   const Level* secondary() const { return secondary_ ? &*secondary_ : nullptr; }

@@ -87,12 +87,21 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   r.x.resize(x0.size(), steps + 1);
   r.x.col(0) = x0;
   auto data = sys.model->createData();
-  double cost = 0.0, maxViol = 0.0;
-  int k = 0;
+  double cost = 0.0, maxViol = 0.0, maxExcess = 0.0;
+  int k = 0, saturations = 0;
+  const auto ub = sys.U.boundingBox();
   for (; k < steps; ++k) {
     if (interrupted && interrupted->load()) break;
     const VectorXd x = r.x.col(k);
     hierarchy::StepRecord rec = c.step(k, x);
+    // actuator saturation: the input is kept in the box U, and every saturation is counted
+    const VectorXd uc = rec.u.cwiseMax(ub.first).cwiseMin(ub.second);
+    const double excess = (rec.u - uc).lpNorm<Eigen::Infinity>();
+    if (excess > 1e-9) {
+      ++saturations;
+      maxExcess = std::max(maxExcess, excess);
+      rec.u = uc;
+    }
     // paper eq. (cost_linear): sum x'Qx + u'Ru of the actual system
     rec.stageCost = x.dot(sys.Q * x) + rec.u.dot(sys.R * rec.u);
     cost += rec.stageCost;
@@ -127,7 +136,10 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
                {"steps", k},
                {"complete", r.complete},
                {"total_cost", cost},
-               {"converged", !r.steps.empty() && c.nominalInTerminal(r.steps.back().z)},
+               {"converged", c.converged(xf, sys.W)},
+               {"nominal_in_terminal_set", !r.steps.empty() && c.nominalInTerminal(r.steps.back().z)},
+               {"input_saturations", saturations},
+               {"max_input_excess_before_saturation", maxExcess},
                {"final_state", std::vector<double>(xf.data(), xf.data() + xf.size())},
                {"max_constraint_violation", std::max(0.0, maxViol)},
                {"tube_violations", tube},

@@ -207,6 +207,9 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
     }
   }
 
+  // Constraints whose tiny violation is only round-off on a degenerate face (no primal step can
+  // reduce it and no dual step exists) are set aside; the final KKT check decides.
+  std::vector<char> skipped(static_cast<size_t>(m_), 0);
   for (;;) {
     if (iterations >= opt_.maxIterations) {
       out.status = QpStatus::IterationLimit;
@@ -220,6 +223,7 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
     Index pc = -1;
     double worst = 0.0;
     for (Index i = meq_; i < m_; ++i) {
+      if (skipped[static_cast<size_t>(i)]) continue;
       const double si = slack(i);
       if (si < -tol(i) && si < worst) {
         worst = si;
@@ -231,6 +235,10 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
       break;
     }
     if (!addConstraint(pc, false)) {
+      if (-slack(pc) <= 1e3 * tol(pc)) {
+        skipped[static_cast<size_t>(pc)] = 1;
+        continue;
+      }
       out.status = QpStatus::Infeasible;
       break;
     }

@@ -1,5 +1,7 @@
 #include "hierarchy/level.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -27,13 +29,18 @@ struct Level::Structure {
   Index n = 0, m = 0, ny = 0;
   std::vector<int> blk;
   MatrixXd Kp, o;
-  // Each linear row touches one z_i (zi >= 0) or one input block (wb >= 0): a' (.) <= b.
-  struct Row {
+  // Each block of rows touches one z_i (zi >= 0) or one input block (wb >= 0): A (.) <= b.
+  struct Rows {
     int zi, wb;
-    Eigen::RowVectorXd a;
-    double b;
+    MatrixXd A;
+    VectorXd b;
   };
-  std::vector<Row> rows;
+  std::vector<Rows> rows;
+  Index numRows() const {
+    Index k = 0;
+    for (const auto& r : rows) k += r.A.rows();
+    return k;
+  }
   MatrixXd C;  ///< dense rows over y (assembled for the NLP and the checks)
   VectorXd d;
   MatrixXd H;
@@ -43,6 +50,11 @@ struct Level::Structure {
 };
 
 Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
+  const auto eb = spec_.tube.polytope.boundingBox();
+  spec_.tubeHalfWidths = eb.first.cwiseAbs().cwiseMax(eb.second.cwiseAbs());
+  const auto vb = spec_.V.boundingBox();
+  spec_.vLower = vb.first;
+  spec_.vUpper = vb.second;
   if (spec_.linear && !spec_.qp) throw Error(spec_.name + ": a linear level needs a qp_solver plugin");
   if (!spec_.linear && !spec_.nlp) throw Error(spec_.name + ": a nonlinear level needs an nlp_solver plugin");
 }
@@ -72,43 +84,38 @@ Level::Structure Level::build(const LevelRequest& req, bool dense) const {
   // ---- linear constraint rows
   const sets::Polytope& E = s.tube.polytope;
   auto& rows = st.rows;
-  rows.reserve(static_cast<size_t>(E.numConstraints() + N * (s.X.numConstraints() + 8)));
-  auto zRow = [&](int i, const Eigen::RowVectorXd& a, double b) { rows.push_back({i, -1, a, b}); };
-  auto wRow = [&](int blk, const Eigen::RowVectorXd& a, double b) { rows.push_back({-1, blk, a, b}); };
+  rows.reserve(static_cast<size_t>(3 * N + 4));
   // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
-  for (Index r = 0; r < E.numConstraints(); ++r) zRow(0, -E.H().row(r), E.h()(r) - E.H().row(r).dot(req.anchor));
+  rows.push_back({0, -1, -E.H(), E.h() - E.H() * req.anchor});
   // paper eq. (state): z_i in X_l for i = 1..N
-  for (int i = 1; i <= N; ++i)
-    for (Index r = 0; r < s.X.numConstraints(); ++r) zRow(i, s.X.H().row(r), s.X.h()(r));
+  for (int i = 1; i <= N; ++i) rows.push_back({i, -1, s.X.H(), s.X.h()});
   if (underParent) {
     // paper eq. (child_nominal_input): v^P_i + dv_i in V_P
     const sets::Polytope& VP = req.parentSpec->V;
     for (int i = 0; i < N; ++i)
-      for (Index r = 0; r < VP.numConstraints(); ++r)
-        wRow(st.blk[static_cast<size_t>(i)], VP.H().row(r), VP.h()(r) - VP.H().row(r).dot(req.parent->input(req.k + i)));
+      rows.push_back({-1, st.blk[static_cast<size_t>(i)], VP.H(), VP.h() - VP.H() * req.parent->input(req.k + i)});
     // paper eq. (state2): z_j in {z^P_j} (+) E_P for j = 0..N
     const sets::Polytope& EP = req.parentSpec->tube.polytope;
-    for (int j = 0; j <= N; ++j)
-      for (Index r = 0; r < EP.numConstraints(); ++r)
-        zRow(j, EP.H().row(r), EP.h()(r) + EP.H().row(r).dot(req.parent->state(req.k + j)));
+    for (int j = 0; j <= N; ++j) rows.push_back({j, -1, EP.H(), EP.h() + EP.H() * req.parent->state(req.k + j)});
   } else {
     // paper eq. (input): v in V_l, one input per block
-    for (int b = 0; b < st.nb; ++b)
-      for (Index r = 0; r < s.V.numConstraints(); ++r) wRow(b, s.V.H().row(r), s.V.h()(r));
+    for (int b = 0; b < st.nb; ++b) rows.push_back({-1, b, s.V.H(), s.V.h()});
     // paper eq. (ter): z_N in Z^f
     if (!s.terminal) throw Error(s.name + ": the level is the top but has no terminal set");
-    for (Index r = 0; r < s.terminal->numConstraints(); ++r) zRow(N, s.terminal->H().row(r), s.terminal->h()(r));
+    rows.push_back({N, -1, s.terminal->H(), s.terminal->h()});
   }
   if (dense) {
-    st.C = MatrixXd::Zero(static_cast<Index>(rows.size()), st.ny);
-    st.d.resize(static_cast<Index>(rows.size()));
-    for (size_t r = 0; r < rows.size(); ++r) {
-      const auto& row = rows[r];
-      if (row.zi >= 0)
-        st.C.block(static_cast<Index>(r), st.zCol(row.zi), 1, n) = row.a;
+    st.C = MatrixXd::Zero(st.numRows(), st.ny);
+    st.d.resize(st.numRows());
+    Index r = 0;
+    for (const auto& blk : rows) {
+      const Index k = blk.A.rows();
+      if (blk.zi >= 0)
+        st.C.block(r, st.zCol(blk.zi), k, n) = blk.A;
       else
-        st.C.block(static_cast<Index>(r), st.wCol(row.wb), 1, m) = row.a;
-      st.d(static_cast<Index>(r)) = row.b;
+        st.C.block(r, st.wCol(blk.wb), k, m) = blk.A;
+      st.d.segment(r, k) = blk.b;
+      r += k;
     }
   }
   if (!dense) return st;  // the QP path condenses the cost itself
@@ -185,9 +192,9 @@ VectorXd blockInputs(const Level::Structure& st, const Plan& p) {
 double rowsViolation(const Level::Structure& st, const Plan& p) {
   const VectorXd w = blockInputs(st, p);
   double viol = -kInf;
-  for (const auto& row : st.rows) {
-    const double lhs = row.zi >= 0 ? row.a.dot(p.z.col(row.zi)) : row.a.dot(w.segment(st.m * row.wb, st.m));
-    viol = std::max(viol, lhs - row.b);
+  for (const auto& blk : st.rows) {
+    const VectorXd lhs = blk.zi >= 0 ? VectorXd(blk.A * p.z.col(blk.zi)) : VectorXd(blk.A * w.segment(st.m * blk.wb, st.m));
+    if (lhs.size()) viol = std::max(viol, (lhs - blk.b).maxCoeff());
   }
   for (int i = 0; i < st.N; ++i) {
     const VectorXd vi = st.Kp * p.z.col(i) + w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i);
@@ -311,20 +318,56 @@ LevelResult Level::solve(const LevelRequest& req) {
     VectorXd psi = VectorXd::Zero(n * (st.N + 1));
     for (int i = 0; i < st.N; ++i)
       psi.segment(n * (i + 1), n) = Ac * psi.segment(n * i, n) + spec_.B * st.o.col(i);
+    // Rows that cannot be active are dropped (DESIGN section 6): an interval bound of A z_i over
+    // z_0 in anchor (-) E (E's bounding box) and each block's input range.
+    const VectorXd& eHalf = spec_.tubeHalfWidths;
+    const LevelSpec& vs = req.parent ? *req.parentSpec : spec_;
+    MatrixXd wLo(m, st.nb), wHi(m, st.nb);
+    wLo.setConstant(kInf);
+    wHi.setConstant(-kInf);
+    for (int i = 0; i < st.N; ++i) {
+      const int b = st.blk[static_cast<size_t>(i)];
+      const VectorXd shift = req.parent ? VectorXd(req.parent->input(req.k + i)) : VectorXd::Zero(m);
+      wLo.col(b) = wLo.col(b).cwiseMin(vs.vLower - shift);
+      wHi.col(b) = wHi.col(b).cwiseMax(vs.vUpper - shift);
+    }
+    const VectorXd wc = (0.5 * (wLo + wHi)).reshaped();
+    const VectorXd wh = (0.5 * (wHi - wLo)).reshaped();
+    const bool boundable = wc.allFinite() && wh.allFinite() && eHalf.allFinite();
     solver::QpProblem qp;
-    qp.Ain.resize(static_cast<Index>(st.rows.size()), nc);
-    qp.bin.resize(static_cast<Index>(st.rows.size()));
-    for (size_t r = 0; r < st.rows.size(); ++r) {
-      const auto& row = st.rows[r];
-      if (row.zi >= 0) {
-        qp.Ain.row(static_cast<Index>(r)).noalias() = row.a * T.middleRows(n * row.zi, n);
-        qp.bin(static_cast<Index>(r)) = row.b - row.a.dot(psi.segment(n * row.zi, n));
+    qp.Ain.resize(st.numRows(), nc);
+    qp.bin.resize(st.numRows());
+    Index kept = 0;
+    MatrixXd AT;
+    VectorXd hi;
+    for (const auto& blk : st.rows) {
+      const Index k = blk.A.rows();
+      if (blk.zi < 0) {
+        qp.Ain.middleRows(kept, k).setZero();
+        qp.Ain.block(kept, n + m * blk.wb, k, m) = blk.A;
+        qp.bin.segment(kept, k) = blk.b;
+        kept += k;
+        continue;
+      }
+      const auto Ti = T.middleRows(n * blk.zi, n);
+      AT.noalias() = blk.A * Ti;
+      const VectorXd off = blk.A * psi.segment(n * blk.zi, n);
+      if (boundable && blk.zi > 0) {
+        hi.noalias() = AT.leftCols(n) * req.anchor + AT.leftCols(n).cwiseAbs() * eHalf + AT.rightCols(m * st.nb) * wc +
+                       AT.rightCols(m * st.nb).cwiseAbs() * wh + off;
+        for (Index r = 0; r < k; ++r)
+          if (hi(r) >= blk.b(r) - 1e-9 * (1.0 + std::abs(blk.b(r)))) {
+            qp.Ain.row(kept) = AT.row(r);
+            qp.bin(kept++) = blk.b(r) - off(r);
+          }
       } else {
-        qp.Ain.row(static_cast<Index>(r)).setZero();
-        qp.Ain.block(static_cast<Index>(r), n + m * row.wb, 1, m) = row.a;
-        qp.bin(static_cast<Index>(r)) = row.b;
+        qp.Ain.middleRows(kept, k) = AT;
+        qp.bin.segment(kept, k) = blk.b - off;
+        kept += k;
       }
     }
+    qp.Ain.conservativeResize(kept, nc);
+    qp.bin.conservativeResize(kept);
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
     qp.H = MatrixXd::Zero(nc, nc);
     qp.g = VectorXd::Zero(nc);
@@ -343,7 +386,11 @@ LevelResult Level::solve(const LevelRequest& req) {
     }
     qp.H = 0.5 * (qp.H + qp.H.transpose()).eval();
     solver::QpWarmStart ws{lastActiveSet_};
+    const auto tq = std::chrono::steady_clock::now();
     const solver::QpSolution sol = spec_.qp->solve(qp, &ws);
+    spdlog::debug("{}: k={} QP {} variables, {} of {} rows kept, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
+                  req.k, nc, kept, st.numRows(), sol.iterations, msSince(tq),
+                  std::chrono::duration<double, std::milli>(tq - t0).count(), solver::toString(sol.status));
     res.status = solver::toString(sol.status);
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;

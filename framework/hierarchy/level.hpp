@@ -52,6 +52,8 @@ struct LevelSpec {
   Eigen::MatrixXd Q, R, P;
   std::shared_ptr<solver::QpSolver> qp;
   std::shared_ptr<solver::NlpSolver> nlp;
+  // derived by Level's constructor (used to drop QP rows that cannot be active)
+  Eigen::VectorXd tubeHalfWidths, vLower, vUpper;
 };
 
 /// How the level is asked at time k.

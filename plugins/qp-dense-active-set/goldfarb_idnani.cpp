@@ -222,12 +222,15 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
     // the most violated inequality (rows are normalised, so slacks are distances)
     Index pc = -1;
     double worst = 0.0;
-    for (Index i = meq_; i < m_; ++i) {
-      if (skipped[static_cast<size_t>(i)]) continue;
-      const double si = slack(i);
-      if (si < -tol(i) && si < worst) {
-        worst = si;
-        pc = i;
+    if (m_ > meq_) {
+      s_.tail(m_ - meq_).noalias() = N_.rightCols(m_ - meq_).transpose() * x_;  // one GEMV for all slacks
+      const double xn = x_.lpNorm<Eigen::Infinity>();
+      for (Index i = meq_; i < m_; ++i) {
+        const double si = s_(i) - b0_(i);
+        if (si < worst && si < -opt_.tolerance * (1.0 + std::abs(b0_(i)) + xn) && !skipped[static_cast<size_t>(i)]) {
+          worst = si;
+          pc = i;
+        }
       }
     }
     if (pc < 0) {

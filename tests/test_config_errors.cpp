@@ -1,0 +1,93 @@
+// Unit: framework/config/hierarchy -- every invalid hierarchy gets its own error and JSON pointer.
+#include <gtest/gtest.h>
+
+#include "config/hierarchy.hpp"
+#include "test_config.hpp"
+
+using namespace pcmpc;
+using config::Json;
+
+namespace {
+Json base() { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
+
+// Returns "pointer | message" of the error loadSetup raises.
+std::string errorOf(const Json& cfg) {
+  try {
+    config::loadSetup(cfg, "");
+  } catch (const config::ConfigError& e) {
+    return e.pointer() + " | " + e.what();
+  } catch (const std::exception& e) {
+    return std::string("(no pointer) | ") + e.what();
+  }
+  return "<no error>";
+}
+void expectError(const Json& cfg, const std::string& pointer, const std::string& fragment) {
+  const std::string e = errorOf(cfg);
+  EXPECT_EQ(e.substr(0, e.find(" | ")), pointer) << e;
+  EXPECT_NE(e.find(fragment), std::string::npos) << e;
+}
+}  // namespace
+
+TEST(ConfigErrors, TheExampleIsValid) { EXPECT_EQ(errorOf(base()), "<no error>"); }
+
+TEST(ConfigErrors, WrongMatrixShape) {
+  Json c = base();
+  c["controllers"]["tmpc"]["ancillary"]["K"] = {{-0.2, -0.7, 0.1}};
+  expectError(c, "/controllers/tmpc/ancillary/K", "expected a 1x2 matrix, got 1x3");
+}
+
+TEST(ConfigErrors, MissingKey) {
+  Json c = base();
+  c["system"].erase("input_bounds");
+  expectError(c, "/system/input_bounds", "required key is missing");
+}
+
+TEST(ConfigErrors, UnknownKey) {
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][0]["horizn"] = 3;
+  expectError(c, "/controllers/parent-child/levels/0/horizn", "unknown key");
+}
+
+TEST(ConfigErrors, UnknownPluginListsThePathsTried) {
+  Json c = base();
+  c["controllers"]["tmpc"]["solver"]["plugin"] = "no-such-solver";
+  const std::string e = errorOf(c);
+  EXPECT_NE(e.find("qp_solver plugin 'no-such-solver' not found; searched:"), std::string::npos) << e;
+  EXPECT_NE(e.find("pcmpc-qp-no-such-solver.so: not found"), std::string::npos) << e;
+}
+
+TEST(ConfigErrors, NonStabilisingGainMentionsTheSignConvention) {
+  Json c = base();
+  c["controllers"]["tmpc"]["ancillary"]["K"] = {{0.2054, 0.7835}};  // MATLAB's sign
+  expectError(c, "/controllers/tmpc/ancillary/K", "does not stabilise");
+}
+
+TEST(ConfigErrors, UpdatePeriodMustBeBelowHorizonDifference) {
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][0]["update_every"] = 108;  // 120 - 12
+  expectError(c, "/controllers/parent-child/levels/0/update_every", "must be below N_parent - N_child");
+}
+
+TEST(ConfigErrors, EmptyTightenedSet) {
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][1]["tube"] = {{"designer", "box"}, {"options", {{"half_widths", {6000, 1}}}}};
+  expectError(c, "/controllers/parent-child/levels/1/tube", "tightened state set X (-) E is empty");
+}
+
+TEST(ConfigErrors, PluginOptionsViolatingTheSchema) {
+  Json c = base();
+  c["controllers"]["tmpc"]["tube"]["options"]["epsilon"] = -1;
+  expectError(c, "/controllers/tmpc/tube/options/epsilon", "must be > 0");
+}
+
+TEST(ConfigErrors, LevelsMustEndWithTheChild) {
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][1]["role"] = "parent";
+  expectError(c, "/controllers/parent-child/levels/1/role", "expected \"child\"");
+}
+
+TEST(ConfigErrors, TargetThatIsNoSteadyState) {
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][0]["target"] = {40, 1};
+  expectError(c, "/controllers/parent-child/levels/0/target", "not a steady state");
+}

@@ -1,0 +1,156 @@
+// End to end: the real pcmpc command on the real example files, and Monte Carlo runs of the
+// same files through the library (100 disturbance realisations each).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "config/hierarchy.hpp"
+#include "sim/closed_loop.hpp"
+#include "test_config.hpp"
+
+using namespace pcmpc;
+using config::Json;
+namespace fs = std::filesystem;
+
+namespace {
+std::string example(const std::string& name) { return std::string(PCMPC_SOURCE_DIR) + "/examples/" + name; }
+
+struct Cli {
+  int rc;
+  std::string out;
+};
+Cli runCli(const std::string& args) {
+  const std::string cmd = std::string(PCMPC_CLI) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (p && fgets(buf, sizeof buf, p)) out += buf;
+  const int rc = p ? pclose(p) : -1;
+  return {WEXITSTATUS(rc), out};
+}
+
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("pcmpc-e2e-" + std::to_string(::getpid())) / name;
+  fs::create_directories(d);
+  return d;
+}
+
+Json summary(const fs::path& dir, const std::string& controller) {
+  return config::readFile((dir / controller / "summary.json").string());
+}
+
+// Runs `controller` of `file` for seeds 0..runs-1 and checks the paper's guarantees at every step.
+void monteCarlo(const std::string& file, const std::string& controller, int runs) {
+  const Json cfg = config::readFile(example(file));
+  config::Setup s = config::loadSetup(cfg, "", {controller});
+  auto& c = *s.controllers.front().controller;
+  for (int seed = 0; seed < runs; ++seed) {
+    const Eigen::MatrixXd w = sim::makeDisturbance({{"kind", seed % 2 ? "vertices" : "uniform"}, {"seed", seed}}, s.system.W,
+                                                   s.simulation.steps, "");
+    const sim::RunResult r = sim::runClosedLoop(c, s.system, s.simulation.x0, w);
+    const Json& j = r.summary;
+    ASSERT_TRUE(r.complete);
+    EXPECT_EQ(j["max_constraint_violation"].get<double>(), 0.0) << "seed " << seed;
+    for (auto& [level, count] : j["tube_violations"].items()) EXPECT_EQ(count.get<int>(), 0) << level << " seed " << seed;
+    for (auto& [level, v] : j["warm_start_max_violation"].items()) EXPECT_LE(v.get<double>(), 1e-7) << level << " seed " << seed;
+    EXPECT_EQ(j["fallbacks"].get<int>(), 0) << "seed " << seed;
+    EXPECT_EQ(j["input_saturations"].get<int>(), 0) << "seed " << seed;
+    EXPECT_TRUE(j["converged"].get<bool>()) << "seed " << seed;
+  }
+}
+}  // namespace
+
+TEST(ExamplesE2E, CaseStudy1ThroughTheCli) {
+  const fs::path out = tmp("cs1");
+  const Cli r = runCli("run " + example("cs1-linear.json") + " -o " + out.string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("parent-child"), std::string::npos);
+  EXPECT_NE(r.out.find("total_cost"), std::string::npos);
+  for (const std::string c : {"tmpc", "parent-child"}) {
+    ASSERT_TRUE(fs::exists(out / c / "trajectory.csv")) << c;
+    const Json j = summary(out, c);
+    for (const char* key : {"controller", "steps", "total_cost", "converged", "max_constraint_violation", "tube_violations",
+                            "infeasible_solves", "fallbacks", "phase_switch_steps", "solve_time_ms"})
+      EXPECT_TRUE(j.contains(key)) << key;
+    EXPECT_EQ(j["steps"], 60);
+    EXPECT_TRUE(j["complete"].get<bool>());
+    EXPECT_TRUE(j["converged"].get<bool>()) << c;
+    EXPECT_EQ(j["max_constraint_violation"].get<double>(), 0.0) << c;
+    EXPECT_EQ(j["infeasible_solves"].get<int>(), 0) << c;
+    for (auto& [level, n] : j["tube_violations"].items()) EXPECT_EQ(n.get<int>(), 0) << level;
+    EXPECT_TRUE(j["solve_time_ms"]["per_iteration"].contains("p95"));
+  }
+  const Json pc = summary(out, "parent-child"), tm = summary(out, "tmpc");
+  ASSERT_EQ(pc["phase_switch_steps"].size(), 1u);  // the Parent becomes inactive once
+  // docs/results.md: TMPC is cheaper, by less than 10 % (paper: 3 %)
+  const double ratio = pc["total_cost"].get<double>() / tm["total_cost"].get<double>();
+  EXPECT_GT(ratio, 1.0);
+  EXPECT_LT(ratio, 1.10);
+  // the controllable-distance ratio along x1 at zero velocity (paper: above 3; ours: docs/results.md)
+  const Json sets = config::readFile((out / "sets.json").string());
+  const double dPc = sets["controllers"]["parent-child"]["ray_distance"]["distance"];
+  const double dTm = sets["controllers"]["tmpc"]["ray_distance"]["distance"];
+  EXPECT_GT(dPc / dTm, 2.7);
+  // the paper's tightened bounds (-40.77, 9996.41, 2.86) within 2 %
+  const Json& lv = sets["controllers"]["tmpc"]["levels"][0];
+  EXPECT_NEAR(lv["tightened_state_box"]["lower"][0].get<double>(), -40.77, 0.02 * 40.77);
+  EXPECT_NEAR(lv["tightened_state_box"]["upper"][1].get<double>(), 9996.41, 0.02 * 9996.41);
+  EXPECT_NEAR(lv["tightened_input_box"]["upper"][0].get<double>(), 2.86, 0.02 * 2.86);
+  const Json& par = sets["controllers"]["parent-child"]["levels"][0];
+  EXPECT_NEAR(par["tightened_state_box"]["lower"][0].get<double>(), 36.0, 0.02 * 36);
+  EXPECT_NEAR(par["tightened_state_box"]["upper"][1].get<double>(), 9984.86, 0.02 * 9984.86);
+  EXPECT_NEAR(par["tightened_input_box"]["upper"][0].get<double>(), 2.0, 0.05 * 2);
+  EXPECT_TRUE(par["ep_stability"]["shown"].get<bool>());
+}
+
+TEST(ExamplesE2E, TwoLevelStackOverOneHundredDisturbances) { monteCarlo("cs1-linear.json", "parent-child", 100); }
+
+TEST(ExamplesE2E, ThreeLevelStackOverOneHundredDisturbances) { monteCarlo("three-level.json", "three-level", 100); }
+
+TEST(ExamplesE2E, ThreeLevelReachesWhereTheBiLevelStackCannotStart) {
+  const fs::path out = tmp("three");
+  const Cli r = runCli("sets " + example("three-level.json") + " -o " + out.string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const Json sets = config::readFile((out / "sets.json").string());
+  EXPECT_FALSE(sets["controllers"]["parent-child"]["ray_distance"]["x0_feasible"].get<bool>());
+  EXPECT_TRUE(sets["controllers"]["three-level"]["ray_distance"]["x0_feasible"].get<bool>());
+}
+
+TEST(ExamplesE2E, CaseStudy2NonlinearChildWithIpopt) {
+  const fs::path out = tmp("cs2");
+  const Cli r = runCli("run " + example("cs2-nonlinear.json") + " -o " + out.string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const Json pc = summary(out, "parent-child"), orig = summary(out, "tmpc-original"), ext = summary(out, "tmpc-extended");
+  // the original TMPC is infeasible from x0: a reported infeasible solve, not a crash
+  EXPECT_GE(orig["infeasible_solves"].get<int>(), 1);
+  EXPECT_EQ(ext["infeasible_solves"].get<int>(), 0);
+  // the Parent's model-error bound does not hold near x0: the Child's first solves may fail,
+  // the fallback is applied and counted, and the run still converges without violations
+  EXPECT_EQ(pc["fallbacks"].get<int>(), pc["fallbacks_per_level"]["parent-child/child"].get<int>() +
+                                            pc["fallbacks_per_level"]["parent-child/parent 1"].get<int>() +
+                                            pc["fallbacks_per_level"]["parent-child/secondary"].get<int>());
+  for (const Json* j : {&pc, &ext}) {
+    EXPECT_TRUE((*j)["converged"].get<bool>()) << (*j)["controller"];
+    EXPECT_EQ((*j)["max_constraint_violation"].get<double>(), 0.0) << (*j)["controller"];
+  }
+  // docs/results.md: the costs are comparable (within 20 %)
+  const double ratio = pc["total_cost"].get<double>() / ext["total_cost"].get<double>();
+  EXPECT_LT(std::abs(ratio - 1.0), 0.2);
+}
+
+TEST(ExamplesE2E, ValidateAndPluginsCommands) {
+  const Cli v = runCli("validate " + example("cs1-linear.json"));
+  EXPECT_EQ(v.rc, 0) << v.out;
+  EXPECT_NE(v.out.find("valid"), std::string::npos);
+  const Cli p = runCli("plugins");
+  EXPECT_EQ(p.rc, 0);
+  for (const char* name : {"dense-active-set", "ipopt", "linear", "double-integrator", "cs2-sine", "mrpi-outer", "max-invariant", "box"})
+    EXPECT_NE(p.out.find(name), std::string::npos) << name;
+  const fs::path bad = tmp("bad") / "bad.json";
+  std::ofstream(bad) << R"({"system": {}})";
+  const Cli b = runCli("validate " + bad.string());
+  EXPECT_EQ(b.rc, 1);
+  EXPECT_NE(b.out.find("bad.json: /cost: required key is missing"), std::string::npos) << b.out;
+}

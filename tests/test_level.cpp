@@ -1,0 +1,63 @@
+// Unit: framework/hierarchy/level -- one level's problem, checked against a second QP solver,
+// the warm start of Theorem 2 and the block structure.
+#include <gtest/gtest.h>
+
+#include "config/hierarchy.hpp"
+#include "hierarchy/level.hpp"
+#include "plugin/registry.hpp"
+#include "test_config.hpp"
+
+using namespace pcmpc;
+using Eigen::VectorXd;
+
+namespace {
+config::Json cs1() { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
+}  // namespace
+
+TEST(Level, ParentPlanAgreesWithIpoptQp) {
+  config::Json a = cs1(), b = cs1();
+  b["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}}}};
+  auto sa = config::loadSetup(a, "", {"parent-child"});
+  auto sb = config::loadSetup(b, "", {"parent-child"});
+  hierarchy::Level pa = sa.controllers[0].controller->level(1);
+  hierarchy::Level pb = sb.controllers[0].controller->level(1);
+  hierarchy::LevelRequest req;
+  req.k = 3;  // a partial first block (blocks anchored to absolute time)
+  req.anchor = (VectorXd(2) << 2700, -3).finished();
+  const auto ra = pa.solve(req), rb = pb.solve(req);
+  ASSERT_TRUE(ra.solved) << ra.status;
+  ASSERT_TRUE(rb.solved) << rb.status;
+  EXPECT_LT((ra.plan.z - rb.plan.z).lpNorm<Eigen::Infinity>(), 1e-3 * 2700);
+  EXPECT_LT((ra.plan.v - rb.plan.v).lpNorm<Eigen::Infinity>(), 1e-3);
+  EXPECT_LE(pa.violation(req, ra.plan), 1e-7);
+  // inputs are constant on blocks of 4 anchored to absolute time: k = 3 is the end of block 0
+  EXPECT_NEAR(ra.plan.v(0, 1), ra.plan.v(0, 4), 1e-12);  // times 4..7 share a block
+  EXPECT_NEAR(ra.plan.v(0, 2), ra.plan.v(0, 3), 1e-12);
+  EXPECT_NEAR(ra.plan.v(0, 5), ra.plan.v(0, 8), 1e-12);  // times 8..11
+}
+
+TEST(Level, Theorem2WarmStartOfTheChildIsFeasible) {
+  auto s = config::loadSetup(cs1(), "", {"parent-child"});
+  auto& stack = *s.controllers[0].controller;
+  hierarchy::Level parent = stack.level(1);
+  hierarchy::Level child = stack.level(0);
+  hierarchy::LevelRequest pr;
+  pr.k = 0;
+  pr.anchor = s.simulation.x0;
+  const auto rp = parent.solve(pr);
+  ASSERT_TRUE(rp.solved);
+  // a Child nominal anywhere in the Parent's tube at time 0, and x in its own tube around it
+  const auto E = parent.spec().tube.polytope.vertices();
+  for (int j = 0; j < E.cols(); ++j) {
+    hierarchy::LevelRequest cr;
+    cr.k = 0;
+    cr.warmStartState = rp.plan.state(0) + 0.999 * E.col(j);
+    cr.anchor = cr.warmStartState;
+    cr.parent = &rp.plan;
+    cr.parentSpec = &parent.spec();
+    const auto rc = child.solve(cr);
+    EXPECT_LE(rc.warmStartViolation, 1e-7) << "vertex " << j;
+    EXPECT_TRUE(rc.solved) << rc.status;
+    EXPECT_LE(child.violation(cr, rc.plan), 1e-7);
+  }
+}

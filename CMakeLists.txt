@@ -50,6 +50,10 @@ add_subdirectory(framework)
 add_subdirectory(plugins)
 add_subdirectory(models)
 
+if(PCMPC_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
 if(PCMPC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

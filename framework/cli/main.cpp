@@ -33,6 +33,7 @@ int usage() {
                "  run CONFIG [-o DIR] [--controller NAME]...  closed-loop runs, summary table, DIR/<controller>/{summary.json,trajectory.csv}\n"
                "  validate CONFIG                             check a hierarchy file (and build every controller)\n"
                "  sets CONFIG [-o DIR]                        tubes, tightened sets, terminal sets, ray-shooting distances (JSON)\n"
+               "  bench CONFIG [--repeat R] [-o DIR]          per-iteration and per-level solve times over R closed-loop runs\n"
                "  plugins                                     list the plugins on the search path with their options\n"
                "  plot DIR                                    draw the figures of a run folder (python3 + matplotlib)\n"
                "options: --verbose (solver and phase logs), --no-progress\n");
@@ -43,6 +44,7 @@ struct Args {
   std::string command, config, out;
   std::vector<std::string> controllers;
   bool progress = true;
+  int repeat = 20;
 };
 
 Args parse(const std::vector<std::string>& a) {
@@ -56,6 +58,9 @@ Args parse(const std::vector<std::string>& a) {
     } else if (s == "-o" || s == "--output") {
       if (i + 1 >= a.size()) throw Error(s + " needs a folder");
       r.out = a[++i];
+    } else if (s == "--repeat") {
+      if (i + 1 >= a.size()) throw Error("--repeat needs a count");
+      r.repeat = std::max(1, std::atoi(a[++i].c_str()));
     } else if (s == "--controller") {
       if (i + 1 >= a.size()) throw Error("--controller needs a name");
       r.controllers.push_back(a[++i]);
@@ -165,6 +170,55 @@ int cmdRun(const Args& a) {
   return 0;
 }
 
+// Times each controller's per-iteration work over repeated closed-loop runs (same disturbance).
+int cmdBench(const Args& a) {
+  config::Setup s = load(a);
+  const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
+  const int reps = a.repeat;
+  config::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", config::Json::object()}};
+  std::printf("%-16s %-28s %10s %10s %10s %8s\n", "controller", "level", "median_ms", "p95_ms", "mean_ms", "solves");
+  for (auto& c : s.controllers) {
+    std::vector<double> perIter;
+    std::vector<std::vector<double>> perLevel(c.controller->stats().size());
+    for (int r = 0; r < reps; ++r) {
+      const sim::RunResult res = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w);
+      for (const auto& st : res.steps) perIter.push_back(st.totalMs);
+      for (size_t l = 0; l < perLevel.size(); ++l)
+        perLevel[l].insert(perLevel[l].end(), c.controller->stats()[l].solveMs.begin(), c.controller->stats()[l].solveMs.end());
+    }
+    config::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", config::Json::object()}};
+    auto row = [&](const std::string& level, const config::Json& t) {
+      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %8d\n", c.name.c_str(), level.c_str(), t["median"].get<double>(),
+                  t["p95"].get<double>(), t["mean"].get<double>(), t["count"].get<int>());
+    };
+    row("(per iteration)", cj["per_iteration"]);
+    for (size_t l = 0; l < perLevel.size(); ++l) {
+      const std::string ln = c.controller->stats()[l].name;
+      cj["levels"][ln] = sim::timeStats(perLevel[l]);
+      if (!perLevel[l].empty()) row(ln, cj["levels"][ln]);
+    }
+    report["controllers"][c.name] = cj;
+  }
+  // ratios of every stack to every one-level controller, measured in this run
+  std::printf("\nratios measured in this run (per-iteration time):\n");
+  for (const auto& a1 : s.controllers)
+    for (const auto& b1 : s.controllers) {
+      if (a1.controller->numLevels() < 2 || b1.controller->numLevels() != 1) continue;
+      const auto& ta = report["controllers"][a1.name]["per_iteration"];
+      const auto& tb = report["controllers"][b1.name]["per_iteration"];
+      const double rm = ta["mean"].get<double>() / tb["mean"].get<double>();
+      const double rmed = ta["median"].get<double>() / tb["median"].get<double>();
+      std::printf("  %s / %s: mean %.3f (%.1fx faster), median %.3f (%.1fx faster)\n", a1.name.c_str(), b1.name.c_str(), rm,
+                  1.0 / rm, rmed, 1.0 / rmed);
+      report["ratios"][a1.name + "/" + b1.name] = {{"mean", rm}, {"median", rmed}};
+    }
+  if (!a.out.empty()) {
+    ensureDir(a.out);
+    sim::writeFileAtomic((fs::path(a.out) / "bench.json").string(), report.dump(2) + "\n");
+  }
+  return 0;
+}
+
 int cmdValidate(const Args& a) {
   config::Setup s = load(a);
   std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
@@ -230,6 +284,7 @@ int main(int argc, char** argv) {
     if (a.command.empty()) return usage();
     if (a.command == "run") return cmdRun(a);
     if (a.command == "validate") return cmdValidate(a);
+    if (a.command == "bench") return cmdBench(a);
     if (a.command == "sets") return cmdSets(a);
     if (a.command == "plugins") return cmdPlugins();
     if (a.command == "plot") return cmdPlot(a);

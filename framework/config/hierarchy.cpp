@@ -349,8 +349,8 @@ class Builder {
       hierarchy::LevelSpec spec = level(c, p, name, sysBelow, true, true, lr);
       report["levels"].push_back(lr);
       if (spec.linear) {
-        const auto ray = rayFrom(spec);
-        report["ray_distance"] = ray;
+        report["ray_distance"] = rayFrom(spec);
+        report["controllable_set_vertices"] = controllableVertices(spec, spec.terminal);
       }
       cs.controller = std::make_unique<hierarchy::StackController>(name, std::vector<hierarchy::LevelSpec>{std::move(spec)}, std::nullopt);
     } else {
@@ -410,13 +410,31 @@ class Builder {
           s_.warnings.push_back(up.name + ": could not show E subset of the controllable set of the level below (paper eq. EP_stability): " +
                                 reports[l]["ep_stability"].value("reason", std::string()));
       }
-      if (specs.back().linear) report["ray_distance"] = rayFrom(specs.back());
+      if (specs.back().linear) {
+        report["ray_distance"] = rayFrom(specs.back());
+        report["controllable_set_vertices"] = controllableVertices(specs.back(), specs.back().terminal);
+      }
+      if (specs.front().linear) report["child_controllable_set_vertices"] = controllableVertices(specs.front(), secSpec.terminal, false);
       for (auto it = reports.rbegin(); it != reports.rend(); ++it) report["levels"].push_back(*it);
       report["secondary"] = sr;
       cs.controller = std::make_unique<hierarchy::StackController>(name, std::move(specs), std::move(secSpec));
     }
     cs.sets = report;
     s_.controllers.push_back(std::move(cs));
+  }
+
+  // Vertices of the set of initial states from which the level's problem (as a top level, with its
+  // initial tube) is feasible: 2-D linear levels only, for plots (paper Fig. reach).
+  static Json controllableVertices(const hierarchy::LevelSpec& top, const std::optional<Polytope>& terminal, bool withTube = true) {
+    if (top.A.rows() != 2 || !terminal) return Json::array();
+    sets::LinearMpcSpec spec = mpcSpec(top, withTube);
+    spec.terminalSet = terminal;
+    try {
+      return verticesJson(sets::controllableSet(spec));
+    } catch (const std::exception& e) {
+      spdlog::debug("controllable set of {} not computed: {}", top.name, e.what());
+      return Json::array();
+    }
   }
 
   // Largest t with x0 * t / |x0| feasible for the controller's top problem (x0 direction).

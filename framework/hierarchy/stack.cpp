@@ -86,6 +86,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     }
     secondaryPlan_ = r.plan;
     rec.phase = "secondary";
+    rec.parentZ.assign(levels_.size() - 1, VectorXd::Constant(x.size(), std::numeric_limits<double>::quiet_NaN()));
     rec.z = secondaryPlan_.state(k);
     rec.u = secondaryPlan_.input(k) + child.K * (x - rec.z);  // actual input from the ancillary law
     rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -152,6 +153,12 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     if (lower.covers(k, 0) && upper.covers(k, 0) &&
         !levels_[static_cast<size_t>(l)].spec().tube.polytope.contains(VectorXd(lower.state(k) - upper.state(k)), 1e-6))
       ++stats_[static_cast<size_t>(l)].tubeViolations;
+  }
+  for (size_t l = 1; l < levels_.size(); ++l) {
+    const Plan& pl = plans_[l];
+    rec.parentZ.push_back(static_cast<int>(l) <= top_ && pl.covers(k, 0)
+                              ? VectorXd(pl.state(k))
+                              : VectorXd::Constant(x.size(), std::numeric_limits<double>::quiet_NaN()));
   }
   const Plan& cp = plans_.front();
   rec.phase = top_ > 0 ? "P" + std::to_string(top_) : (levels_.size() == 1 ? "tmpc" : "child");

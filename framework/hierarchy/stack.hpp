@@ -22,6 +22,7 @@ struct StepRecord {
   long k = 0;
   std::string phase;         ///< "P2", "P1", ... (number of active parents) or "secondary" / "tmpc"
   Eigen::VectorXd u, z;      ///< applied input, the Child's (or secondary's) nominal state
+  std::vector<Eigen::VectorXd> parentZ;  ///< nominal state of each Parent (index 0 = parent 1), NaN when inactive
   std::vector<double> levelMs;  ///< per level (index 0 = Child), 0 when not solved this step
   double totalMs = 0.0;
   double stageCost = 0.0;    ///< x'Qx + u'Ru of the actual system (filled by the simulation)

@@ -182,6 +182,9 @@ void writeResults(const std::string& dir, const RunResult& r, const std::vector<
   for (Index i = 0; i < n; ++i) csv << ",x" << i + 1;
   for (Index i = 0; i < m; ++i) csv << ",u" << i + 1;
   for (Index i = 0; i < n; ++i) csv << ",z" << i + 1;
+  const size_t np = r.steps.empty() ? 0 : r.steps.front().parentZ.size();
+  for (size_t l = 0; l < np; ++l)
+    for (Index i = 0; i < n; ++i) csv << ",p" << l + 1 << "_z" << i + 1;
   csv << ",stage_cost,cumulative_cost";
   for (const auto& ln : levelNames) csv << ",ms[" << ln << "]";
   csv << ",ms_total\n";
@@ -194,6 +197,8 @@ void writeResults(const std::string& dir, const RunResult& r, const std::vector<
     for (Index i = 0; i < n; ++i) csv << "," << x(i);
     for (Index i = 0; i < m; ++i) csv << "," << s.u(i);
     for (Index i = 0; i < n; ++i) csv << "," << s.z(i);
+    for (const auto& pz : s.parentZ)
+      for (Index i = 0; i < n; ++i) csv << "," << pz(i);
     csv << "," << s.stageCost;
     cum += s.stageCost;
     csv << "," << cum;

@@ -39,6 +39,7 @@ target_include_directories(pcmpc_cdd SYSTEM INTERFACE ${CDD_INCLUDE_DIR})
 target_link_libraries(pcmpc_cdd INTERFACE ${CDD_LIBRARY})
 
 find_package(Boost 1.74 REQUIRED COMPONENTS filesystem)
+find_package(SUNDIALS 6 REQUIRED COMPONENTS cvodes)
 
 set(PCMPC_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
 include(GNUInstallDirs)

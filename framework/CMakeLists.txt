@@ -9,6 +9,7 @@ add_library(pcmpc_framework SHARED
   config/json.cpp
   plugin/registry.cpp
   model/model.cpp
+  model/continuous.cpp
   solver/qp.cpp
   hierarchy/level.cpp
   hierarchy/stack.cpp
@@ -21,7 +22,7 @@ target_include_directories(pcmpc_framework PUBLIC
   $<INSTALL_INTERFACE:include/pcmpc>)
 target_link_libraries(pcmpc_framework
   PUBLIC Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json Boost::headers
-  PRIVATE pcmpc_glpk pcmpc_cdd Boost::filesystem ${CMAKE_DL_LIBS})
+  PRIVATE pcmpc_glpk pcmpc_cdd Boost::filesystem SUNDIALS::cvodes ${CMAKE_DL_LIBS})
 set_source_files_properties(plugin/registry.cpp PROPERTIES COMPILE_DEFINITIONS
   "PCMPC_BUILD_PLUGIN_DIR=\"${PCMPC_PLUGIN_OUTPUT_DIR}\";PCMPC_INSTALL_PLUGIN_DIR=\"${PCMPC_INSTALL_PLUGIN_DIR}\"")
 set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc)

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "config/json.hpp"
 #include "model/model.hpp"
@@ -15,25 +16,35 @@ using namespace pcmpc;
 namespace fs = std::filesystem;
 
 namespace {
+// The test plugins live in the build tree; each test process (ctest runs every test alone)
+// compiles only what is missing or older than its source, into a temporary name then renames.
 fs::path tempDir() {
   static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("pcmpc-plugin-test-" + std::to_string(::getpid()));
+    fs::path d = fs::path(PCMPC_BINARY_DIR) / "test-plugins";
     fs::create_directories(d);
     return d;
   }();
   return dir;
 }
 
-// Compiles `source` into tempDir()/fileName; returns false (and prints the command) on failure.
 bool compilePlugin(const std::string& fileName, const std::string& source) {
-  const fs::path src = tempDir() / (fileName + ".cpp");
-  std::ofstream(src) << source;
+  const fs::path src = tempDir() / (fileName + ".cpp"), lib = tempDir() / fileName;
+  std::string old;
+  if (std::ifstream in{src}) old.assign(std::istreambuf_iterator<char>(in), {});
+  if (old == source && fs::exists(lib) && fs::last_write_time(lib) >= fs::last_write_time(fs::path(PCMPC_CLI))) return true;
+  const fs::path tmpSrc = tempDir() / (fileName + "." + std::to_string(::getpid()) + ".cpp");
+  const fs::path tmpLib = tempDir() / (fileName + "." + std::to_string(::getpid()) + ".tmp");
+  std::ofstream(tmpSrc) << source;
   const std::string cmd = std::string(PCMPC_TEST_CXX) + " -std=c++17 -shared -fPIC -fvisibility=hidden " +
-                          PCMPC_TEST_INCLUDES + " " + src.string() + " -o " + (tempDir() / fileName).string() + " " +
-                          PCMPC_TEST_LINK + " 2>&1";
+                          PCMPC_TEST_INCLUDES + " " + tmpSrc.string() + " -o " + tmpLib.string() + " " + PCMPC_TEST_LINK + " 2>&1";
   const int rc = std::system(cmd.c_str());
-  if (rc != 0) std::fprintf(stderr, "compile failed: %s\n", cmd.c_str());
-  return rc == 0;
+  if (rc != 0) {
+    std::fprintf(stderr, "compile failed: %s\n", cmd.c_str());
+    return false;
+  }
+  fs::rename(tmpLib, lib);
+  fs::rename(tmpSrc, src);
+  return true;
 }
 
 const char* kGoodModel = R"(
@@ -82,7 +93,6 @@ class RegistryTest : public ::testing::Test {
     ASSERT_TRUE(compilePlugin("pcmpc-model-nofactory.so", kNoFactory));
     setenv("PCMPC_PLUGIN_PATH", tempDir().c_str(), 1);
   }
-  static void TearDownTestSuite() { fs::remove_all(tempDir()); }
   template <class F>
   static std::string errorOf(F f) {
     try {

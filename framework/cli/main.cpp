@@ -34,6 +34,7 @@ int usage() {
                "  validate CONFIG                             check a hierarchy file (and build every controller)\n"
                "  sets CONFIG [-o DIR]                        tubes, tightened sets, terminal sets, ray-shooting distances (JSON)\n"
                "  bench CONFIG [--repeat R] [-o DIR]          per-iteration and per-level solve times over R closed-loop runs\n"
+               "  horizon CONFIG --controller NAME [--max N]  smallest horizon feasible at x0 (one-level controllers)\n"
                "  plugins                                     list the plugins on the search path with their options\n"
                "  plot DIR                                    draw the figures of a run folder (python3 + matplotlib)\n"
                "options: --verbose (solver and phase logs), --no-progress\n");
@@ -45,6 +46,7 @@ struct Args {
   std::vector<std::string> controllers;
   bool progress = true;
   int repeat = 20;
+  int maxHorizon = 60;
 };
 
 Args parse(const std::vector<std::string>& a) {
@@ -61,6 +63,9 @@ Args parse(const std::vector<std::string>& a) {
     } else if (s == "--repeat") {
       if (i + 1 >= a.size()) throw Error("--repeat needs a count");
       r.repeat = std::max(1, std::atoi(a[++i].c_str()));
+    } else if (s == "--max") {
+      if (i + 1 >= a.size()) throw Error("--max needs a horizon");
+      r.maxHorizon = std::max(1, std::atoi(a[++i].c_str()));
     } else if (s == "--controller") {
       if (i + 1 >= a.size()) throw Error("--controller needs a name");
       r.controllers.push_back(a[++i]);
@@ -219,6 +224,32 @@ int cmdBench(const Args& a) {
   return 0;
 }
 
+// Smallest horizon from which a one-level controller's problem is feasible at x0.
+int cmdHorizon(const Args& a) {
+  if (a.controllers.size() != 1) throw Error("horizon: name one controller with --controller NAME");
+  const config::Json cfg = config::readFile(a.config);
+  const std::string name = a.controllers.front();
+  if (!cfg.contains("controllers") || !cfg["controllers"].contains(name)) throw Error("horizon: no controller '" + name + "'");
+  const int first = cfg["controllers"][name].value("horizon", 1);
+  const std::string base = fs::path(a.config).parent_path().string();
+  for (int N = first; N <= a.maxHorizon; ++N) {
+    config::Json c = cfg;
+    c["controllers"][name]["horizon"] = N;
+    config::Setup s = config::loadSetup(c, base, {name});
+    auto& ctl = *s.controllers.front().controller;
+    if (ctl.numLevels() != 1) throw Error("horizon: '" + name + "' is a stack; the search is for one-level controllers");
+    ctl.step(0, s.simulation.x0);
+    const auto& st = ctl.stats().front();
+    std::printf("N = %3d: %s\n", N, st.fallbacks == 0 ? "feasible" : (st.infeasible ? "infeasible" : "not solved"));
+    if (st.fallbacks == 0) {
+      std::printf("smallest feasible horizon of %s from x0: %d\n", name.c_str(), N);
+      return 0;
+    }
+  }
+  std::printf("no feasible horizon up to %d\n", a.maxHorizon);
+  return 4;
+}
+
 int cmdValidate(const Args& a) {
   config::Setup s = load(a);
   std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
@@ -285,6 +316,7 @@ int main(int argc, char** argv) {
     if (a.command == "run") return cmdRun(a);
     if (a.command == "validate") return cmdValidate(a);
     if (a.command == "bench") return cmdBench(a);
+    if (a.command == "horizon") return cmdHorizon(a);
     if (a.command == "sets") return cmdSets(a);
     if (a.command == "plugins") return cmdPlugins();
     if (a.command == "plot") return cmdPlot(a);

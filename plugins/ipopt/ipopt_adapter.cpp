@@ -216,47 +216,68 @@ std::mutex& ipoptMutex() {
 
 }  // namespace
 
-solver::NlpResult solveWithIpopt(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, const IpoptOptions& opt) {
+struct IpoptRunner::Impl {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  bool initialized = false;
+};
+
+IpoptRunner::IpoptRunner(const IpoptOptions& opt) : opt_(opt), impl_(std::make_unique<Impl>()) {}
+IpoptRunner::~IpoptRunner() {
   std::lock_guard<std::mutex> lock(ipoptMutex());
-  Ipopt::SmartPtr<Adapter> nlp = new Adapter(p, warm, opt);
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new Ipopt::IpoptApplication(false);
-  Ipopt::SmartPtr<Ipopt::Journal> j = new SpdlogJournal();
-  j->SetAllPrintLevels(static_cast<Ipopt::EJournalLevel>(opt.printLevel));
-  app->Jnlst()->AddJournal(j);
-  auto o = app->Options();
-  o->SetIntegerValue("print_level", opt.printLevel);
-  o->SetStringValue("sb", "yes");
-  o->SetIntegerValue("max_iter", opt.maxIterations);
-  o->SetNumericValue("tol", opt.tolerance);
-  VectorXd a, b, c, d;
-  p.bounds(a, b, c, d);
+  impl_.reset();
+}
+
+solver::NlpResult IpoptRunner::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm) {
+  std::lock_guard<std::mutex> lock(ipoptMutex());
+  const IpoptOptions& opt = opt_;
+  if (!impl_->initialized) {
+    // one application per solver object: creating it (and MUMPS) per solve cost ~10 ms
+    impl_->app = new Ipopt::IpoptApplication(false);
+    Ipopt::SmartPtr<Ipopt::Journal> j = new SpdlogJournal();
+    j->SetAllPrintLevels(static_cast<Ipopt::EJournalLevel>(opt.printLevel));
+    impl_->app->Jnlst()->AddJournal(j);
+    auto o = impl_->app->Options();
+    o->SetIntegerValue("print_level", opt.printLevel);
+    o->SetStringValue("sb", "yes");
+    o->SetIntegerValue("max_iter", opt.maxIterations);
+    o->SetNumericValue("tol", opt.tolerance);
+    // MUMPS allocates its workspace per factorisation; its default +1000 % made small problems
+    // spend most of their time faulting in fresh pages
+    o->SetIntegerValue("mumps_mem_percent", 20);
+    if (opt.constantDerivatives) {
+      o->SetStringValue("jac_c_constant", "yes");
+      o->SetStringValue("jac_d_constant", "yes");
+      o->SetStringValue("hessian_constant", "yes");
+      o->SetStringValue("mehrotra_algorithm", "yes");
+      o->SetNumericValue("bound_relax_factor", 0.0);  // default 1e-8 relaxes every constraint
+    }
+    if (impl_->app->Initialize() != Ipopt::Solve_Succeeded) {
+      solver::NlpResult r;
+      r.status = solver::NlpStatus::Failed;
+      return r;
+    }
+    impl_->initialized = true;
+  }
+  auto o = impl_->app->Options();
   Eigen::MatrixXd Htest(p.numVariables(), p.numVariables());
   const bool hasHessian = p.hessian(warm.x.size() == p.numVariables() ? warm.x : VectorXd::Zero(p.numVariables()), 1.0,
                                     VectorXd::Zero(p.numConstraints()), Htest);
   o->SetStringValue("hessian_approximation", opt.exactHessian && hasHessian ? "exact" : "limited-memory");
-  if (opt.constantDerivatives) {
-    o->SetStringValue("jac_c_constant", "yes");
-    o->SetStringValue("jac_d_constant", "yes");
-    o->SetStringValue("hessian_constant", "yes");
-    o->SetStringValue("mehrotra_algorithm", "yes");
-    o->SetNumericValue("bound_relax_factor", 0.0);  // default 1e-8 relaxes every constraint
-  }
-  if (warm.lambda.size() == p.numConstraints() && warm.x.size() == p.numVariables() && p.numConstraints() > 0) {
-    o->SetStringValue("warm_start_init_point", "yes");
+  const bool warmDual = warm.lambda.size() == p.numConstraints() && warm.x.size() == p.numVariables() && p.numConstraints() > 0;
+  o->SetStringValue("warm_start_init_point", warmDual ? "yes" : "no");
+  if (warmDual) {
     o->SetNumericValue("warm_start_bound_push", 1e-9);
     o->SetNumericValue("warm_start_mult_bound_push", 1e-9);
     o->SetNumericValue("mu_init", 1e-6);
+  } else {
+    o->SetNumericValue("mu_init", 0.1);
   }
-  if (app->Initialize() != Ipopt::Solve_Succeeded) {
-    solver::NlpResult r;
-    r.status = solver::NlpStatus::Failed;
-    return r;
-  }
-  const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(nlp);
+  Ipopt::SmartPtr<Adapter> nlp = new Adapter(p, warm, opt);
+  const Ipopt::ApplicationReturnStatus st = impl_->app->OptimizeTNLP(nlp);
   solver::NlpResult r = nlp->result;
   if (r.x.size() == 0) r.x = warm.x;
   if (st == Ipopt::Infeasible_Problem_Detected) r.status = solver::NlpStatus::Infeasible;
-  r.iterations = Ipopt::IsValid(app->Statistics()) ? app->Statistics()->IterationCount() : 0;
+  r.iterations = Ipopt::IsValid(impl_->app->Statistics()) ? impl_->app->Statistics()->IterationCount() : 0;
   return r;
 }
 

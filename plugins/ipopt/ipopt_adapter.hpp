@@ -1,6 +1,7 @@
 #pragma once
 // Solves a pcmpc::solver::NlpProblem with Ipopt. Shared by the "ipopt" NLP plugin and the
 // "ipopt" QP plugin. Ipopt's MUMPS (Debian 12) is not thread-safe: solves are serialised.
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "solver/nlp.hpp"
@@ -17,7 +18,20 @@ struct IpoptOptions {
   static IpoptOptions fromJson(const nlohmann::json& o);
 };
 
-solver::NlpResult solveWithIpopt(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, const IpoptOptions& opt);
+/// Holds one IpoptApplication (created and initialised on the first solve) for repeated solves.
+class IpoptRunner {
+ public:
+  explicit IpoptRunner(const IpoptOptions& opt);
+  ~IpoptRunner();
+  IpoptRunner(const IpoptRunner&) = delete;
+  IpoptRunner& operator=(const IpoptRunner&) = delete;
+  solver::NlpResult solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm);
+
+ private:
+  struct Impl;
+  IpoptOptions opt_;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// The options schema both Ipopt plugins share.
 const char* ipoptOptionsSchema();

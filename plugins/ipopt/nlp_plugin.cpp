@@ -5,14 +5,14 @@
 namespace {
 class IpoptNlp final : public pcmpc::solver::NlpSolver {
  public:
-  explicit IpoptNlp(const nlohmann::json& o) : opt_(pcmpc::plugins::IpoptOptions::fromJson(o)) {}
+  explicit IpoptNlp(const nlohmann::json& o) : runner_(pcmpc::plugins::IpoptOptions::fromJson(o)) {}
   std::string name() const override { return "ipopt"; }
   pcmpc::solver::NlpResult solve(const pcmpc::solver::NlpProblem& p, const pcmpc::solver::NlpWarmStart& w) override {
-    return pcmpc::plugins::solveWithIpopt(p, w, opt_);
+    return runner_.solve(p, w);
   }
 
  private:
-  pcmpc::plugins::IpoptOptions opt_;
+  pcmpc::plugins::IpoptRunner runner_;
 };
 std::unique_ptr<pcmpc::solver::NlpSolver> create(const nlohmann::json& o) { return std::make_unique<IpoptNlp>(o); }
 }  // namespace

@@ -46,8 +46,11 @@ class QpAsNlp final : public pcmpc::solver::NlpProblem {
 
 class IpoptQp final : public pcmpc::solver::QpSolver {
  public:
-  explicit IpoptQp(const nlohmann::json& o) : opt_(pcmpc::plugins::IpoptOptions::fromJson(o)) {
-    opt_.constantDerivatives = true;
+  explicit IpoptQp(const nlohmann::json& o) : runner_(qpOptions(o)) {}
+  static pcmpc::plugins::IpoptOptions qpOptions(const nlohmann::json& o) {
+    auto opt = pcmpc::plugins::IpoptOptions::fromJson(o);
+    opt.constantDerivatives = true;
+    return opt;
   }
   std::string name() const override { return "ipopt"; }
   pcmpc::solver::QpSolution solve(const pcmpc::solver::QpProblem& p, const pcmpc::solver::QpWarmStart*) override {
@@ -55,7 +58,7 @@ class IpoptQp final : public pcmpc::solver::QpSolver {
     const QpAsNlp nlp(p);
     pcmpc::solver::NlpWarmStart w;
     w.x = VectorXd::Zero(p.H.rows());
-    const auto r = pcmpc::plugins::solveWithIpopt(nlp, w, opt_);
+    const auto r = runner_.solve(nlp, w);
     pcmpc::solver::QpSolution s;
     using pcmpc::solver::NlpStatus;
     using pcmpc::solver::QpStatus;
@@ -78,7 +81,7 @@ class IpoptQp final : public pcmpc::solver::QpSolver {
   }
 
  private:
-  pcmpc::plugins::IpoptOptions opt_;
+  pcmpc::plugins::IpoptRunner runner_;
 };
 
 std::unique_ptr<pcmpc::solver::QpSolver> create(const nlohmann::json& o) { return std::make_unique<IpoptQp>(o); }

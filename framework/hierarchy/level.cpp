@@ -407,11 +407,7 @@ LevelResult Level::solve(const LevelRequest& req) {
     solver::NlpWarmStart ws;
     ws.x.resize(st.ny);
     for (int i = 0; i <= st.N; ++i) ws.x.segment(st.zCol(i), n) = res.warmStart.z.col(i);
-    for (int b = 0; b < st.nb; ++b) {
-      int first = 0;
-      while (st.blk[static_cast<size_t>(first)] != b) ++first;
-      ws.x.segment(st.wCol(b), m) = res.warmStart.v.col(first) - st.Kp * res.warmStart.z.col(first) - st.o.col(first);
-    }
+    ws.x.tail(m * st.nb) = blockInputs(st, res.warmStart);
     if (lastNlp_.lambda.size() == nlp.numConstraints()) {
       ws.lambda = lastNlp_.lambda;
       ws.zl = lastNlp_.zl;

@@ -1,0 +1,167 @@
+#include "sqp.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <limits>
+
+namespace pcmpc::plugins {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// l1 norm of the constraint violation at (c, x).
+double violation(const VectorXd& c, const VectorXd& x, const VectorXd& gl, const VectorXd& gu, const VectorXd& xl,
+                 const VectorXd& xu) {
+  double v = 0.0;
+  for (Index i = 0; i < c.size(); ++i) v += std::max(0.0, gl(i) - c(i)) + std::max(0.0, c(i) - gu(i));
+  for (Index i = 0; i < x.size(); ++i) v += std::max(0.0, xl(i) - x(i)) + std::max(0.0, x(i) - xu(i));
+  return v;
+}
+}  // namespace
+
+solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Index n = p.numVariables(), m = p.numConstraints();
+  VectorXd xl, xu, gl, gu;
+  p.bounds(xl, xu, gl, gu);
+  solver::NlpResult res;
+  VectorXd x = warm.x.size() == n ? warm.x : VectorXd::Zero(n);
+  VectorXd lambda = warm.lambda.size() == m ? warm.lambda : VectorXd::Zero(m);
+  VectorXd c(m), grad(n), cTrial(m);
+  MatrixXd J(m, n), H(n, n);
+  // QP row layout: equalities (gl == gu), then upper and lower inequality rows, then bounds.
+  std::vector<Index> eqRows, upRows, loRows, xuRows, xlRows;
+  for (Index i = 0; i < m; ++i) {
+    if (gl(i) == gu(i)) {
+      eqRows.push_back(i);
+      continue;
+    }
+    if (std::isfinite(gu(i))) upRows.push_back(i);
+    if (std::isfinite(gl(i))) loRows.push_back(i);
+  }
+  for (Index i = 0; i < n; ++i) {
+    if (std::isfinite(xu(i))) xuRows.push_back(i);
+    if (std::isfinite(xl(i))) xlRows.push_back(i);
+  }
+  solver::QpProblem qp;
+  qp.Aeq.resize(static_cast<Index>(eqRows.size()), n);
+  qp.beq.resize(static_cast<Index>(eqRows.size()));
+  const Index nin = static_cast<Index>(upRows.size() + loRows.size() + xuRows.size() + xlRows.size());
+  qp.Ain.resize(nin, n);
+  qp.bin.resize(nin);
+  double mu = 1.0;  // l1 merit penalty
+  int it = 0;
+  res.status = solver::NlpStatus::IterationLimit;
+  for (; it < opt_.maxIterations; ++it) {
+    if (opt_.timeLimit > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > opt_.timeLimit) {
+      res.status = solver::NlpStatus::TimeLimit;
+      break;
+    }
+    p.constraints(x, c);
+    p.gradient(x, grad);
+    p.jacobian(x, J);
+    if (!(c.allFinite() && grad.allFinite() && J.allFinite())) {
+      res.status = solver::NlpStatus::Failed;
+      break;
+    }
+    // Hessian: the Lagrangian's (regularised) or the objective's alone
+    bool haveH = opt_.exactHessian && p.hessian(x, 1.0, lambda, H);
+    if (!haveH) haveH = p.gaussNewtonHessian(x, H) || p.hessian(x, 1.0, VectorXd::Zero(m), H);
+    if (!haveH) H.setIdentity();
+    H = 0.5 * (H + H.transpose()).eval();
+    double reg = opt_.regularization;
+    for (int tries = 0; tries < 30; ++tries) {
+      const MatrixXd Hr = H + reg * MatrixXd::Identity(n, n);
+      if (Eigen::LLT<MatrixXd>(Hr).info() == Eigen::Success) {
+        H = Hr;
+        break;
+      }
+      reg = std::max(10 * reg, 1e-6 * (1.0 + H.diagonal().cwiseAbs().maxCoeff()));
+    }
+    // QP in the step d: min 1/2 d'Hd + grad'd, linearised constraints
+    qp.H = H;
+    qp.g = grad;
+    for (size_t r = 0; r < eqRows.size(); ++r) {
+      qp.Aeq.row(static_cast<Index>(r)) = J.row(eqRows[r]);
+      qp.beq(static_cast<Index>(r)) = gl(eqRows[r]) - c(eqRows[r]);
+    }
+    Index r = 0;
+    for (Index i : upRows) {
+      qp.Ain.row(r) = J.row(i);
+      qp.bin(r++) = gu(i) - c(i);
+    }
+    for (Index i : loRows) {
+      qp.Ain.row(r) = -J.row(i);
+      qp.bin(r++) = c(i) - gl(i);
+    }
+    for (Index i : xuRows) {
+      qp.Ain.row(r) = VectorXd::Unit(n, i).transpose();
+      qp.bin(r++) = xu(i) - x(i);
+    }
+    for (Index i : xlRows) {
+      qp.Ain.row(r) = -VectorXd::Unit(n, i).transpose();
+      qp.bin(r++) = x(i) - xl(i);
+    }
+    solver::QpWarmStart ws{activeSet_};
+    const solver::QpSolution s = qp_.solve(qp, &ws);
+    res.iterations = it + 1;
+    if (s.status == solver::QpStatus::Infeasible) {
+      res.status = solver::NlpStatus::Infeasible;  // the linearisation admits no step
+      break;
+    }
+    if (!s.ok()) {
+      res.status = solver::NlpStatus::Failed;
+      break;
+    }
+    activeSet_ = s.activeSet;
+    // multipliers of c in Ipopt's convention (grad f + J' lambda + bound terms = 0)
+    VectorXd lamNew = VectorXd::Zero(m);
+    for (size_t q = 0; q < eqRows.size(); ++q) lamNew(eqRows[q]) = s.lambdaEq(static_cast<Index>(q));
+    r = 0;
+    for (Index i : upRows) lamNew(i) += s.lambdaIn(r++);
+    for (Index i : loRows) lamNew(i) -= s.lambdaIn(r++);
+    const VectorXd d = s.x;
+    const double viol = violation(c, x, gl, gu, xl, xu);
+    mu = std::max(mu, 1.1 * lamNew.lpNorm<Eigen::Infinity>() + 1e-6);
+    // convergence: tiny step, feasible (the QP's KKT conditions are those of the NLP at d = 0)
+    const double scale = 1.0 + x.lpNorm<Eigen::Infinity>();
+    if (d.lpNorm<Eigen::Infinity>() <= opt_.tolerance * scale && viol <= opt_.tolerance * (1.0 + c.lpNorm<Eigen::Infinity>())) {
+      lambda = lamNew;
+      res.status = solver::NlpStatus::Optimal;
+      break;
+    }
+    double alpha = 1.0;
+    if (opt_.maxIterations > 1) {
+      // backtracking on the l1 merit phi = f + mu * violation (Armijo, sufficient decrease 1e-4)
+      const double phi0 = p.objective(x) + mu * viol;
+      const double D = grad.dot(d) - mu * viol;
+      for (int ls = 0; ls < 30; ++ls) {
+        const VectorXd xt = x + alpha * d;
+        p.constraints(xt, cTrial);
+        const double phi = p.objective(xt) + mu * violation(cTrial, xt, gl, gu, xl, xu);
+        if (std::isfinite(phi) && phi <= phi0 + 1e-4 * alpha * std::min(D, 0.0)) break;
+        alpha *= 0.5;
+      }
+    }
+    x += alpha * d;
+    lambda = (1 - alpha) * lambda + alpha * lamNew;
+    if (opt_.maxIterations == 1) {
+      // real-time iteration: one full step, reported optimal when the new point is feasible
+      p.constraints(x, c);
+      res.status = violation(c, x, gl, gu, xl, xu) <= 1e-6 * (1.0 + c.lpNorm<Eigen::Infinity>()) ? solver::NlpStatus::Optimal
+                                                                                               : solver::NlpStatus::IterationLimit;
+    }
+  }
+  res.x = x;
+  res.lambda = lambda;
+  res.zl = VectorXd::Zero(n);
+  res.zu = VectorXd::Zero(n);
+  res.objective = p.objective(x);
+  return res;
+}
+
+}  // namespace pcmpc::plugins

@@ -1,0 +1,32 @@
+#pragma once
+// Sequential quadratic programming for dense NLPs  min f(x)  s.t.  gl <= c(x) <= gu, xl <= x <= xu,
+// with QP subproblems solved by the Goldfarb-Idnani dual active-set method (warm-started from the
+// previous active set), Gauss-Newton or regularised exact Hessians, and an l1-merit line search.
+#include <chrono>
+#include <vector>
+
+#include "../qp-dense-active-set/goldfarb_idnani.hpp"
+#include "solver/nlp.hpp"
+
+namespace pcmpc::plugins {
+
+struct SqpOptions {
+  int maxIterations = 50;       ///< 1 = real-time iteration (one QP, full step)
+  double tolerance = 1e-8;      ///< KKT tolerance (stationarity and feasibility, scaled)
+  double timeLimit = 0.0;       ///< seconds, 0 = none
+  bool exactHessian = false;    ///< false: the objective's Hessian only (Gauss-Newton for quadratic costs)
+  double regularization = 1e-8; ///< added to the Hessian's diagonal (more until it is positive definite)
+};
+
+class Sqp {
+ public:
+  explicit Sqp(SqpOptions o) : opt_(o), qp_({2000, 1e-10, 0.0, 1e-5}) {}
+  solver::NlpResult solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm);
+
+ private:
+  SqpOptions opt_;
+  GoldfarbIdnani qp_;
+  std::vector<int> activeSet_;  // previous QP's active set (warm start across solves)
+};
+
+}  // namespace pcmpc::plugins

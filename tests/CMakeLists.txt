@@ -6,7 +6,7 @@ function(pcmpc_test name)
   target_link_libraries(${name} PRIVATE pcmpc_framework GTest::gtest_main ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
   add_dependencies(${name} pcmpc-qp-dense-active-set pcmpc-qp-ipopt pcmpc-nlp-ipopt pcmpc-model-linear
-                   pcmpc-model-double-integrator pcmpc-model-cs2-sine pcmpc-model-cart-pole pcmpc-tube-mrpi-outer pcmpc-tube-max-invariant pcmpc-tube-box pcmpc)
+                   pcmpc-model-double-integrator pcmpc-model-cs2-sine pcmpc-model-cart-pole pcmpc-nlp-sqp pcmpc-tube-mrpi-outer pcmpc-tube-max-invariant pcmpc-tube-box pcmpc)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
@@ -23,3 +23,4 @@ pcmpc_test(test_config_errors)
 pcmpc_test(test_level)
 pcmpc_test(test_examples_e2e)
 pcmpc_test(test_continuous)
+pcmpc_test(test_sqp)

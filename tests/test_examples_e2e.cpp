@@ -140,13 +140,30 @@ TEST(ExamplesE2E, CaseStudy2NonlinearChildWithIpopt) {
   EXPECT_LT(std::abs(ratio - 1.0), 0.2);
 }
 
+TEST(ExamplesE2E, CaseStudy2WithTheIpoptChild) {
+  // the same file with the Child switched to Ipopt by one key, run through the CLI
+  Json cfg = config::readFile(example("cs2-nonlinear.json"));
+  cfg["controllers"].erase("tmpc-original");
+  cfg["controllers"].erase("tmpc-extended");
+  cfg["controllers"]["parent-child"]["levels"][1]["solver"] = {{"plugin", "ipopt"}};
+  const fs::path dir = tmp("cs2-ipopt");
+  std::ofstream(dir / "cs2-ipopt.json") << cfg.dump(2);
+  const Cli r = runCli("run " + (dir / "cs2-ipopt.json").string() + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const Json pc = summary(dir / "out", "parent-child");
+  EXPECT_TRUE(pc["converged"].get<bool>());
+  EXPECT_EQ(pc["max_constraint_violation"].get<double>(), 0.0);
+  EXPECT_GE(pc["fallbacks_per_level"]["parent-child/child"].get<int>(), 1);  // the first corridor problems
+}
+
 TEST(ExamplesE2E, ValidateAndPluginsCommands) {
   const Cli v = runCli("validate " + example("cs1-linear.json"));
   EXPECT_EQ(v.rc, 0) << v.out;
   EXPECT_NE(v.out.find("valid"), std::string::npos);
   const Cli p = runCli("plugins");
   EXPECT_EQ(p.rc, 0);
-  for (const char* name : {"dense-active-set", "ipopt", "linear", "double-integrator", "cs2-sine", "mrpi-outer", "max-invariant", "box"})
+  for (const char* name : {"dense-active-set", "ipopt", "sqp", "linear", "double-integrator", "cs2-sine", "cart-pole", "mrpi-outer",
+                           "max-invariant", "box"})
     EXPECT_NE(p.out.find(name), std::string::npos) << name;
   const fs::path bad = tmp("bad") / "bad.json";
   std::ofstream(bad) << R"({"system": {}})";

@@ -217,6 +217,19 @@ int cmdBench(const Args& a) {
                   1.0 / rm, rmed, 1.0 / rmed);
       report["ratios"][a1.name + "/" + b1.name] = {{"mean", rm}, {"median", rmed}};
     }
+  // solver comparisons: a controller "X-ipopt" against "X"
+  for (const auto& c1 : s.controllers) {
+    const std::string suffix = "-ipopt";
+    if (c1.name.size() <= suffix.size() || c1.name.compare(c1.name.size() - suffix.size(), suffix.size(), suffix) != 0) continue;
+    const std::string base = c1.name.substr(0, c1.name.size() - suffix.size());
+    if (!report["controllers"].contains(base)) continue;
+    const auto& ta = report["controllers"][base]["per_iteration"];
+    const auto& tb = report["controllers"][c1.name]["per_iteration"];
+    const double rmed = tb["median"].get<double>() / ta["median"].get<double>();
+    const double rm = tb["mean"].get<double>() / ta["mean"].get<double>();
+    std::printf("  %s is %.1fx faster than %s (median), %.1fx (mean)\n", base.c_str(), rmed, c1.name.c_str(), rm);
+    report["ratios"][c1.name + "/" + base] = {{"mean", rm}, {"median", rmed}};
+  }
   if (!a.out.empty()) {
     ensureDir(a.out);
     sim::writeFileAtomic((fs::path(a.out) / "bench.json").string(), report.dump(2) + "\n");

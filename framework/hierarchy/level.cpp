@@ -250,6 +250,11 @@ class LevelNlp final : public solver::NlpProblem {
     }
     J.bottomRows(st_.C.rows()) = st_.C;
   }
+  // Gauss-Newton: the (constant) Hessian of the quadratic cost.
+  bool gaussNewtonHessian(const VectorXd&, MatrixXd& Hess) const override {
+    Hess = st_.H;
+    return true;
+  }
   // Hessian of the Lagrangian: the cost's (constant) plus -lambda_i' f's second derivatives,
   // by central differences of the model's exact first derivatives.
   bool hessian(const VectorXd& y, double sigma, const VectorXd& lambda, MatrixXd& Hess) const override {

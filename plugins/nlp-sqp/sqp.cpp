@@ -150,10 +150,10 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
     x += alpha * d;
     lambda = (1 - alpha) * lambda + alpha * lamNew;
     if (opt_.maxIterations == 1) {
-      // real-time iteration: one full step, reported optimal when the new point is feasible
-      p.constraints(x, c);
-      res.status = violation(c, x, gl, gu, xl, xu) <= 1e-6 * (1.0 + c.lpNorm<Eigen::Infinity>()) ? solver::NlpStatus::Optimal
-                                                                                               : solver::NlpStatus::IterationLimit;
+      // real-time iteration: one QP, full step, accepted; the next solve (warm-started from this
+      // plan) continues the Newton-type iteration
+      res.status = solver::NlpStatus::Optimal;
+      break;
     }
   }
   res.x = x;

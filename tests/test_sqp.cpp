@@ -1,0 +1,92 @@
+// Unit: the "sqp" nlp_solver plugin, against the "ipopt" plugin on the same Level problems
+// (one formulation shared by both), and its real-time-iteration mode in closed loop.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "config/hierarchy.hpp"
+#include "hierarchy/level.hpp"
+#include "sim/closed_loop.hpp"
+#include "test_config.hpp"
+
+using namespace pcmpc;
+using config::Json;
+using Eigen::VectorXd;
+
+namespace {
+Json file(const std::string& rel) { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/" + rel); }
+
+double planCost(const hierarchy::LevelSpec& s, const hierarchy::Plan& p) {
+  double c = 0;
+  for (int i = 0; i < p.v.cols(); ++i) {
+    const VectorXd e = p.z.col(i) - s.target, dv = p.v.col(i) - s.vss;
+    c += e.dot(s.Q * e) + dv.dot(s.R * dv);
+  }
+  const VectorXd eN = p.z.col(p.z.cols() - 1) - s.target;
+  return c + eN.dot(s.P * eN);
+}
+
+// 200 random initial states: both solvers reach the same optimum, or both fail.
+void compare(Json cfg, const std::string& controller, const VectorXd& halfBox, double solTol, const std::string& hessian) {
+  cfg["controllers"][controller]["solver"] = {{"plugin", "sqp"}, {"options", {{"max_iterations", 200}}}};
+  config::Setup a = config::loadSetup(cfg, "", {controller});
+  cfg["controllers"][controller]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}, {"max_iterations", 500}, {"hessian", hessian}}}};
+  config::Setup b = config::loadSetup(cfg, "", {controller});
+  hierarchy::Level la = a.controllers[0].controller->level(0), lb = b.controllers[0].controller->level(0);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> ud(-1, 1);
+  int bothSolved = 0, bothFailed = 0, sqpOnlyFailed = 0;
+  for (int t = 0; t < 200; ++t) {
+    hierarchy::LevelRequest req;
+    req.k = 0;
+    req.anchor = halfBox.cwiseProduct(VectorXd::NullaryExpr(halfBox.size(), [&] { return ud(rng); }));
+    const auto ra = la.solve(req), rb = lb.solve(req);
+    if (ra.solved && rb.solved) {
+      ++bothSolved;
+      const double ca = planCost(la.spec(), ra.plan), cb = planCost(lb.spec(), rb.plan);
+      EXPECT_LT(std::abs(ca - cb) / (1.0 + std::abs(cb)), 1e-6) << "state " << req.anchor.transpose();
+      // solutions within solTol relative to their scale
+      EXPECT_LT((ra.plan.z - rb.plan.z).lpNorm<Eigen::Infinity>() / (1.0 + rb.plan.z.lpNorm<Eigen::Infinity>()), solTol)
+          << "state " << req.anchor.transpose();
+      EXPECT_LT((ra.plan.v - rb.plan.v).lpNorm<Eigen::Infinity>() / (1.0 + rb.plan.v.lpNorm<Eigen::Infinity>()), solTol)
+          << "state " << req.anchor.transpose();
+    } else if (!ra.solved && !rb.solved) {
+      ++bothFailed;
+    } else if (!ra.solved && ra.infeasible) {
+      // SQP without an elastic mode can find the first linearisation infeasible where Ipopt's
+      // restoration finds a point: conservative (the stack applies its fallback), counted below
+      ++sqpOnlyFailed;
+    } else {
+      ADD_FAILURE() << "solvers disagree at " << req.anchor.transpose() << ": sqp " << ra.status << ", ipopt " << rb.status;
+    }
+  }
+  EXPECT_LE(sqpOnlyFailed, 2);
+  EXPECT_GT(bothSolved, 50);
+  std::printf("%s: both solved %d, both failed %d, only SQP reported infeasible %d\n", controller.c_str(), bothSolved,
+              bothFailed, sqpOnlyFailed);
+}
+}  // namespace
+
+TEST(Sqp, AgreesWithIpoptOnCaseStudy2) {
+  compare(file("examples/cs2-nonlinear.json"), "tmpc-extended", VectorXd::Constant(2, 2.0), 1e-5, "exact");
+}
+
+TEST(Sqp, AgreesWithIpoptOnTheContinuousCartPole) {
+  // the continuous cart-pole discretised by RK4 here (CVODES-based Ipopt solves take ~1 s each;
+  // the CVODES discretisation itself is tested in test_continuous)
+  Json cfg = file("bench/cart-pole-solvers.json");
+  cfg["system"]["model"]["options"]["integrator"] = "rk4";
+  compare(cfg, "tmpc", (VectorXd(4) << 0.5, 0.2, 0.5, 0.5).finished(), 1e-5, "exact");
+}
+
+TEST(Sqp, RealTimeIterationKeepsCaseStudy2Feasible) {
+  Json cfg = file("examples/cs2-nonlinear.json");
+  cfg["controllers"]["parent-child"]["levels"][1]["solver"] = {{"plugin", "sqp"}, {"options", {{"max_iterations", 1}}}};
+  config::Setup s = config::loadSetup(cfg, "", {"parent-child"});
+  const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, "");
+  const auto r = sim::runClosedLoop(*s.controllers[0].controller, s.system, s.simulation.x0, w);
+  EXPECT_TRUE(r.complete);
+  EXPECT_EQ(r.summary["max_constraint_violation"].get<double>(), 0.0);
+  EXPECT_EQ(r.summary["input_saturations"].get<int>(), 0);
+  EXPECT_TRUE(r.summary["converged"].get<bool>());
+}

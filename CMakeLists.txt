@@ -43,9 +43,13 @@ find_package(SUNDIALS 6 REQUIRED COMPONENTS cvodes)
 
 set(PCMPC_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
 include(GNUInstallDirs)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR};$ORIGIN/../..")
 set(PCMPC_INSTALL_PLUGIN_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/pcmpc/plugins)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(PcmpcPlugin)
+function(pcmpc_install_plugin target)
+  install(TARGETS ${target} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/pcmpc/plugins)
+endfunction()
 
 add_subdirectory(framework)
 add_subdirectory(plugins)
@@ -60,3 +64,16 @@ if(PCMPC_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+
+# ---- installation: library, headers, command, plugins, CMake package
+include(CMakePackageConfigHelpers)
+install(TARGETS pcmpc_framework pcmpc EXPORT pcmpcTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY framework/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pcmpc FILES_MATCHING PATTERN "*.hpp" PATTERN "cli" EXCLUDE)
+install(FILES scripts/plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/pcmpc)
+install(EXPORT pcmpcTargets NAMESPACE pcmpc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcmpc)
+configure_package_config_file(cmake/pcmpcConfig.cmake.in ${CMAKE_BINARY_DIR}/pcmpcConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcmpc)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/pcmpcConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/pcmpcConfig.cmake ${CMAKE_BINARY_DIR}/pcmpcConfigVersion.cmake cmake/PcmpcPlugin.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcmpc)

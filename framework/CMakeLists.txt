@@ -24,9 +24,10 @@ target_link_libraries(pcmpc_framework
   PUBLIC Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json Boost::headers
   PRIVATE pcmpc_glpk pcmpc_cdd Boost::filesystem SUNDIALS::cvodes ${CMAKE_DL_LIBS})
 set_source_files_properties(plugin/registry.cpp PROPERTIES COMPILE_DEFINITIONS
-  "PCMPC_BUILD_PLUGIN_DIR=\"${PCMPC_PLUGIN_OUTPUT_DIR}\";PCMPC_INSTALL_PLUGIN_DIR=\"${PCMPC_INSTALL_PLUGIN_DIR}\"")
-set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc)
+  "PCMPC_BUILD_PLUGIN_DIR=\"${PCMPC_PLUGIN_OUTPUT_DIR}\";PCMPC_INSTALL_PLUGIN_DIR=\"${PCMPC_INSTALL_PLUGIN_DIR}\";PCMPC_BUILD_LIB_DIR=\"${CMAKE_CURRENT_BINARY_DIR}\"")
+set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc EXPORT_NAME framework)
 
 add_executable(pcmpc cli/main.cpp)
 target_link_libraries(pcmpc PRIVATE pcmpc_framework)
-target_compile_definitions(pcmpc PRIVATE PCMPC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot.py")
+target_compile_definitions(pcmpc PRIVATE PCMPC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot.py"
+  PCMPC_INSTALLED_PLOT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/pcmpc/plot.py")

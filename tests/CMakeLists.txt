@@ -24,3 +24,6 @@ pcmpc_test(test_level)
 pcmpc_test(test_examples_e2e)
 pcmpc_test(test_continuous)
 pcmpc_test(test_sqp)
+add_test(NAME OutOfTree.PluginBuiltAgainstTheInstalledPackage
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(OutOfTree.PluginBuiltAgainstTheInstalledPackage PROPERTIES TIMEOUT 600)

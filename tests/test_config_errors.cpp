@@ -91,3 +91,12 @@ TEST(ConfigErrors, TargetThatIsNoSteadyState) {
   c["controllers"]["parent-child"]["levels"][0]["target"] = {40, 1};
   expectError(c, "/controllers/parent-child/levels/0/target", "not a steady state");
 }
+
+TEST(ConfigErrors, ModelSizesThatDisagreeWithTheConfig) {
+  Json c = base();
+  c["system"]["model"] = {{"plugin", "linear"}, {"options", {{"A", {{1, 1, 0}, {0, 1, 0}, {0, 0, 1}}}, {"B", {{0}, {1}, {0}}}}}};
+  expectError(c, "/system/state_bounds/lower", "expected a vector of size 3, got size 2");
+  Json d = base();
+  d["controllers"]["parent-child"]["levels"][0]["model"] = {{"plugin", "linear"}, {"options", {{"A", {{1}}}, {"B", {{1}}}}}};
+  expectError(d, "/controllers/parent-child/levels/0/model", "has 1 states and 1 inputs; the system has 2 and 1");
+}

@@ -85,12 +85,47 @@ const pcmpc::plugin::PluginInfo* info() {
 BOOST_DLL_ALIAS(info, pcmpc_plugin_info)
 )";
 
+const char* kBadJacobian = R"(
+#include "model/model.hpp"
+#include "plugin/plugin_api.hpp"
+namespace {
+// f(x, u) = [x1 + u; 2 x0], with a deliberately wrong analytic Jacobian
+class Bad final : public pcmpc::model::Model {
+ public:
+  Eigen::Index nx() const override { return 2; }
+  Eigen::Index nu() const override { return 1; }
+  std::string name() const override { return "badjac"; }
+  void calc(pcmpc::model::ModelData& d, const Eigen::VectorXd& x, const Eigen::VectorXd& u) const override {
+    d.xnext << x(1) + u(0), 2 * x(0);
+  }
+  void calcDiff(pcmpc::model::ModelData& d, const Eigen::VectorXd& x, const Eigen::VectorXd& u) const override {
+    calc(d, x, u);
+    d.Fx << 0, 1, 3, 0;  // should be 2, not 3
+    d.Fu << 1, 0;
+  }
+  pcmpc::model::JacobianKind jacobianKind() const override { return pcmpc::model::JacobianKind::Analytic; }
+};
+std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json&) { return std::make_unique<Bad>(); }
+}
+PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "badjac", "0.1.0", "wrong Jacobian", "{}", create)
+)";
+
+std::string runCli(const std::string& args, int& rc) {
+  FILE* p = popen((std::string(PCMPC_CLI) + " " + args + " 2>&1").c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (p && fgets(buf, sizeof buf, p)) out += buf;
+  rc = p ? WEXITSTATUS(pclose(p)) : -1;
+  return out;
+}
+
 class RegistryTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     ASSERT_TRUE(compilePlugin("pcmpc-model-scalar.so", kGoodModel));
     ASSERT_TRUE(compilePlugin("pcmpc-model-oldabi.so", kWrongAbi));
     ASSERT_TRUE(compilePlugin("pcmpc-model-nofactory.so", kNoFactory));
+    ASSERT_TRUE(compilePlugin("pcmpc-model-badjac.so", kBadJacobian));
     setenv("PCMPC_PLUGIN_PATH", tempDir().c_str(), 1);
   }
   template <class F>
@@ -158,6 +193,23 @@ TEST_F(RegistryTest, OptionsViolatingTheSchemaNameTheJsonPointer) {
   }
 }
 
+TEST_F(RegistryTest, CheckModelFindsJacobiansThatDisagreeWithDifferences) {
+  int rc = 0;
+  const std::string bad = runCli("check-model badjac", rc);
+  EXPECT_EQ(rc, 5) << bad;
+  EXPECT_NE(bad.find("DISAGREE"), std::string::npos) << bad;
+  const std::string good = runCli("check-model cs2-sine --box [4.18879,4.18879]", rc);
+  EXPECT_EQ(rc, 0) << good;
+  EXPECT_NE(good.find("ok"), std::string::npos) << good;
+  EXPECT_NE(good.find("2.793"), std::string::npos) << good;  // max |sin x1 - 0.46 x1| on |x1| <= 4 pi / 3
+  const std::string schema = runCli("check-model scalar --options '{\"a\": 7}'", rc);
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(schema.find("/options/a: must be <= 2"), std::string::npos) << schema;
+  const std::string broken = runCli("check-model scalar --options '{a'", rc);
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(broken.find("--options: not valid JSON"), std::string::npos) << broken;
+}
+
 TEST_F(RegistryTest, ListingFindsBuiltInAndTestPlugins) {
   std::vector<std::string> problems;
   const auto all = plugin::Registry().list(&problems);
@@ -167,6 +219,7 @@ TEST_F(RegistryTest, ListingFindsBuiltInAndTestPlugins) {
     return false;
   };
   EXPECT_TRUE(has("scalar", plugin::Family::Model));
+  EXPECT_TRUE(has("badjac", plugin::Family::Model));
   EXPECT_TRUE(has("linear", plugin::Family::Model));
   EXPECT_TRUE(has("dense-active-set", plugin::Family::QpSolver));
   EXPECT_TRUE(has("ipopt", plugin::Family::NlpSolver));

@@ -11,12 +11,16 @@
 #include <vector>
 
 #include "config/hierarchy.hpp"
+#include "model/model.hpp"
 #include "plugin/registry.hpp"
 #include "sim/closed_loop.hpp"
 #include "util/error.hpp"
 
 #ifndef PCMPC_PLOT_SCRIPT
 #define PCMPC_PLOT_SCRIPT ""
+#endif
+#ifndef PCMPC_INSTALLED_PLOT_SCRIPT
+#define PCMPC_INSTALLED_PLOT_SCRIPT ""
 #endif
 
 namespace {
@@ -35,6 +39,7 @@ int usage() {
                "  sets CONFIG [-o DIR]                        tubes, tightened sets, terminal sets, ray-shooting distances (JSON)\n"
                "  bench CONFIG [--repeat R] [-o DIR]          per-iteration and per-level solve times over R closed-loop runs\n"
                "  horizon CONFIG --controller NAME [--max N]  smallest horizon feasible at x0 (one-level controllers)\n"
+               "  check-model NAME [--options JSON] [--box JSON]  Jacobians vs differences, g(0), Lipschitz estimate, linearisation\n"
                "  plugins                                     list the plugins on the search path with their options\n"
                "  plot DIR                                    draw the figures of a run folder (python3 + matplotlib)\n"
                "options: --verbose (solver and phase logs), --no-progress\n");
@@ -47,6 +52,7 @@ struct Args {
   bool progress = true;
   int repeat = 20;
   int maxHorizon = 60;
+  std::string options, box;
 };
 
 Args parse(const std::vector<std::string>& a) {
@@ -63,6 +69,9 @@ Args parse(const std::vector<std::string>& a) {
     } else if (s == "--repeat") {
       if (i + 1 >= a.size()) throw Error("--repeat needs a count");
       r.repeat = std::max(1, std::atoi(a[++i].c_str()));
+    } else if (s == "--options" || s == "--box") {
+      if (i + 1 >= a.size()) throw Error(s + " needs a JSON value");
+      (s == "--options" ? r.options : r.box) = a[++i];
     } else if (s == "--max") {
       if (i + 1 >= a.size()) throw Error("--max needs a horizon");
       r.maxHorizon = std::max(1, std::atoi(a[++i].c_str()));
@@ -263,6 +272,78 @@ int cmdHorizon(const Args& a) {
   return 4;
 }
 
+// pcmpc check-model NAME [--options JSON] [--box HALF_WIDTHS]: a model plugin's self-check.
+int cmdCheckModel(const Args& a) {
+  if (a.config.empty()) throw Error("check-model: the model plugin's name is required");
+  auto parseArg = [](const std::string& what, const std::string& text) {
+    try {
+      return config::Json::parse(text);
+    } catch (const config::Json::parse_error& e) {
+      throw Error(what + ": not valid JSON (" + e.what() + ")");
+    }
+  };
+  const config::Json opts = a.options.empty() ? config::Json::object() : parseArg("--options", a.options);
+  const plugin::Registry reg;
+  const auto m = reg.create<model::Model>(a.config, opts, "/options");
+  const Eigen::Index n = m->nx(), nu = m->nu();
+  const Eigen::VectorXd box = a.box.empty() ? Eigen::VectorXd::Ones(n) : config::readVector(parseArg("--box", a.box), "--box", n);
+  std::printf("model %s: %ld states, %ld inputs, Jacobians: %s, sampling time %g s\n", m->name().c_str(), static_cast<long>(n),
+              static_cast<long>(nu), model::toString(m->jacobianKind()), m->samplingTime());
+  auto d = m->createData();
+  unsigned long long seed = 12345;
+  auto rnd = [&] {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(seed >> 11) / 9007199254740992.0 * 2 - 1;
+  };
+  double worst = 0;
+  for (int k = 0; k < 20; ++k) {
+    Eigen::VectorXd x(n), u(nu);
+    for (Eigen::Index i = 0; i < n; ++i) x(i) = box(i) * rnd();
+    for (Eigen::Index i = 0; i < nu; ++i) u(i) = rnd();
+    m->calcDiff(*d, x, u);
+    const Eigen::MatrixXd Fx = d->Fx, Fu = d->Fu;
+    for (Eigen::Index j = 0; j < n + nu; ++j) {
+      const double h = 1e-6 * std::max(1.0, j < n ? std::abs(x(j)) : std::abs(u(j - n)));
+      Eigen::VectorXd xp = x, xm = x, up = u, um = u;
+      if (j < n) xp(j) += h, xm(j) -= h;
+      else up(j - n) += h, um(j - n) -= h;
+      const Eigen::VectorXd col = (m->step(xp, up) - m->step(xm, um)) / (2 * h);
+      const Eigen::VectorXd mine = j < n ? Eigen::VectorXd(Fx.col(j)) : Eigen::VectorXd(Fu.col(j - n));
+      worst = std::max(worst, (col - mine).lpNorm<Eigen::Infinity>() / (1.0 + col.lpNorm<Eigen::Infinity>()));
+    }
+  }
+  const bool jacOk = worst < 1e-5;
+  std::printf("Jacobians vs central differences (20 points in the box): worst relative difference %.2e  %s\n", worst,
+              jacOk ? "ok" : "DISAGREE");
+  const auto st = m->structure();
+  const auto [A0, B0] = m->linearize(Eigen::VectorXd::Zero(n), Eigen::VectorXd::Zero(nu));
+  const Eigen::MatrixXd A = st ? st->A : A0;
+  const Eigen::VectorXd g0 = m->step(Eigen::VectorXd::Zero(n), Eigen::VectorXd::Zero(nu));
+  const bool g0ok = g0.lpNorm<Eigen::Infinity>() < 1e-9;
+  std::printf("g(0) = f(0, 0) = [%s]  %s\n", [&] {
+    std::string t;
+    for (Eigen::Index i = 0; i < n; ++i) t += (i ? ", " : "") + std::to_string(g0(i));
+    return t;
+  }().c_str(), g0ok ? "ok" : "NONZERO (the origin is not an equilibrium)");
+  const auto nb = model::estimateNonlinearity(*m, A, -box, box, n <= 2 ? 201 : 15);
+  std::printf("g(x) = f(x, 0) - A x over the box (%s): max |g_i| = [", st ? "A from the model's structure" : "A = linearisation at 0");
+  for (Eigen::Index i = 0; i < n; ++i) std::printf("%s%.4g", i ? ", " : "", nb.maxAbs(i));
+  std::printf("], Lipschitz estimate %.4g (sampled: a lower bound)\n", nb.lipschitz);
+  std::printf("linearisation at the origin:\n  A =\n");
+  for (Eigen::Index i = 0; i < n; ++i) {
+    std::printf("   ");
+    for (Eigen::Index j = 0; j < n; ++j) std::printf(" %10.5g", A0(i, j));
+    std::printf("\n");
+  }
+  std::printf("  B =\n");
+  for (Eigen::Index i = 0; i < n; ++i) {
+    std::printf("   ");
+    for (Eigen::Index j = 0; j < nu; ++j) std::printf(" %10.5g", B0(i, j));
+    std::printf("\n");
+  }
+  return jacOk && g0ok ? 0 : 5;
+}
+
 int cmdValidate(const Args& a) {
   config::Setup s = load(a);
   std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
@@ -309,6 +390,7 @@ int cmdPlugins() {
 int cmdPlot(const Args& a) {
   if (a.config.empty()) throw Error("plot: the run folder is required (pcmpc plot DIR)");
   std::string script = PCMPC_PLOT_SCRIPT;
+  if (!fs::exists(script)) script = PCMPC_INSTALLED_PLOT_SCRIPT;
   if (const char* e = std::getenv("PCMPC_PLOT_SCRIPT")) script = e;
   if (script.empty() || !fs::exists(script)) throw Error("plot: cannot find the plotting script (set PCMPC_PLOT_SCRIPT)");
   const std::string cmd = "/usr/bin/python3 '" + script + "' '" + a.config + "'";
@@ -330,6 +412,7 @@ int main(int argc, char** argv) {
     if (a.command == "validate") return cmdValidate(a);
     if (a.command == "bench") return cmdBench(a);
     if (a.command == "horizon") return cmdHorizon(a);
+    if (a.command == "check-model") return cmdCheckModel(a);
     if (a.command == "sets") return cmdSets(a);
     if (a.command == "plugins") return cmdPlugins();
     if (a.command == "plot") return cmdPlot(a);

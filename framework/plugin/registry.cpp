@@ -1,5 +1,6 @@
 #include "plugin/registry.hpp"
 
+#include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/dll/shared_library.hpp>
 #include <boost/filesystem.hpp>
 #include <cstdlib>
@@ -12,6 +13,9 @@
 #endif
 #ifndef PCMPC_INSTALL_PLUGIN_DIR
 #define PCMPC_INSTALL_PLUGIN_DIR ""
+#endif
+#ifndef PCMPC_BUILD_LIB_DIR
+#define PCMPC_BUILD_LIB_DIR ""
 #endif
 
 namespace pcmpc::plugin {
@@ -51,8 +55,16 @@ Registry::Registry(std::vector<std::string> extraPaths) : path_(std::move(extraP
     while (std::getline(ss, item, ':'))
       if (!item.empty()) path_.push_back(item);
   }
-  if (std::string(PCMPC_BUILD_PLUGIN_DIR).size()) path_.emplace_back(PCMPC_BUILD_PLUGIN_DIR);
-  if (std::string(PCMPC_INSTALL_PLUGIN_DIR).size()) path_.emplace_back(PCMPC_INSTALL_PLUGIN_DIR);
+  // The build tree's plugin folder when this library is the one in the build tree; otherwise the
+  // plugin folder of the prefix this library is installed in (<prefix>/lib/pcmpc/plugins).
+  boost::system::error_code ec;
+  const fs::path self = fs::weakly_canonical(boost::dll::this_line_location(ec).parent_path(), ec);
+  if (!ec && fs::equivalent(self, fs::path(PCMPC_BUILD_LIB_DIR), ec) && std::string(PCMPC_BUILD_PLUGIN_DIR).size())
+    path_.emplace_back(PCMPC_BUILD_PLUGIN_DIR);
+  else if (!self.empty())
+    path_.push_back((self / "pcmpc" / "plugins").string());
+  if (std::string(PCMPC_INSTALL_PLUGIN_DIR).size() && std::find(path_.begin(), path_.end(), PCMPC_INSTALL_PLUGIN_DIR) == path_.end())
+    path_.emplace_back(PCMPC_INSTALL_PLUGIN_DIR);
 }
 
 namespace {

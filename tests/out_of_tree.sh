@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Installs pcmpc into a temporary prefix, builds examples/custom-model-plugin against the installed
+# package only, and runs its hierarchy with the plugin found through PCMPC_PLUGIN_PATH.
+set -euo pipefail
+src=$1
+build=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cmake --install "$build" --prefix "$work/prefix" >/dev/null
+cmake -S "$src/examples/custom-model-plugin" -B "$work/plugin" -DCMAKE_PREFIX_PATH="$work/prefix" >/dev/null
+cmake --build "$work/plugin" -j2 >/dev/null
+test -f "$work/plugin/plugins/pcmpc-model-pendulum.so"
+PCMPC_PLUGIN_PATH="$work/plugin/plugins" "$work/prefix/bin/pcmpc" plugins | grep -q "pendulum"
+PCMPC_PLUGIN_PATH="$work/plugin/plugins" "$work/prefix/bin/pcmpc" run "$src/examples/custom-model-plugin/hierarchy.json" \
+  -o "$work/out" --no-progress
+python3 - "$work/out/tmpc/summary.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+assert s["complete"] and s["converged"], s
+assert s["max_constraint_violation"] == 0.0, s
+print("out-of-tree plugin run: converged, cost %.3f" % s["total_cost"])
+PY
+# the installed command finds the installed plugins, not the build tree's
+"$work/prefix/bin/pcmpc" plugins | grep -q "$work/prefix/lib/pcmpc/plugins"
+! "$work/prefix/bin/pcmpc" plugins | grep -q "$build/plugins"

@@ -10,7 +10,8 @@ cmake --install "$build" --prefix "$work/prefix" >/dev/null
 cmake -S "$src/examples/custom-model-plugin" -B "$work/plugin" -DCMAKE_PREFIX_PATH="$work/prefix" >/dev/null
 cmake --build "$work/plugin" -j2 >/dev/null
 test -f "$work/plugin/plugins/pcmpc-model-pendulum.so"
-PCMPC_PLUGIN_PATH="$work/plugin/plugins" "$work/prefix/bin/pcmpc" plugins | grep -q "pendulum"
+listing=$(PCMPC_PLUGIN_PATH="$work/plugin/plugins" "$work/prefix/bin/pcmpc" plugins)
+grep -q "pendulum" <<<"$listing"
 PCMPC_PLUGIN_PATH="$work/plugin/plugins" "$work/prefix/bin/pcmpc" run "$src/examples/custom-model-plugin/hierarchy.json" \
   -o "$work/out" --no-progress
 python3 - "$work/out/tmpc/summary.json" <<'PY'
@@ -21,5 +22,8 @@ assert s["max_constraint_violation"] == 0.0, s
 print("out-of-tree plugin run: converged, cost %.3f" % s["total_cost"])
 PY
 # the installed command finds the installed plugins, not the build tree's
-"$work/prefix/bin/pcmpc" plugins | grep -q "$work/prefix/lib/pcmpc/plugins"
-! "$work/prefix/bin/pcmpc" plugins | grep -q "$build/plugins"
+listing=$("$work/prefix/bin/pcmpc" plugins)
+grep -q "$work/prefix/lib/pcmpc/plugins" <<<"$listing"
+if grep -q "$build/plugins" <<<"$listing"; then echo "the installed pcmpc searches the build tree" >&2; exit 1; fi
+grep -q "sqp" <<<"$listing"
+echo "installed package: plugins found under the prefix only"

@@ -22,7 +22,6 @@ using sets::Polytope;
 const Json& hierarchySchema() {
   static const Json schema = Json::parse(R"JSON({
   "type": "object", "additionalProperties": false, "required": ["system", "cost", "controllers", "simulation"],
-  "definitions": {},
   "properties": {
     "description": {"type": "string"},
     "plugin_paths": {"type": "array", "items": {"type": "string"}},
@@ -140,12 +139,11 @@ Json verticesJson(const Polytope& P) {
 
 struct Below {  // what a level inherits from the level below (the system for the Child)
   Polytope X, V;
-  std::shared_ptr<const sets::SupportSet> unusedForLint;
 };
 
 class Builder {
  public:
-  Builder(Setup& s, const Json& cfg) : s_(s), cfg_(cfg) {}
+  explicit Builder(Setup& s) : s_(s) {}
 
   // Linear prediction model (A, B) of a model: its structure, else its linearisation at r.
   static std::pair<MatrixXd, MatrixXd> predictionModel(const model::Model& m, const VectorXd& r, const VectorXd& vss) {
@@ -342,7 +340,7 @@ class Builder {
     ControllerSetup cs;
     cs.name = name;
     Json report = {{"controller", name}, {"type", type}, {"levels", Json::array()}};
-    const Below sysBelow{s_.system.X, s_.system.U, nullptr};
+    const Below sysBelow{s_.system.X, s_.system.U};
     if (type == "tmpc") {
       if (c.contains("levels") || c.contains("secondary")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
       Json lr;
@@ -373,7 +371,7 @@ class Builder {
         const std::string lname = name + "/" + (isChild ? std::string("child") : "parent " + std::to_string(levelNo));
         specs.push_back(level(L[idx], ptr(lp, idx), lname, below, isChild, idx == 0, lr));
         reports.push_back(lr);
-        below = Below{specs.back().X, specs.back().V, nullptr};
+        below = Below{specs.back().X, specs.back().V};
       }
       // secondary: a short tube MPC on the Child's model with a terminal set
       Json sec = c.value("secondary", Json::object());
@@ -467,7 +465,6 @@ class Builder {
 
  private:
   Setup& s_;
-  const Json& cfg_;
 };
 
 }  // namespace
@@ -502,7 +499,7 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
     throw ConfigError("/simulation/disturbance/file", "required when kind is \"file\"");
   if (!s.system.X.contains(s.simulation.x0)) throw ConfigError("/simulation/x0", "the initial state violates the state bounds");
   s.outputDirectory = cfg.value("output", Json::object()).value("directory", "");
-  Builder b(s, cfg);
+  Builder b(s);
   for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
     if (!only.empty() && std::find(only.begin(), only.end(), it.key()) == only.end()) continue;
     b.addController(it.key(), it.value(), ptr("/controllers", it.key()));

@@ -53,14 +53,12 @@ void compare(Json cfg, const std::string& controller, const VectorXd& halfBox, d
     } else if (!ra.solved && !rb.solved) {
       ++bothFailed;
     } else if (!ra.solved && ra.infeasible) {
-      // SQP without an elastic mode can find the first linearisation infeasible where Ipopt's
-      // restoration finds a point: conservative (the stack applies its fallback), counted below
-      ++sqpOnlyFailed;
+      ++sqpOnlyFailed;  // SQP reports infeasible where Ipopt finds a point (elastic mode should prevent it)
+      ADD_FAILURE() << "only SQP reported infeasibility at " << req.anchor.transpose();
     } else {
       ADD_FAILURE() << "solvers disagree at " << req.anchor.transpose() << ": sqp " << ra.status << ", ipopt " << rb.status;
     }
   }
-  EXPECT_LE(sqpOnlyFailed, 2);
   EXPECT_GT(bothSolved, 50);
   std::printf("%s: both solved %d, both failed %d, only SQP reported infeasible %d\n", controller.c_str(), bothSolved,
               bothFailed, sqpOnlyFailed);

@@ -218,27 +218,37 @@ int cmdBench(const Args& a) {
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   const int reps = a.repeat;
   config::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", config::Json::object()}};
-  std::printf("%-16s %-28s %10s %10s %10s %8s\n", "controller", "level", "median_ms", "p95_ms", "mean_ms", "solves");
+  std::printf("%-16s %-28s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "mean_ms", "solves",
+              "iter_med", "iter_p95");
   for (auto& c : s.controllers) {
     std::vector<double> perIter;
-    std::vector<std::vector<double>> perLevel(c.controller->stats().size());
+    std::vector<std::vector<double>> perLevel(c.controller->stats().size()), itLevel(perLevel.size());
+    double cost = 0;
     for (int r = 0; r < reps; ++r) {
       const sim::RunResult res = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w);
+      cost = res.summary["total_cost"].get<double>();
       for (const auto& st : res.steps) perIter.push_back(st.totalMs);
-      for (size_t l = 0; l < perLevel.size(); ++l)
-        perLevel[l].insert(perLevel[l].end(), c.controller->stats()[l].solveMs.begin(), c.controller->stats()[l].solveMs.end());
+      for (size_t l = 0; l < perLevel.size(); ++l) {
+        const auto& st = c.controller->stats()[l];
+        perLevel[l].insert(perLevel[l].end(), st.solveMs.begin(), st.solveMs.end());
+        itLevel[l].insert(itLevel[l].end(), st.iterations.begin(), st.iterations.end());
+      }
     }
-    config::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", config::Json::object()}};
-    auto row = [&](const std::string& level, const config::Json& t) {
-      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %8d\n", c.name.c_str(), level.c_str(), t["median"].get<double>(),
+    config::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", config::Json::object()}, {"total_cost", cost}};
+    auto row = [&](const std::string& level, const config::Json& t, const config::Json* it) {
+      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
                   t["p95"].get<double>(), t["mean"].get<double>(), t["count"].get<int>());
+      if (it) std::printf(" %9.0f %8.0f", (*it)["median"].get<double>(), (*it)["p95"].get<double>());
+      std::printf("\n");
     };
-    row("(per iteration)", cj["per_iteration"]);
+    row("(per iteration)", cj["per_iteration"], nullptr);
     for (size_t l = 0; l < perLevel.size(); ++l) {
       const std::string ln = c.controller->stats()[l].name;
       cj["levels"][ln] = sim::timeStats(perLevel[l]);
-      if (!perLevel[l].empty()) row(ln, cj["levels"][ln]);
+      cj["levels"][ln]["iterations"] = sim::timeStats(itLevel[l]);
+      if (!perLevel[l].empty()) row(ln, cj["levels"][ln], &cj["levels"][ln]["iterations"]);
     }
+    std::printf("%-16s %-28s closed-loop cost %.6g\n", c.name.c_str(), "", cost);
     report["controllers"][c.name] = cj;
   }
   // ratios of every stack to every one-level controller, measured in this run
@@ -264,7 +274,9 @@ int cmdBench(const Args& a) {
     const auto& tb = report["controllers"][c1.name]["per_iteration"];
     const double rmed = tb["median"].get<double>() / ta["median"].get<double>();
     const double rm = tb["mean"].get<double>() / ta["mean"].get<double>();
-    std::printf("  %s is %.1fx faster than %s (median), %.1fx (mean)\n", base.c_str(), rmed, c1.name.c_str(), rm);
+    const double dc = report["controllers"][base]["total_cost"].get<double>() - report["controllers"][c1.name]["total_cost"].get<double>();
+    std::printf("  %s is %.1fx faster than %s (median), %.1fx (mean); closed-loop cost difference %.3g\n", base.c_str(), rmed,
+                c1.name.c_str(), rm, dc);
     report["ratios"][c1.name + "/" + base] = {{"mean", rm}, {"median", rmed}};
   }
   if (!a.out.empty()) {

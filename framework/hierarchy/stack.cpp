@@ -78,6 +78,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     LevelStats& st = stats_.back();
     ++st.solves;
     st.solveMs.push_back(r.solveMs);
+    st.iterations.push_back(r.iterations);
     rec.levelMs.back() = r.solveMs;
     if (!r.solved) {
       st.infeasible += r.infeasible;
@@ -125,6 +126,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     LevelStats& st = stats_[static_cast<size_t>(l)];
     ++st.solves;
     st.solveMs.push_back(r.solveMs);
+    st.iterations.push_back(r.iterations);
     rec.levelMs[static_cast<size_t>(l)] = r.solveMs;
     if (req.parent) st.maxWarmStartViolation = std::max(st.maxWarmStartViolation, r.warmStartViolation);
     lastSolve_[static_cast<size_t>(l)] = k;

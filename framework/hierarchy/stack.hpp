@@ -16,6 +16,7 @@ struct LevelStats {
   int solves = 0, infeasible = 0, fallbacks = 0, tubeViolations = 0;
   double maxWarmStartViolation = -std::numeric_limits<double>::infinity();
   std::vector<double> solveMs;
+  std::vector<double> iterations;  ///< solver iterations per solve
 };
 
 struct StepRecord {

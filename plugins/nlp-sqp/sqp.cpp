@@ -55,6 +55,8 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
   qp.bin.resize(nin);
   double mu = 1.0;  // l1 merit penalty
   int it = 0;
+  bool lastElastic = false;
+  int elasticRun = 0;  // consecutive relaxed steps
   res.status = solver::NlpStatus::IterationLimit;
   for (; it < opt_.maxIterations; ++it) {
     if (opt_.timeLimit > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > opt_.timeLimit) {
@@ -107,8 +109,43 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
       qp.bin(r++) = x(i) - xl(i);
     }
     solver::QpWarmStart ws{activeSet_};
-    const solver::QpSolution s = qp_.solve(qp, &ws);
+    solver::QpSolution s = qp_.solve(qp, &ws);
     res.iterations = it + 1;
+    bool elastic = false;
+    if (s.status == solver::QpStatus::Infeasible && nin > 0) {
+      // elastic mode: relax every inequality by one slack t >= 0, penalised by rho t + eps t^2,
+      // so that far from the solution the step still moves towards feasibility
+      solver::QpProblem eq;
+      eq.H = MatrixXd::Zero(n + 1, n + 1);
+      eq.H.topLeftCorner(n, n) = qp.H;
+      eq.H(n, n) = 1e-6 * (1.0 + qp.H.diagonal().cwiseAbs().maxCoeff());
+      eq.g.resize(n + 1);
+      eq.g << qp.g, 1e4 * (1.0 + grad.lpNorm<Eigen::Infinity>());
+      eq.Aeq = MatrixXd::Zero(qp.Aeq.rows(), n + 1);
+      eq.Aeq.leftCols(n) = qp.Aeq;
+      eq.beq = qp.beq;
+      eq.Ain = MatrixXd::Zero(nin + 1, n + 1);
+      eq.Ain.topLeftCorner(nin, n) = qp.Ain;
+      eq.Ain.block(0, n, nin, 1).setConstant(-1.0);
+      eq.Ain(nin, n) = -1.0;  // t >= 0
+      eq.bin.resize(nin + 1);
+      eq.bin << qp.bin, 0.0;
+      const solver::QpSolution se = qp_.solve(eq, nullptr);
+      if (se.ok()) {
+        s.status = solver::QpStatus::Optimal;
+        s.x = se.x.head(n);
+        s.lambdaEq = se.lambdaEq;
+        s.lambdaIn = se.lambdaIn.head(nin);
+        s.activeSet.clear();
+        elastic = se.x(n) > 1e-9;
+      }
+    }
+    lastElastic = elastic;
+    elasticRun = elastic ? elasticRun + 1 : 0;
+    if (elasticRun > 10) {
+      res.status = solver::NlpStatus::Infeasible;  // ten relaxed steps without reaching feasibility
+      break;
+    }
     if (s.status == solver::QpStatus::Infeasible) {
       res.status = solver::NlpStatus::Infeasible;  // the linearisation admits no step
       break;
@@ -129,7 +166,12 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
     mu = std::max(mu, 1.1 * lamNew.lpNorm<Eigen::Infinity>() + 1e-6);
     // convergence: tiny step, feasible (the QP's KKT conditions are those of the NLP at d = 0)
     const double scale = 1.0 + x.lpNorm<Eigen::Infinity>();
-    if (d.lpNorm<Eigen::Infinity>() <= opt_.tolerance * scale && viol <= opt_.tolerance * (1.0 + c.lpNorm<Eigen::Infinity>())) {
+    if (elastic && d.lpNorm<Eigen::Infinity>() <= opt_.tolerance * scale) {
+      res.status = solver::NlpStatus::Infeasible;  // stuck at a point where even the relaxed step is zero
+      break;
+    }
+    if (!elastic && d.lpNorm<Eigen::Infinity>() <= opt_.tolerance * scale &&
+        viol <= opt_.tolerance * (1.0 + c.lpNorm<Eigen::Infinity>())) {
       lambda = lamNew;
       res.status = solver::NlpStatus::Optimal;
       break;
@@ -151,11 +193,13 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
     lambda = (1 - alpha) * lambda + alpha * lamNew;
     if (opt_.maxIterations == 1) {
       // real-time iteration: one QP, full step, accepted; the next solve (warm-started from this
-      // plan) continues the Newton-type iteration
-      res.status = solver::NlpStatus::Optimal;
+      // plan) continues the Newton-type iteration; an elastic (relaxed) step is not a solution
+      res.status = elastic ? solver::NlpStatus::Infeasible : solver::NlpStatus::Optimal;
       break;
     }
   }
+  // out of iterations while only relaxed steps were possible: locally infeasible
+  if (res.status == solver::NlpStatus::IterationLimit && lastElastic) res.status = solver::NlpStatus::Infeasible;
   res.x = x;
   res.lambda = lambda;
   res.zl = VectorXd::Zero(n);

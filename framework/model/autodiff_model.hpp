@@ -14,6 +14,25 @@
 
 namespace pcmpc::model {
 
+/// Evaluates `dyn(xa, ua, out)` once in forward-mode AutoDiff at (x, u) and writes the value and the
+/// Jacobians d out / d x, d out / d u. Shared by discrete and continuous-time AutoDiff models.
+template <int NX, int NU, class Dynamics, class Value, class Fx, class Fu>
+void autodiffEvaluate(const Dynamics& dyn, const Eigen::VectorXd& x, const Eigen::VectorXd& u, Value& value, Fx& fx, Fu& fu) {
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, NX + NU, 1>>;
+  Eigen::Matrix<AD, NX, 1> xa;
+  Eigen::Matrix<AD, NU, 1> ua;
+  for (int i = 0; i < NX; ++i) xa(i) = AD(x(i), NX + NU, i);
+  for (int i = 0; i < NU; ++i) ua(i) = AD(u(i), NX + NU, NX + i);
+  Eigen::Matrix<AD, NX, 1> out;
+  dyn(xa, ua, out);
+  for (int i = 0; i < NX; ++i) {
+    value(i) = out(i).value();
+    const auto& g = out(i).derivatives();
+    for (int j = 0; j < NX; ++j) fx(i, j) = g.size() ? g(j) : 0.0;
+    for (int j = 0; j < NU; ++j) fu(i, j) = g.size() ? g(NX + j) : 0.0;
+  }
+}
+
 template <class Derived, int NX, int NU>
 class AutoDiffModel : public Model {
  public:
@@ -37,18 +56,8 @@ class AutoDiffModel : public Model {
   void calcDiff(ModelData& d, const Eigen::VectorXd& x, const Eigen::VectorXd& u) const override {
     requireSize(x, NX, name() + ": state");
     requireSize(u, NU, name() + ": input");
-    Eigen::Matrix<AD, NX, 1> xa;
-    Eigen::Matrix<AD, NU, 1> ua;
-    for (int i = 0; i < NX; ++i) xa(i) = AD(x(i), NX + NU, i);
-    for (int i = 0; i < NU; ++i) ua(i) = AD(u(i), NX + NU, NX + i);
-    Eigen::Matrix<AD, NX, 1> xn;
-    self().dynamics(xa, ua, xn);
-    for (int i = 0; i < NX; ++i) {
-      d.xnext(i) = xn(i).value();
-      const Deriv& g = xn(i).derivatives();
-      for (int j = 0; j < NX; ++j) d.Fx(i, j) = g.size() ? g(j) : 0.0;
-      for (int j = 0; j < NU; ++j) d.Fu(i, j) = g.size() ? g(NX + j) : 0.0;
-    }
+    autodiffEvaluate<NX, NU>([this](const auto& xa, const auto& ua, auto& out) { self().dynamics(xa, ua, out); }, x, u,
+                             d.xnext, d.Fx, d.Fu);
   }
 
  private:

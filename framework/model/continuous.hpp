@@ -6,6 +6,7 @@
 #include <string>
 #include <unsupported/Eigen/AutoDiff>
 
+#include "model/autodiff_model.hpp"
 #include "model/model.hpp"
 
 namespace pcmpc::model {
@@ -25,7 +26,6 @@ class ContinuousModel {
 template <class Derived, int NX, int NU>
 class AutoDiffContinuousModel : public ContinuousModel {
  public:
-  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, NX + NU, 1>>;
   Eigen::Index nx() const override { return NX; }
   Eigen::Index nu() const override { return NU; }
   void rhs(const Eigen::VectorXd& x, const Eigen::VectorXd& u, Eigen::VectorXd& xdot) const override {
@@ -34,19 +34,11 @@ class AutoDiffContinuousModel : public ContinuousModel {
     xdot = out;
   }
   void jacobians(const Eigen::VectorXd& x, const Eigen::VectorXd& u, Eigen::MatrixXd& fx, Eigen::MatrixXd& fu) const override {
-    Eigen::Matrix<AD, NX, 1> xa;
-    Eigen::Matrix<AD, NU, 1> ua;
-    for (int i = 0; i < NX; ++i) xa(i) = AD(x(i), NX + NU, i);
-    for (int i = 0; i < NU; ++i) ua(i) = AD(u(i), NX + NU, NX + i);
-    Eigen::Matrix<AD, NX, 1> out;
-    self().dynamics(xa, ua, out);
     fx.resize(NX, NX);
     fu.resize(NX, NU);
-    for (int i = 0; i < NX; ++i) {
-      const auto& g = out(i).derivatives();
-      for (int j = 0; j < NX; ++j) fx(i, j) = g.size() ? g(j) : 0.0;
-      for (int j = 0; j < NU; ++j) fu(i, j) = g.size() ? g(NX + j) : 0.0;
-    }
+    Eigen::Matrix<double, NX, 1> value;
+    autodiffEvaluate<NX, NU>([this](const auto& xa, const auto& ua, auto& out) { self().dynamics(xa, ua, out); }, x, u, value,
+                             fx, fu);
   }
 
  private:

@@ -156,6 +156,26 @@ TEST(ExamplesE2E, CaseStudy2WithTheIpoptChild) {
   EXPECT_GE(pc["fallbacks_per_level"]["parent-child/child"].get<int>(), 1);  // the first corridor problems
 }
 
+TEST(ExamplesE2E, InterruptKeepsTheStepsDoneAndMarksTheSummaryIncomplete) {
+  Json cfg = config::readFile(example("three-level.json"));
+  cfg["simulation"]["steps"] = 1000000;  // cannot finish before the signal
+  const fs::path dir = tmp("sigint");
+  std::ofstream(dir / "long.json") << cfg.dump(2);
+  const std::string cmd = "(" + std::string(PCMPC_CLI) + " run " + (dir / "long.json").string() + " -o " + (dir / "out").string() +
+                          " --no-progress > " + (dir / "log").string() + " 2>&1 & pid=$!; sleep 2; kill -INT $pid; wait $pid; echo $?)";
+  FILE* p = popen(("bash -c '" + cmd + "'").c_str(), "r");
+  char buf[64] = {0};
+  ASSERT_TRUE(p && fgets(buf, sizeof buf, p));
+  pclose(p);
+  EXPECT_EQ(std::atoi(buf), 130);
+  const fs::path first = dir / "out" / "parent-child";
+  ASSERT_TRUE(fs::exists(first / "summary.json"));
+  EXPECT_TRUE(fs::exists(first / "trajectory.csv"));
+  const Json j = config::readFile((first / "summary.json").string());
+  EXPECT_FALSE(j["complete"].get<bool>());
+  EXPECT_LT(j["steps"].get<int>(), 1000000);
+}
+
 TEST(ExamplesE2E, ValidateAndPluginsCommands) {
   const Cli v = runCli("validate " + example("cs1-linear.json"));
   EXPECT_EQ(v.rc, 0) << v.out;

@@ -127,6 +127,8 @@ void ensureDir(const std::string& d) {
 }
 
 int cmdRun(const Args& a) {
+  std::signal(SIGINT, onSignal);  // from here on an interrupt ends the run cleanly with partial results
+  std::signal(SIGTERM, onSignal);
   config::Setup s = load(a);
   const std::string dir = outDir(a, s);
   ensureDir(dir);
@@ -168,8 +170,6 @@ int cmdRun(const Args& a) {
                   c.sets["ray_distance"]["distance"].get<double>(), c.sets["ray_distance"]["x0_distance"].get<double>());
   }
   std::printf("\n");
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
   const bool bar = a.progress && isatty(STDERR_FILENO);
   std::vector<config::Json> summaries;
   for (auto& c : s.controllers) {

@@ -29,13 +29,15 @@ fs::path tempDir() {
 
 bool compilePlugin(const std::string& fileName, const std::string& source) {
   const fs::path src = tempDir() / (fileName + ".cpp"), lib = tempDir() / fileName;
+  // the flags are part of the cache key: host and plugins must share them (e.g. the sanitizer build)
+  const std::string key = std::string("// ") + PCMPC_TEST_CXX + " " + PCMPC_TEST_INCLUDES + "\n" + source;
   std::string old;
   if (std::ifstream in{src}) old.assign(std::istreambuf_iterator<char>(in), {});
-  if (old == source && fs::exists(lib) && fs::last_write_time(lib) >= fs::last_write_time(fs::path(PCMPC_CLI))) return true;
+  if (old == key && fs::exists(lib) && fs::last_write_time(lib) >= fs::last_write_time(fs::path(PCMPC_CLI))) return true;
   const fs::path tmpSrc = tempDir() / (fileName + "." + std::to_string(::getpid()) + ".cpp");
   const fs::path tmpLib = tempDir() / (fileName + "." + std::to_string(::getpid()) + ".tmp");
-  std::ofstream(tmpSrc) << source;
-  const std::string cmd = std::string(PCMPC_TEST_CXX) + " -std=c++17 -shared -fPIC -fvisibility=hidden " +
+  std::ofstream(tmpSrc) << key;
+  const std::string cmd = std::string(PCMPC_TEST_CXX) + " -std=c++17 -O2 -DNDEBUG -shared -fPIC -fvisibility=hidden " +
                           PCMPC_TEST_INCLUDES + " " + tmpSrc.string() + " -o " + tmpLib.string() + " " + PCMPC_TEST_LINK + " 2>&1";
   const int rc = std::system(cmd.c_str());
   if (rc != 0) {

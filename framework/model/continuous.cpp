@@ -214,12 +214,12 @@ class Rk4Model final : public Model {
 
 }  // namespace
 
-std::shared_ptr<Model> makeCvodesModel(std::shared_ptr<const ContinuousModel> m, double Ts, const CvodesOptions& opt) {
-  return std::make_shared<CvodesModel>(std::move(m), Ts, opt);
+std::unique_ptr<Model> makeCvodesModel(std::shared_ptr<const ContinuousModel> m, double Ts, const CvodesOptions& opt) {
+  return std::make_unique<CvodesModel>(std::move(m), Ts, opt);
 }
 
-std::shared_ptr<Model> makeRk4Model(std::shared_ptr<const ContinuousModel> m, double Ts, int substeps) {
-  return std::make_shared<Rk4Model>(std::move(m), Ts, substeps);
+std::unique_ptr<Model> makeRk4Model(std::shared_ptr<const ContinuousModel> m, double Ts, int substeps) {
+  return std::make_unique<Rk4Model>(std::move(m), Ts, substeps);
 }
 
 }  // namespace pcmpc::model

@@ -53,10 +53,10 @@ struct CvodesOptions {
 /// x+ = x(Ts) of dx/dt = f(x, u), u held constant (zero-order hold), by CVODES (BDF, dense
 /// Newton). calcDiff adds forward sensitivities for the seeds [I | 0] (dx(Ts)/dx0) and [0 | e_j]
 /// (dx(Ts)/du_j). Each ModelData owns its integrator, re-initialised (not re-created) per step.
-std::shared_ptr<Model> makeCvodesModel(std::shared_ptr<const ContinuousModel> m, double Ts, const CvodesOptions& opt = {});
+std::unique_ptr<Model> makeCvodesModel(std::shared_ptr<const ContinuousModel> m, double Ts, const CvodesOptions& opt = {});
 
 /// The same map by classic RK4 with `substeps` steps per sample; Jacobians by RK4 on the
 /// variational equations (the exact derivative of the RK4 map).
-std::shared_ptr<Model> makeRk4Model(std::shared_ptr<const ContinuousModel> m, double Ts, int substeps);
+std::unique_ptr<Model> makeRk4Model(std::shared_ptr<const ContinuousModel> m, double Ts, int substeps);
 
 }  // namespace pcmpc::model

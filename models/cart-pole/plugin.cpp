@@ -32,30 +32,11 @@ std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
   auto ct = std::make_shared<CartPole>(o.at("cart_mass").get<double>(), o.at("pole_mass").get<double>(),
                                        o.at("pole_length").get<double>(), o.at("gravity").get<double>());
   const double Ts = o.at("Ts").get<double>();
-  std::shared_ptr<pcmpc::model::Model> m;
-  if (o.at("integrator").get<std::string>() == "rk4") {
-    m = pcmpc::model::makeRk4Model(ct, Ts, o.at("substeps").get<int>());
-  } else {
-    pcmpc::model::CvodesOptions co;
-    co.relTol = o.at("rel_tol").get<double>();
-    co.absTol = o.at("abs_tol").get<double>();
-    m = pcmpc::model::makeCvodesModel(ct, Ts, co);
-  }
-  // the registry owns a unique_ptr<Model>: wrap the shared one
-  struct Holder final : pcmpc::model::Model {
-    explicit Holder(std::shared_ptr<pcmpc::model::Model> p) : p_(std::move(p)) {}
-    Eigen::Index nx() const override { return p_->nx(); }
-    Eigen::Index nu() const override { return p_->nu(); }
-    std::string name() const override { return p_->name(); }
-    std::unique_ptr<pcmpc::model::ModelData> createData() const override { return p_->createData(); }
-    void calc(pcmpc::model::ModelData& d, const Eigen::VectorXd& x, const Eigen::VectorXd& u) const override { p_->calc(d, x, u); }
-    void calcDiff(pcmpc::model::ModelData& d, const Eigen::VectorXd& x, const Eigen::VectorXd& u) const override { p_->calcDiff(d, x, u); }
-    pcmpc::model::JacobianKind jacobianKind() const override { return p_->jacobianKind(); }
-    std::optional<pcmpc::model::LinearStructure> structure() const override { return p_->structure(); }
-    double samplingTime() const override { return p_->samplingTime(); }
-    std::shared_ptr<pcmpc::model::Model> p_;
-  };
-  return std::make_unique<Holder>(m);
+  if (o.at("integrator").get<std::string>() == "rk4") return pcmpc::model::makeRk4Model(ct, Ts, o.at("substeps").get<int>());
+  pcmpc::model::CvodesOptions co;
+  co.relTol = o.at("rel_tol").get<double>();
+  co.absTol = o.at("abs_tol").get<double>();
+  return pcmpc::model::makeCvodesModel(ct, Ts, co);
 }
 
 constexpr const char* kSchema = R"JSON({

@@ -15,6 +15,7 @@ add_library(pcmpc_framework SHARED
   hierarchy/stack.cpp
   config/hierarchy.cpp
   sim/closed_loop.cpp
+  sim/montecarlo.cpp
 )
 add_library(pcmpc::framework ALIAS pcmpc_framework)
 target_include_directories(pcmpc_framework PUBLIC
@@ -22,7 +23,7 @@ target_include_directories(pcmpc_framework PUBLIC
   $<INSTALL_INTERFACE:include/pcmpc>)
 target_link_libraries(pcmpc_framework
   PUBLIC Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json Boost::headers
-  PRIVATE pcmpc_glpk pcmpc_cdd Boost::filesystem SUNDIALS::cvodes ${CMAKE_DL_LIBS})
+  PRIVATE pcmpc_glpk pcmpc_cdd Boost::filesystem SUNDIALS::cvodes ${CMAKE_DL_LIBS} Threads::Threads)
 set_source_files_properties(plugin/registry.cpp PROPERTIES COMPILE_DEFINITIONS
   "PCMPC_BUILD_PLUGIN_DIR=\"${PCMPC_PLUGIN_OUTPUT_DIR}\";PCMPC_INSTALL_PLUGIN_DIR=\"${PCMPC_INSTALL_PLUGIN_DIR}\";PCMPC_BUILD_LIB_DIR=\"${CMAKE_CURRENT_BINARY_DIR}\"")
 set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc EXPORT_NAME framework)

@@ -5,15 +5,20 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <thread>
+#include <tuple>
 #include <vector>
 
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
 #include "sim/closed_loop.hpp"
+#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 #ifndef PCMPC_PLOT_SCRIPT
@@ -40,6 +45,11 @@ int usage() {
                "  bench CONFIG [--repeat R] [-o DIR]          per-iteration and per-level solve times over R closed-loop runs\n"
                "  horizon CONFIG --controller NAME [--max N]  smallest horizon feasible at x0 (one-level controllers)\n"
                "  check-model NAME [--options JSON] [--box JSON]  Jacobians vs differences, g(0), Lipschitz estimate, linearisation\n"
+               "  montecarlo CONFIG [--runs N] [--seed S] [--jobs J] [--shard K/N] [-o DIR]\n"
+               "                                              N closed-loop runs per controller (uniform and vertex disturbances),\n"
+               "                                              DIR/{campaign.json,runs.jsonl,report.json}; resumes an interrupted DIR\n"
+               "  montecarlo CONFIG --seed S --replay I [-o DIR]  run I of the campaign with full trajectories (DIR/run-I/...)\n"
+               "  merge DIR... [-o OUT]                       combine the shards of one campaign into one report\n"
                "  plugins                                     list the plugins on the search path with their options\n"
                "  plot DIR                                    draw the figures of a run folder (python3 + matplotlib)\n"
                "options: --verbose (solver and phase logs), --no-progress\n");
@@ -48,8 +58,11 @@ int usage() {
 
 struct Args {
   std::string command, config, out;
-  std::vector<std::string> controllers;
+  std::vector<std::string> controllers, extra;  ///< extra: further positional arguments (merge)
   bool progress = true;
+  int runs = 200, jobs = 1, replay = -1;
+  std::uint64_t seed = 0;
+  std::string shard = "1/1";
   int repeat = 20;
   int maxHorizon = 60;
   std::string options, box;
@@ -75,6 +88,21 @@ Args parse(const std::vector<std::string>& a) {
     } else if (s == "--max") {
       if (i + 1 >= a.size()) throw Error("--max needs a horizon");
       r.maxHorizon = std::max(1, std::atoi(a[++i].c_str()));
+    } else if (s == "--runs" || s == "--jobs" || s == "--replay" || s == "--seed" || s == "--shard") {
+      if (i + 1 >= a.size()) throw Error(s + " needs a value");
+      const std::string v = a[++i];
+      if (s == "--shard") {
+        r.shard = v;
+        continue;
+      }
+      char* end = nullptr;
+      const unsigned long long x = std::strtoull(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || v[0] == '-') throw Error(s + ": expected a whole number >= 0, got '" + v + "'");
+      if (s == "--seed") r.seed = x;
+      else if (x > 1000000000ULL) throw Error(s + " " + v + ": too large");
+      else if (s == "--runs") r.runs = static_cast<int>(x);
+      else if (s == "--jobs") r.jobs = static_cast<int>(x);
+      else r.replay = static_cast<int>(x);
     } else if (s == "--controller") {
       if (i + 1 >= a.size()) throw Error("--controller needs a name");
       r.controllers.push_back(a[++i]);
@@ -84,6 +112,8 @@ Args parse(const std::vector<std::string>& a) {
       r.command = s;
     } else if (r.config.empty()) {
       r.config = s;
+    } else if (r.command == "merge") {
+      r.extra.push_back(s);
     } else {
       throw Error("unexpected argument '" + s + "'");
     }
@@ -384,6 +414,102 @@ int cmdCheckModel(const Args& a) {
   return jacOk && g0ok ? 0 : 5;
 }
 
+void printCampaign(const config::Json& report) {
+  std::printf("%-16s %5s %6s %9s %9s %7s %7s %7s %7s %6s %12s %12s %12s\n", "controller", "runs", "failed", "viol_runs",
+              "viol_stp", "tube_v", "tube_r", "infeas", "fallb", "conv", "cost_median", "cost_p5", "cost_p95");
+  for (const auto& [name, c] : report["controllers"].items()) {
+    const bool cost = c.contains("cost");
+    std::printf("%-16s %5d %6d %9d %9d %7d %7d %7d %7d %5.1f%% %12.6g %12.6g %12.6g\n", name.c_str(), c["runs"].get<int>(),
+                c["failed_runs"].get<int>(), c["runs_with_constraint_violations"].get<int>(),
+                c["constraint_violation_steps"].get<int>(), c["tube_violations"].get<int>(),
+                c["runs_with_tube_violations"].get<int>(), c["infeasible_solves"].get<int>(), c["fallbacks"].get<int>(),
+                100.0 * c["convergence_rate"].get<double>(), cost ? c["cost"]["median"].get<double>() : 0.0,
+                cost ? c["cost"]["p5"].get<double>() : 0.0, cost ? c["cost"]["p95"].get<double>() : 0.0);
+  }
+  const int runs = report["identity"]["runs"].get<int>();
+  std::printf("%d of %d runs done%s\n", report["runs_done"].get<int>(), runs,
+              report["complete"].get<bool>() ? "" : " (campaign incomplete)");
+}
+
+// pcmpc montecarlo CONFIG: N closed-loop runs per controller, threads, shards, resumable.
+int cmdMonteCarlo(const Args& a) {
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  if (a.config.empty()) throw Error("montecarlo: a CONFIG file is required");
+  if (a.runs < 1) throw Error("--runs: at least 1 run");
+  const config::Json cfg = config::readFile(a.config);
+  config::Setup first = load(a);  // validates and reports errors before any thread starts
+  std::vector<std::string> names;
+  for (const auto& c : first.controllers) names.push_back(c.name);
+  if (a.replay >= 0) {  // one run of the campaign, with every trajectory
+    const std::string dir = (fs::path(a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out) /
+                             ("run-" + std::to_string(a.replay)))
+                                .string();
+    ensureDir(dir);
+    const config::Json dist = sim::runDisturbance(a.seed, a.replay);
+    const Eigen::MatrixXd w = sim::makeDisturbance(dist, first.system.W, first.simulation.steps, first.baseDirectory);
+    std::printf("run %d of seed %llu: %s disturbance, seed %s\n", a.replay, static_cast<unsigned long long>(a.seed),
+                dist["kind"].get<std::string>().c_str(), dist["seed"].dump().c_str());
+    for (auto& c : first.controllers) {
+      const sim::RunResult r = sim::runClosedLoop(*c.controller, first.system, first.simulation.x0, w, &gInterrupted);
+      std::vector<std::string> levels;
+      for (const auto& st : c.controller->stats()) levels.push_back(st.name);
+      sim::writeResults(dir, r, levels);
+      std::printf("  %-16s cost %.6g, constraint-violation steps %d, fallbacks %d\n", c.name.c_str(),
+                  r.summary["total_cost"].get<double>(), r.summary["constraint_violation_steps"].get<int>(),
+                  r.summary["fallbacks"].get<int>());
+    }
+    std::printf("results in %s\n", dir.c_str());
+    return gInterrupted ? 130 : 0;
+  }
+  sim::CampaignSpec spec;
+  spec.runs = a.runs;
+  spec.seed = a.seed;
+  std::tie(spec.shardIndex, spec.shardCount) = sim::parseShard(a.shard);
+  spec.jobs = a.jobs == 0 ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) : a.jobs;
+  if (spec.jobs > 1 && cfg.dump().find("\"ipopt\"") != std::string::npos)
+    spdlog::warn("montecarlo: Ipopt solves are serialised across the {} threads (MUMPS in Debian 12 is not thread-safe)", spec.jobs);
+  const std::string dir = a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out;
+  ensureDir(dir);
+  const config::Json identity = sim::campaignIdentity(cfg, spec, names, first.simulation.steps);
+  bool reused = false;
+  auto makeSetup = [&]() -> config::Setup {
+    if (!reused) {
+      reused = true;
+      return std::move(first);
+    }
+    return load(a);
+  };
+  const bool bar = a.progress && isatty(STDERR_FILENO);
+  auto progress = [&](int done, int total) {
+    if (bar) std::fprintf(stderr, "\rmontecarlo: %d/%d runs%s", done, total, done == total ? "\n" : "");
+  };
+  const sim::CampaignOutcome o = sim::runCampaign(makeSetup, identity, spec, dir, &gInterrupted, progress);
+  const config::Json report = config::readFile((fs::path(dir) / "report.json").string());
+  std::printf("campaign: %d runs, seed %llu, shard %s, %d thread(s); %d runs done now\n", spec.runs,
+              static_cast<unsigned long long>(spec.seed), a.shard.c_str(), spec.jobs, o.ranNow);
+  printCampaign(report);
+  std::printf("results in %s\n", dir.c_str());
+  if (o.interrupted) {
+    if (bar) std::fprintf(stderr, "\n");
+    std::fprintf(stderr, "pcmpc: interrupted; finished runs are in %s/runs.jsonl, run the same command to resume\n", dir.c_str());
+    return 130;
+  }
+  return 0;
+}
+
+int cmdMerge(const Args& a) {
+  std::vector<std::string> dirs;
+  if (!a.config.empty()) dirs.push_back(a.config);
+  dirs.insert(dirs.end(), a.extra.begin(), a.extra.end());
+  const config::Json report = sim::mergeCampaigns(dirs, a.out);
+  std::printf("merged %zu folder(s), shards %s\n", dirs.size(), report["merged_shards"].dump().c_str());
+  printCampaign(report);
+  if (!report["missing_shards"].empty()) std::printf("missing shards: %s\n", report["missing_shards"].dump().c_str());
+  if (!a.out.empty()) std::printf("results in %s\n", a.out.c_str());
+  return 0;
+}
+
 int cmdValidate(const Args& a) {
   config::Setup s = load(a);
   std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
@@ -450,6 +576,8 @@ int main(int argc, char** argv) {
     if (a.command.empty()) return usage();
     if (a.command == "run") return cmdRun(a);
     if (a.command == "validate") return cmdValidate(a);
+    if (a.command == "montecarlo") return cmdMonteCarlo(a);
+    if (a.command == "merge") return cmdMerge(a);
     if (a.command == "bench") return cmdBench(a);
     if (a.command == "horizon") return cmdHorizon(a);
     if (a.command == "check-model") return cmdCheckModel(a);

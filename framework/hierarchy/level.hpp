@@ -83,6 +83,11 @@ class Level {
   explicit Level(LevelSpec spec);
   const LevelSpec& spec() const { return spec_; }
   LevelResult solve(const LevelRequest& req);
+  /// Forgets the solver warm-start state (active set, multipliers) of earlier solves.
+  void reset() {
+    lastActiveSet_.clear();
+    lastNlp_ = {};
+  }
   /// Theorem 2 warm start: the level's own model from warmStartState under the parent's
   /// ancillary law (top level: shifted previous plan, then the terminal gain).
   Plan warmStart(const LevelRequest& req) const;

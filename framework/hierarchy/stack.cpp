@@ -19,6 +19,8 @@ StackController::StackController(std::string name, std::vector<LevelSpec> levels
 }
 
 void StackController::reset() {
+  for (auto& l : levels_) l.reset();
+  if (secondary_) secondary_->reset();
   plans_.assign(levels_.size(), Plan{});
   secondaryPlan_ = Plan{};
   lastSolve_.assign(levels_.size(), -1);

@@ -37,7 +37,8 @@ LinearProgram::LinearProgram(const Eigen::MatrixXd& A, const Eigen::VectorXd& b)
 LinearProgram::LinearProgram(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& lo,
                              const Eigen::VectorXd& hi)
     : impl_(std::make_unique<Impl>()), n_(A.cols()), m_(A.rows()) {
-  static const int quiet = glp_term_out(GLP_OFF);  // GLPK prints to stdout by default
+  // GLPK prints to stdout by default; its environment (and this setting) is per thread
+  thread_local const int quiet = glp_term_out(GLP_OFF);
   (void)quiet;
   requireSize(b, m_, "LinearProgram: right-hand side b");
   requireSize(lo, n_, "LinearProgram: lower bounds");
@@ -129,5 +130,7 @@ LpResult LinearProgram::maximize(const Eigen::VectorXd& c) {
   }
   return out;
 }
+
+void releaseThreadLpResources() { glp_free_env(); }
 
 }  // namespace pcmpc::sets

@@ -45,4 +45,8 @@ class LinearProgram {
   std::vector<double> rowScale_;
 };
 
+/// Frees GLPK's environment of the calling thread (call at the end of a worker thread that
+/// solved LPs; no LinearProgram of this thread may be alive).
+void releaseThreadLpResources();
+
 }  // namespace pcmpc::sets

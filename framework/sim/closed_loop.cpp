@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -23,7 +24,7 @@ MatrixXd makeDisturbance(const json& spec, const sets::Polytope& W, int steps, c
   const auto bb = W.boundingBox();
   const Index n = W.dim();
   MatrixXd w = MatrixXd::Zero(n, steps);
-  std::mt19937_64 rng(spec.value("seed", 0u));
+  std::mt19937_64 rng(spec.value("seed", std::uint64_t{0}));
   std::uniform_real_distribution<double> ud(0.0, 1.0);
   if (kind == "zero") return w;
   if (kind == "uniform" || kind == "vertices") {
@@ -88,7 +89,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   r.x.col(0) = x0;
   auto data = sys.model->createData();
   double cost = 0.0, maxViol = 0.0, maxExcess = 0.0;
-  int k = 0, saturations = 0;
+  int k = 0, saturations = 0, violationSteps = 0;
   const auto ub = sys.U.boundingBox();
   for (; k < steps; ++k) {
     if (interrupted && interrupted->load()) break;
@@ -105,7 +106,9 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
     // paper eq. (cost_linear): sum x'Qx + u'Ru of the actual system
     rec.stageCost = x.dot(sys.Q * x) + rec.u.dot(sys.R * rec.u);
     cost += rec.stageCost;
-    maxViol = std::max({maxViol, sys.X.violation(x), sys.U.violation(rec.u)});
+    const double viol = std::max(sys.X.violation(x), sys.U.violation(rec.u));
+    violationSteps += viol > kViolationTolerance;
+    maxViol = std::max(maxViol, viol);
     sys.model->calc(*data, x, rec.u);
     r.x.col(k + 1) = data->xnext + w.col(k);  // the real plant: nominal model plus disturbance
     if (!r.x.col(k + 1).allFinite()) throw Error(c.name() + ": the state became non-finite at step " + std::to_string(k + 1));
@@ -115,6 +118,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   r.complete = k == steps;
   const VectorXd xf = r.x.col(k);
   maxViol = std::max(maxViol, sys.X.violation(xf));
+  violationSteps += sys.X.violation(xf) > kViolationTolerance;
   json tube = json::object(), times = json::object(), warm = json::object();
   int infeasible = 0, fallbacks = 0;
   std::vector<double> total;
@@ -142,6 +146,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
                {"max_input_excess_before_saturation", maxExcess},
                {"final_state", std::vector<double>(xf.data(), xf.data() + xf.size())},
                {"max_constraint_violation", std::max(0.0, maxViol)},
+               {"constraint_violation_steps", violationSteps},
                {"tube_violations", tube},
                {"infeasible_solves", infeasible},
                {"infeasible_solves_per_level", infeasiblePer},

@@ -31,6 +31,9 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
   solver::NlpResult res;
   VectorXd x = warm.x.size() == n ? warm.x : VectorXd::Zero(n);
   VectorXd lambda = warm.lambda.size() == m ? warm.lambda : VectorXd::Zero(m);
+  // no duals given: a cold start, so the previous solve's active set is forgotten as well (a
+  // solve then depends only on its problem and warm start, e.g. after a controller reset)
+  if (warm.lambda.size() != m) activeSet_.clear();
   VectorXd c(m), grad(n), cTrial(m);
   MatrixXd J(m, n), H(n, n);
   // QP row layout: equalities (gl == gu), then upper and lower inequality rows, then bounds.

@@ -1,0 +1,393 @@
+#include "sim/montecarlo.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "sets/lp.hpp"
+#include "sim/closed_loop.hpp"
+#include "util/error.hpp"
+
+namespace pcmpc::sim {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+std::string fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ULL;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+// One record per controller and run: what the report counts.
+json makeRecord(int index, const json& dist, const std::string& controller) {
+  return {{"run", index}, {"controller", controller}, {"disturbance", dist["kind"]}, {"seed", dist["seed"]}};
+}
+
+json recordFromSummary(json rec, const json& s) {
+  int tube = 0;
+  for (const auto& [level, n] : s["tube_violations"].items()) tube += n.get<int>(), (void)level;
+  rec["complete"] = s["complete"];
+  rec["steps"] = s["steps"];
+  rec["total_cost"] = s["total_cost"];
+  rec["constraint_violation_steps"] = s["constraint_violation_steps"];
+  rec["max_constraint_violation"] = s["max_constraint_violation"];
+  rec["tube_violations"] = tube;
+  rec["tube_violations_per_level"] = s["tube_violations"];
+  rec["infeasible_solves"] = s["infeasible_solves"];
+  rec["fallbacks"] = s["fallbacks"];
+  rec["input_saturations"] = s["input_saturations"];
+  rec["converged"] = s["converged"];
+  rec["ms_per_iteration_mean"] = s["solve_time_ms"]["per_iteration"]["mean"];
+  return rec;
+}
+
+class RecordFile {
+ public:
+  explicit RecordFile(const std::string& path) : path_(path), out_(path, std::ios::app) {
+    if (!out_) throw Error("cannot append to '" + path + "' (is the output folder writable?)");
+  }
+  void append(const json& rec) {
+    const std::lock_guard<std::mutex> lock(m_);
+    out_ << rec.dump() << "\n";
+    out_.flush();  // a killed campaign keeps every finished run
+    if (!out_) throw Error("writing '" + path_ + "' failed (disk full?)");
+  }
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+  std::mutex m_;
+};
+
+std::string key(const json& rec) { return rec["controller"].get<std::string>() + "#" + std::to_string(rec["run"].get<int>()); }
+
+json campaignFile(const json& identity, const CampaignSpec& spec) {
+  return {{"identity", identity}, {"shard", std::to_string(spec.shardIndex + 1) + "/" + std::to_string(spec.shardCount)}};
+}
+
+void requireSame(const json& a, const json& b, const std::string& what) {
+  if (a == b) return;
+  throw Error(what + ": the campaigns differ (" + a.dump() + " vs " + b.dump() + ")");
+}
+
+}  // namespace
+
+json runDisturbance(std::uint64_t seed, int index) {
+  const std::uint64_t s = splitmix64(splitmix64(seed) + static_cast<std::uint64_t>(index));
+  return {{"kind", index % 2 == 0 ? "uniform" : "vertices"}, {"seed", s}};
+}
+
+std::pair<int, int> parseShard(const std::string& text) {
+  const auto slash = text.find('/');
+  int k = 0, n = 0;
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("no slash");
+    size_t p1 = 0, p2 = 0;
+    k = std::stoi(text.substr(0, slash), &p1);
+    n = std::stoi(text.substr(slash + 1), &p2);
+    if (p1 != slash || p2 != text.size() - slash - 1) throw std::invalid_argument("trailing characters");
+  } catch (const std::exception&) {
+    throw Error("--shard: expected K/N with whole numbers (e.g. 3/8), got '" + text + "'");
+  }
+  if (n < 1 || k < 1 || k > n) throw Error("--shard " + text + ": need 1 <= K <= N");
+  return {k - 1, n};
+}
+
+json campaignIdentity(const json& config, const CampaignSpec& spec, const std::vector<std::string>& controllers, int steps) {
+  return {{"config_hash", fnv1a(config.dump())},
+          {"runs", spec.runs},
+          {"seed", spec.seed},
+          {"shards", spec.shardCount},
+          {"controllers", controllers},
+          {"steps", steps},
+          {"disturbances", "run i: uniform in W (even i) or random vertices of W (odd i), seed splitmix64(splitmix64(S) + i)"}};
+}
+
+double quantile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double pos = p * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+std::vector<json> readRecords(const std::string& dir) {
+  std::vector<json> out;
+  std::ifstream in((fs::path(dir) / "runs.jsonl").string());
+  std::string line;
+  int lineNo = 0;
+  while (std::getline(in, line)) {
+    ++lineNo;
+    if (line.empty()) continue;
+    try {
+      json j = json::parse(line);
+      if (!j.is_object() || !j.contains("run") || !j.contains("controller")) throw Error("not a run record");
+      out.push_back(std::move(j));
+    } catch (const std::exception& e) {
+      if (in.peek() == EOF) {
+        spdlog::warn("{}/runs.jsonl:{}: dropping a torn last record (the campaign was killed while writing it)", dir, lineNo);
+        break;
+      }
+      throw Error(dir + "/runs.jsonl:" + std::to_string(lineNo) + ": not a run record (" + e.what() + ")");
+    }
+  }
+  return out;
+}
+
+CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, const json& identity, const CampaignSpec& spec,
+                            const std::string& dir, const std::atomic<bool>* interrupted,
+                            const std::function<void(int, int)>& progress) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) throw Error("cannot create output folder '" + dir + "': " + ec.message());
+  const fs::path campaignPath = fs::path(dir) / "campaign.json";
+  const json mine = campaignFile(identity, spec);
+  CampaignOutcome outcome;
+  if (fs::exists(campaignPath)) {
+    const json theirs = config::readFile(campaignPath.string());
+    if (theirs != mine)
+      throw Error("'" + dir + "' holds another campaign (" + campaignPath.string() +
+                  " differs: other configuration, runs, seed, shard or controllers); choose another folder or remove it");
+    outcome.records = readRecords(dir);
+  }
+  writeFileAtomic(campaignPath.string(), mine.dump(2) + "\n");
+  {  // rewrite the record file without a torn last line before appending to it
+    std::string text;
+    for (const auto& r : outcome.records) text += r.dump() + "\n";
+    writeFileAtomic((fs::path(dir) / "runs.jsonl").string(), text);
+  }
+  std::set<std::string> done;
+  for (const auto& r : outcome.records) done.insert(key(r));
+  const std::vector<std::string> controllers = identity["controllers"].get<std::vector<std::string>>();
+  std::vector<int> todo;
+  int sliceSize = 0;
+  for (int i = spec.shardIndex; i < spec.runs; i += spec.shardCount) {
+    ++sliceSize;
+    bool all = true;
+    for (const auto& c : controllers) all = all && done.count(c + "#" + std::to_string(i));
+    if (!all) todo.push_back(i);
+  }
+  if (!outcome.records.empty())
+    spdlog::info("{}: resuming, {} of {} runs of this slice already done", dir, sliceSize - static_cast<int>(todo.size()), sliceSize);
+
+  RecordFile file((fs::path(dir) / "runs.jsonl").string());
+  std::mutex m;
+  std::vector<json> fresh;
+  std::atomic<int> next{0}, finished{sliceSize - static_cast<int>(todo.size())};
+  std::exception_ptr firstError;
+  const int jobs = std::max(1, std::min(spec.jobs, static_cast<int>(todo.size())));
+  std::vector<config::Setup> setups;
+  for (int j = 0; j < jobs; ++j) setups.push_back(makeSetup());  // built here: set computations are not thread-safe
+  auto worker = [&](config::Setup& s) {
+    try {
+      for (;;) {
+        if (interrupted && interrupted->load()) return;
+        const int t = next++;
+        if (t >= static_cast<int>(todo.size())) return;
+        const int index = todo[static_cast<size_t>(t)];
+        const json dist = runDisturbance(spec.seed, index);
+        const Eigen::MatrixXd w = makeDisturbance(dist, s.system.W, s.simulation.steps, s.baseDirectory);
+        std::vector<json> recs;
+        for (auto& c : s.controllers) {
+          if (done.count(c.name + "#" + std::to_string(index))) continue;
+          json rec = makeRecord(index, dist, c.name);
+          try {
+            const RunResult r = runClosedLoop(*c.controller, s.system, s.simulation.x0, w, interrupted);
+            if (!r.complete) return;  // interrupted: this run is redone when the campaign resumes
+            rec = recordFromSummary(std::move(rec), r.summary);
+          } catch (const Error& e) {  // a fault of this run (plugin, numerics): recorded, the campaign goes on
+            rec["complete"] = false;
+            rec["error"] = e.what();
+            spdlog::warn("{} run {}: {}", c.name, index, e.what());
+          }
+          recs.push_back(std::move(rec));
+        }
+        for (const auto& r : recs) file.append(r);
+        {
+          const std::lock_guard<std::mutex> lock(m);
+          fresh.insert(fresh.end(), recs.begin(), recs.end());
+        }
+        const int f = ++finished;
+        if (progress) progress(f, sliceSize);
+      }
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(m);
+      if (!firstError) firstError = std::current_exception();
+    }
+  };
+  if (jobs == 1) {
+    worker(setups.front());
+  } else {
+    std::vector<std::thread> threads;
+    for (int j = 0; j < jobs; ++j)
+      threads.emplace_back([&worker, &s = setups[static_cast<size_t>(j)]] {
+        worker(s);
+        sets::releaseThreadLpResources();
+      });
+    for (auto& t : threads) t.join();
+  }
+  if (firstError) std::rethrow_exception(firstError);
+  outcome.ranNow = static_cast<int>(fresh.size() / std::max<size_t>(1, controllers.size()));
+  outcome.records.insert(outcome.records.end(), fresh.begin(), fresh.end());
+  outcome.interrupted = interrupted && interrupted->load();
+  json report = campaignReport(identity, outcome.records);
+  report["shard"] = mine["shard"];
+  writeFileAtomic((fs::path(dir) / "report.json").string(), report.dump(2) + "\n");
+  return outcome;
+}
+
+json campaignReport(const json& identity, std::vector<json> records) {
+  std::sort(records.begin(), records.end(), [](const json& a, const json& b) {
+    return std::make_pair(a["run"].get<int>(), a["controller"].get<std::string>()) <
+           std::make_pair(b["run"].get<int>(), b["controller"].get<std::string>());
+  });
+  const int runs = identity["runs"].get<int>();
+  json report = {{"identity", identity}, {"controllers", json::object()}, {"timing_ms_per_iteration", json::object()}};
+  std::set<int> seen;
+  bool allComplete = true;
+  for (const auto& name : identity["controllers"]) {
+    const std::string c = name.get<std::string>();
+    // counts over a group of records (all, or one disturbance kind)
+    auto summarise = [&](const std::string& kind) {
+      int n = 0, complete = 0, errors = 0, cvRuns = 0, cvSteps = 0, tube = 0, tubeRuns = 0, infeasible = 0, infRuns = 0,
+          fallbacks = 0, fbRuns = 0, converged = 0, saturations = 0;
+      double maxViol = 0;
+      std::vector<double> costs;
+      json perLevel = json::object();
+      std::vector<int> failedRuns;
+      for (const auto& r : records) {
+        if (r["controller"] != c || (!kind.empty() && r["disturbance"] != kind)) continue;
+        ++n;
+        if (r.contains("error")) {
+          ++errors;
+          failedRuns.push_back(r["run"].get<int>());
+          continue;
+        }
+        ++complete;
+        const int cv = r["constraint_violation_steps"].get<int>();
+        cvSteps += cv;
+        cvRuns += cv > 0;
+        maxViol = std::max(maxViol, r["max_constraint_violation"].get<double>());
+        tube += r["tube_violations"].get<int>();
+        tubeRuns += r["tube_violations"].get<int>() > 0;
+        for (const auto& [level, v] : r["tube_violations_per_level"].items())
+          perLevel[level] = perLevel.value(level, 0) + v.get<int>();
+        infeasible += r["infeasible_solves"].get<int>();
+        infRuns += r["infeasible_solves"].get<int>() > 0;
+        fallbacks += r["fallbacks"].get<int>();
+        fbRuns += r["fallbacks"].get<int>() > 0;
+        saturations += r["input_saturations"].get<int>();
+        converged += r["converged"].get<bool>();
+        costs.push_back(r["total_cost"].get<double>());
+      }
+      json j = {{"runs", n},
+                {"complete_runs", complete},
+                {"failed_runs", errors},
+                {"runs_with_constraint_violations", cvRuns},
+                {"constraint_violation_steps", cvSteps},
+                {"max_constraint_violation", maxViol},
+                {"tube_violations", tube},
+                {"runs_with_tube_violations", tubeRuns},
+                {"tube_violations_per_level", perLevel},
+                {"infeasible_solves", infeasible},
+                {"runs_with_infeasible_solves", infRuns},
+                {"fallbacks", fallbacks},
+                {"runs_with_fallbacks", fbRuns},
+                {"input_saturations", saturations},
+                {"convergence_rate", complete ? static_cast<double>(converged) / complete : 0.0}};
+      if (!costs.empty())
+        j["cost"] = {{"median", quantile(costs, 0.5)}, {"p5", quantile(costs, 0.05)}, {"p95", quantile(costs, 0.95)},
+                     {"min", *std::min_element(costs.begin(), costs.end())},
+                     {"max", *std::max_element(costs.begin(), costs.end())}};
+      if (!failedRuns.empty()) j["failed_run_indices"] = failedRuns;
+      return j;
+    };
+    json cj = summarise("");
+    cj["by_disturbance"] = {{"uniform", summarise("uniform")}, {"vertices", summarise("vertices")}};
+    allComplete = allComplete && cj["runs"].get<int>() == runs;
+    report["controllers"][c] = cj;
+    std::vector<double> ms;
+    for (const auto& r : records)
+      if (r["controller"] == c && r.contains("ms_per_iteration_mean")) ms.push_back(r["ms_per_iteration_mean"].get<double>());
+    report["timing_ms_per_iteration"][c] = {{"median_of_run_means", quantile(ms, 0.5)}, {"p95_of_run_means", quantile(ms, 0.95)}};
+  }
+  for (const auto& r : records) seen.insert(r["run"].get<int>());
+  report["runs_done"] = static_cast<int>(seen.size());
+  report["complete"] = allComplete;
+  return report;
+}
+
+json mergeCampaigns(const std::vector<std::string>& dirs, const std::string& out) {
+  if (dirs.empty()) throw Error("merge: name at least one campaign folder");
+  json identity;
+  std::set<std::string> shards;
+  std::map<std::string, json> byKey;
+  for (const auto& d : dirs) {
+    const fs::path cp = fs::path(d) / "campaign.json";
+    if (!fs::exists(cp)) throw Error("merge: '" + d + "' is not a campaign folder (no campaign.json)");
+    const json c = config::readFile(cp.string());
+    if (!c.contains("identity") || !c.contains("shard")) throw Error("merge: " + cp.string() + " lacks identity or shard");
+    if (identity.is_null()) identity = c["identity"];
+    requireSame(identity, c["identity"], "merge: '" + d + "' does not belong to the campaign of '" + dirs.front() + "'");
+    shards.insert(c["shard"].get<std::string>());
+    for (auto& r : readRecords(d)) {
+      const std::string k = key(r);
+      const auto it = byKey.find(k);
+      if (it == byKey.end()) {
+        byKey.emplace(k, std::move(r));
+      } else if (it->second.value("total_cost", 0.0) != r.value("total_cost", 0.0) ||
+                 it->second.contains("error") != r.contains("error")) {
+        throw Error("merge: run " + std::to_string(r["run"].get<int>()) + " of " + r["controller"].get<std::string>() +
+                    " appears twice with different results (in '" + d + "')");
+      }
+    }
+  }
+  std::vector<json> records;
+  for (auto& [k, r] : byKey) records.push_back(std::move(r)), (void)k;
+  json report = campaignReport(identity, records);
+  const int n = identity["shards"].get<int>();
+  std::vector<std::string> missing;
+  for (int k = 1; k <= n; ++k) {
+    const std::string s = std::to_string(k) + "/" + std::to_string(n);
+    if (!shards.count(s)) missing.push_back(s);
+  }
+  report["merged_shards"] = std::vector<std::string>(shards.begin(), shards.end());
+  report["missing_shards"] = missing;
+  if (!out.empty()) {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec || !fs::is_directory(out)) throw Error("cannot create output folder '" + out + "': " + ec.message());
+    std::sort(records.begin(), records.end(), [](const json& a, const json& b) {
+      return std::make_pair(a["run"].get<int>(), a["controller"].get<std::string>()) <
+             std::make_pair(b["run"].get<int>(), b["controller"].get<std::string>());
+    });
+    std::string text;
+    for (const auto& r : records) text += r.dump() + "\n";
+    writeFileAtomic((fs::path(out) / "runs.jsonl").string(), text);
+    writeFileAtomic((fs::path(out) / "report.json").string(), report.dump(2) + "\n");
+  }
+  return report;
+}
+
+}  // namespace pcmpc::sim

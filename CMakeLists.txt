@@ -23,7 +23,8 @@ if(PCMPC_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "PCMPC_FUZZ needs clang (configure with CC=clang CXX=clang++)")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link)
+  # coverage for the code under test only: plugins are dlopen'ed and unloaded again, and libFuzzer
+  # cannot follow an instrumented module that is unloaded
 endif()
 
 find_package(PkgConfig REQUIRED)

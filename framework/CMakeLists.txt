@@ -9,6 +9,7 @@ add_library(pcmpc_framework SHARED
   config/json.cpp
   plugin/registry.cpp
   model/model.cpp
+  model/checked_model.cpp
   model/continuous.cpp
   solver/qp.cpp
   hierarchy/level.cpp
@@ -18,6 +19,9 @@ add_library(pcmpc_framework SHARED
   sim/montecarlo.cpp
 )
 add_library(pcmpc::framework ALIAS pcmpc_framework)
+if(PCMPC_FUZZ)
+  target_compile_options(pcmpc_framework PRIVATE -fsanitize=fuzzer-no-link)
+endif()
 target_include_directories(pcmpc_framework PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include/pcmpc>)

@@ -5,14 +5,21 @@ if(PCMPC_SANITIZE)
   set(PCMPC_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
   set(PCMPC_TEST_CXX_FLAGS "-fsanitize=address,undefined -fno-omit-frame-pointer")  # plugins must share the host's flags
 endif()
+set(PCMPC_FAULT_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins-faults)
 configure_file(test_config.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/test_config.hpp.pre @ONLY)
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_config.hpp INPUT ${CMAKE_CURRENT_BINARY_DIR}/test_config.hpp.pre)
+# a model plugin with injectable faults, in its own folder (tests name it in "plugin_paths")
+add_library(pcmpc-model-faulty MODULE plugins/faulty_model.cpp)
+target_link_libraries(pcmpc-model-faulty PRIVATE pcmpc_framework)
+set_target_properties(pcmpc-model-faulty PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+                      LIBRARY_OUTPUT_DIRECTORY ${PCMPC_FAULT_PLUGIN_DIR})
+
 function(pcmpc_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE pcmpc_framework GTest::gtest_main ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
   add_dependencies(${name} pcmpc-qp-dense-active-set pcmpc-qp-ipopt pcmpc-nlp-ipopt pcmpc-model-linear
-                   pcmpc-model-double-integrator pcmpc-model-cs2-sine pcmpc-model-cart-pole pcmpc-nlp-sqp pcmpc-tube-mrpi-outer pcmpc-tube-max-invariant pcmpc-tube-box pcmpc)
+                   pcmpc-model-double-integrator pcmpc-model-cs2-sine pcmpc-model-cart-pole pcmpc-nlp-sqp pcmpc-tube-mrpi-outer pcmpc-tube-max-invariant pcmpc-tube-box pcmpc-model-faulty pcmpc)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")
 endfunction()
 
@@ -30,6 +37,8 @@ pcmpc_test(test_level)
 pcmpc_test(test_examples_e2e)
 pcmpc_test(test_continuous)
 pcmpc_test(test_sqp)
+pcmpc_test(test_faults)
+pcmpc_test(test_montecarlo)
 add_test(NAME OutOfTree.PluginBuiltAgainstTheInstalledPackage
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} "${PCMPC_TEST_CXX_FLAGS}")
 set_tests_properties(OutOfTree.PluginBuiltAgainstTheInstalledPackage PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")

@@ -1,5 +1,5 @@
-// End to end: the real pcmpc command on the real example files, and Monte Carlo runs of the
-// same files through the library (100 disturbance realisations each).
+// End to end: the real pcmpc command on the real example files (Monte Carlo campaigns of the
+// same files: test_montecarlo).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -8,58 +8,23 @@
 
 #include "config/hierarchy.hpp"
 #include "sim/closed_loop.hpp"
-#include "test_config.hpp"
+#include "cli_helpers.hpp"
 
 using namespace pcmpc;
 using config::Json;
 namespace fs = std::filesystem;
 
 namespace {
-std::string example(const std::string& name) { return std::string(PCMPC_SOURCE_DIR) + "/examples/" + name; }
+using e2e::Cli;
+using e2e::example;
+using e2e::runCli;
 
-struct Cli {
-  int rc;
-  std::string out;
-};
-Cli runCli(const std::string& args) {
-  const std::string cmd = std::string(PCMPC_CLI) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (p && fgets(buf, sizeof buf, p)) out += buf;
-  const int rc = p ? pclose(p) : -1;
-  return {WEXITSTATUS(rc), out};
-}
-
-fs::path tmp(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("pcmpc-e2e-" + std::to_string(::getpid())) / name;
-  fs::create_directories(d);
-  return d;
-}
+fs::path tmp(const std::string& name) { return e2e::scratch(name); }
 
 Json summary(const fs::path& dir, const std::string& controller) {
   return config::readFile((dir / controller / "summary.json").string());
 }
 
-// Runs `controller` of `file` for seeds 0..runs-1 and checks the paper's guarantees at every step.
-void monteCarlo(const std::string& file, const std::string& controller, int runs) {
-  const Json cfg = config::readFile(example(file));
-  config::Setup s = config::loadSetup(cfg, "", {controller});
-  auto& c = *s.controllers.front().controller;
-  for (int seed = 0; seed < runs; ++seed) {
-    const Eigen::MatrixXd w = sim::makeDisturbance({{"kind", seed % 2 ? "vertices" : "uniform"}, {"seed", seed}}, s.system.W,
-                                                   s.simulation.steps, "");
-    const sim::RunResult r = sim::runClosedLoop(c, s.system, s.simulation.x0, w);
-    const Json& j = r.summary;
-    ASSERT_TRUE(r.complete);
-    EXPECT_EQ(j["max_constraint_violation"].get<double>(), 0.0) << "seed " << seed;
-    for (auto& [level, count] : j["tube_violations"].items()) EXPECT_EQ(count.get<int>(), 0) << level << " seed " << seed;
-    for (auto& [level, v] : j["warm_start_max_violation"].items()) EXPECT_LE(v.get<double>(), 1e-7) << level << " seed " << seed;
-    EXPECT_EQ(j["fallbacks"].get<int>(), 0) << "seed " << seed;
-    EXPECT_EQ(j["input_saturations"].get<int>(), 0) << "seed " << seed;
-    EXPECT_TRUE(j["converged"].get<bool>()) << "seed " << seed;
-  }
-}
 }  // namespace
 
 TEST(ExamplesE2E, CaseStudy1ThroughTheCli) {
@@ -104,10 +69,6 @@ TEST(ExamplesE2E, CaseStudy1ThroughTheCli) {
   EXPECT_NEAR(par["tightened_input_box"]["upper"][0].get<double>(), 2.0, 0.05 * 2);
   EXPECT_TRUE(par["ep_stability"]["shown"].get<bool>());
 }
-
-TEST(ExamplesE2E, TwoLevelStackOverOneHundredDisturbances) { monteCarlo("cs1-linear.json", "parent-child", 100); }
-
-TEST(ExamplesE2E, ThreeLevelStackOverOneHundredDisturbances) { monteCarlo("three-level.json", "three-level", 100); }
 
 TEST(ExamplesE2E, ThreeLevelReachesWhereTheBiLevelStackCannotStart) {
   const fs::path out = tmp("three");
@@ -161,13 +122,9 @@ TEST(ExamplesE2E, InterruptKeepsTheStepsDoneAndMarksTheSummaryIncomplete) {
   cfg["simulation"]["steps"] = 1000000;  // cannot finish before the signal
   const fs::path dir = tmp("sigint");
   std::ofstream(dir / "long.json") << cfg.dump(2);
-  const std::string cmd = "(" + std::string(PCMPC_CLI) + " run " + (dir / "long.json").string() + " -o " + (dir / "out").string() +
-                          " --no-progress > " + (dir / "log").string() + " 2>&1 & pid=$!; sleep 2; kill -INT $pid; wait $pid; echo $?)";
-  FILE* p = popen(("bash -c '" + cmd + "'").c_str(), "r");
-  char buf[64] = {0};
-  ASSERT_TRUE(p && fgets(buf, sizeof buf, p));
-  pclose(p);
-  EXPECT_EQ(std::atoi(buf), 130);
+  const int rc = e2e::runCliAndSignal("run " + (dir / "long.json").string() + " -o " + (dir / "out").string() + " --no-progress",
+                                          "INT", 2, (dir / "log").string());
+  EXPECT_EQ(rc, 130);
   const fs::path first = dir / "out" / "parent-child";
   ASSERT_TRUE(fs::exists(first / "summary.json"));
   EXPECT_TRUE(fs::exists(first / "trajectory.csv"));

@@ -1,6 +1,8 @@
 // Unit: the two qp_solver plugins (dense-active-set, ipopt), loaded through the registry.
 #include <gtest/gtest.h>
 
+#include "test_config.hpp"
+
 #include <Eigen/Dense>
 #include <random>
 
@@ -47,7 +49,8 @@ TEST(QpSolvers, FiveHundredRandomQpsAgreeWithIpopt) {
   std::uniform_int_distribution<int> dn(2, 60);
   int infeasibleSeen = 0;
   double worstObj = 0, worstX = 0;
-  for (int trial = 0; trial < 500; ++trial) {
+  const int trials = pcmpcTestCount(500, 50);
+  for (int trial = 0; trial < trials; ++trial) {
     const int n = trial < 10 ? 150 : dn(rng);  // ten at the full size, the rest smaller (Ipopt is slow)
     const int m = std::min(600, 4 * n);
     const int meq = trial % 3 == 0 ? n / 4 : 0;
@@ -71,7 +74,7 @@ TEST(QpSolvers, FiveHundredRandomQpsAgreeWithIpopt) {
     EXPECT_LT(dX, 1e-6) << "trial " << trial;
     EXPECT_LT(solver::kktResidual(p, a), 1e-7) << "trial " << trial;
   }
-  EXPECT_EQ(infeasibleSeen, 50);
+  EXPECT_EQ(infeasibleSeen, trials / 10);
   std::printf("worst relative objective difference %.2e, worst solution difference %.2e\n", worstObj, worstX);
 }
 

@@ -36,7 +36,8 @@ void compare(Json cfg, const std::string& controller, const VectorXd& halfBox, d
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> ud(-1, 1);
   int bothSolved = 0, bothFailed = 0, sqpOnlyFailed = 0;
-  for (int t = 0; t < 200; ++t) {
+  const int states = pcmpcTestCount(200, 20);
+  for (int t = 0; t < states; ++t) {
     hierarchy::LevelRequest req;
     req.k = 0;
     req.anchor = halfBox.cwiseProduct(VectorXd::NullaryExpr(halfBox.size(), [&] { return ud(rng); }));
@@ -59,7 +60,7 @@ void compare(Json cfg, const std::string& controller, const VectorXd& halfBox, d
       ADD_FAILURE() << "solvers disagree at " << req.anchor.transpose() << ": sqp " << ra.status << ", ipopt " << rb.status;
     }
   }
-  EXPECT_GT(bothSolved, 50);
+  EXPECT_GT(bothSolved, states / 4);
   std::printf("%s: both solved %d, both failed %d, only SQP reported infeasible %d\n", controller.c_str(), bothSolved,
               bothFailed, sqpOnlyFailed);
 }

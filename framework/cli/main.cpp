@@ -160,6 +160,7 @@ int cmdRun(const Args& a) {
   std::signal(SIGINT, onSignal);  // from here on an interrupt ends the run cleanly with partial results
   std::signal(SIGTERM, onSignal);
   config::Setup s = load(a);
+  for (const auto& w : config::checkInitialState(s)) spdlog::warn("{}", w);
   const std::string dir = outDir(a, s);
   ensureDir(dir);
   sim::writeFileAtomic((fs::path(dir) / "sets.json").string(), setsReport(s).dump(2) + "\n");
@@ -202,6 +203,7 @@ int cmdRun(const Args& a) {
   std::printf("\n");
   const bool bar = a.progress && isatty(STDERR_FILENO);
   std::vector<config::Json> summaries;
+  std::vector<std::string> failures;
   for (auto& c : s.controllers) {
     auto progress = [&](int k) {
       if (!bar) return;
@@ -215,6 +217,11 @@ int cmdRun(const Args& a) {
     for (const auto& st : c.controller->stats()) names.push_back(st.name);
     sim::writeResults(dir, r, names);
     summaries.push_back(r.summary);
+    if (!r.error.empty()) {
+      if (bar) std::fprintf(stderr, "\n");
+      failures.push_back(c.name + ": " + r.error + " (the " + std::to_string(r.steps.size()) + " steps before are saved)");
+      continue;
+    }
     if (!r.complete) {
       if (bar) std::fprintf(stderr, "\n");
       break;
@@ -232,9 +239,11 @@ int cmdRun(const Args& a) {
                 j["max_constraint_violation"].get<double>(), tube, j["infeasible_solves"].get<int>(),
                 j["fallbacks"].get<int>(), sw.empty() ? "-" : sw.c_str(),
                 j["solve_time_ms"]["per_iteration"]["median"].get<double>(),
-                j["solve_time_ms"]["per_iteration"]["p95"].get<double>(), j["complete"].get<bool>() ? "" : "  (incomplete)");
+                j["solve_time_ms"]["per_iteration"]["p95"].get<double>(), j["complete"].get<bool>() ? "" : (j["error"].is_null() ? "  (incomplete)" : "  (failed)"));
   }
   std::printf("\nresults in %s\n", dir.c_str());
+  for (const auto& f : failures) std::fprintf(stderr, "pcmpc: error: %s\n", f.c_str());
+  if (!failures.empty()) return 1;
   if (gInterrupted) {
     std::fprintf(stderr, "pcmpc: interrupted; the steps already done are saved, summaries marked incomplete\n");
     return 130;
@@ -439,6 +448,7 @@ int cmdMonteCarlo(const Args& a) {
   if (a.runs < 1) throw Error("--runs: at least 1 run");
   const config::Json cfg = config::readFile(a.config);
   config::Setup first = load(a);  // validates and reports errors before any thread starts
+  for (const auto& w : config::checkInitialState(first)) spdlog::warn("{}", w);
   std::vector<std::string> names;
   for (const auto& c : first.controllers) names.push_back(c.name);
   if (a.replay >= 0) {  // one run of the campaign, with every trajectory
@@ -512,6 +522,7 @@ int cmdMerge(const Args& a) {
 
 int cmdValidate(const Args& a) {
   config::Setup s = load(a);
+  for (const auto& w : config::checkInitialState(s)) s.warnings.push_back(w);
   std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
   for (const auto& c : s.controllers) std::printf(" %s", c.name.c_str());
   std::printf("\n");

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "control/lqr.hpp"
+#include "model/checked_model.hpp"
 #include "sets/controllable.hpp"
 #include "sets/invariant.hpp"
 #include "tube/tube_designer.hpp"
@@ -183,8 +184,10 @@ class Builder {
     const System& sys = s_.system;
     // model
     if (j.contains("model")) {
-      s.model = s_.registry->create<model::Model>(j["model"].at("plugin").get<std::string>(),
-                                                  j["model"].value("options", Json::object()), ptr(ptr(p, "model"), "options"));
+      const std::string plugin = j["model"].at("plugin").get<std::string>();
+      s.model = std::make_shared<model::CheckedModel>(
+          s_.registry->create<model::Model>(plugin, j["model"].value("options", Json::object()), ptr(ptr(p, "model"), "options")),
+          "model plugin '" + plugin + "' (" + ptr(p, "model") + ")");
     } else if (isChild) {
       s.model = sys.model;
     } else {
@@ -481,8 +484,10 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
   }
   s.registry = std::make_shared<plugin::Registry>(paths);
   const Json& sys = cfg["system"];
-  s.system.model = s.registry->create<model::Model>(sys["model"].at("plugin").get<std::string>(),
-                                                    sys["model"].value("options", Json::object()), "/system/model/options");
+  const std::string plugin = sys["model"].at("plugin").get<std::string>();
+  s.system.model = std::make_shared<model::CheckedModel>(
+      s.registry->create<model::Model>(plugin, sys["model"].value("options", Json::object()), "/system/model/options"),
+      "model plugin '" + plugin + "' (/system/model)");
   const Index n = s.system.model->nx(), m = s.system.model->nu();
   s.system.X = readBox(sys["state_bounds"], "/system/state_bounds", n);
   s.system.U = readBox(sys["input_bounds"], "/system/input_bounds", m);
@@ -507,6 +512,42 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
   if (s.controllers.empty()) throw ConfigError("/controllers", "no controller to run");
   for (const auto& w : s.warnings) spdlog::warn("{}", w);
   return s;
+}
+
+std::vector<std::string> checkInitialState(const Setup& s) {
+  std::vector<std::string> outside;
+  bool anyInsideOrUnknown = false;
+  std::ostringstream x0;
+  x0 << "[" << s.simulation.x0.transpose().format(Eigen::IOFormat(6, Eigen::DontAlignCols, ", ", ", ")) << "]";
+  for (const auto& c : s.controllers) {
+    if (!c.sets.contains("ray_distance")) {
+      anyInsideOrUnknown = true;
+      continue;
+    }
+    const Json& r = c.sets["ray_distance"];
+    if (r["x0_feasible"].get<bool>()) {
+      anyInsideOrUnknown = true;
+      continue;
+    }
+    const double d = r["distance"].get<double>(), d0 = r["x0_distance"].get<double>();
+    std::ostringstream os;
+    os.precision(6);
+    if (!r["feasible_at_origin"].get<bool>())
+      os << c.name << ": its problem is infeasible even at the origin";
+    else
+      os << c.name << ": feasible up to " << d << " along x0's direction, x0 is at " << d0 << " (" << d0 - d << " outside, "
+         << d0 / d << " times the feasible distance)";
+    outside.push_back(os.str());
+  }
+  if (!anyInsideOrUnknown) {
+    std::string msg = "/simulation/x0: x0 = " + x0.str() + " lies outside the feasible region of every controller (ray shooting from the origin):";
+    for (const auto& o : outside) msg += "\n  " + o;
+    msg += "\nmove x0 closer to the target, lengthen a horizon, or add a Parent level";
+    throw Error(msg);
+  }
+  std::vector<std::string> warnings;
+  for (const auto& o : outside) warnings.push_back("x0 = " + x0.str() + " is outside the feasible region of " + o);
+  return warnings;
 }
 
 }  // namespace pcmpc::config

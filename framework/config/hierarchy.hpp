@@ -48,4 +48,10 @@ const Json& hierarchySchema();
 /// design conditions). `only` restricts to the named controllers (empty: all).
 Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {});
 
+/// Throws pcmpc::Error when x0 lies outside the feasible region of every controller whose region
+/// is known (linear top levels: ray shooting from the origin along x0's direction); the message
+/// says how far outside x0 is for each. Controllers with an unknown region (nonlinear top level)
+/// make the check pass. Returns one warning per controller that cannot start from x0.
+std::vector<std::string> checkInitialState(const Setup& s);
+
 }  // namespace pcmpc::config

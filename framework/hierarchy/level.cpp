@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "control/condensing.hpp"
+#include "model/checked_model.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::hierarchy {
@@ -418,8 +419,16 @@ LevelResult Level::solve(const LevelRequest& req) {
       ws.zl = lastNlp_.zl;
       ws.zu = lastNlp_.zu;
     }
-    const solver::NlpResult r = spec_.nlp->solve(nlp, ws);
-    res.status = solver::toString(r.status);
+    solver::NlpResult r;
+    std::string fault;
+    try {
+      r = spec_.nlp->solve(nlp, ws);
+    } catch (const model::ModelFault& e) {  // the warm start did not need this evaluation: fall back to it
+      fault = e.what();
+      r.status = solver::NlpStatus::Failed;
+      spdlog::warn("{}: k={} model fault during the solve ({}); applying the warm start", spec_.name, req.k, fault);
+    }
+    res.status = fault.empty() ? std::string(solver::toString(r.status)) : "model fault: " + fault;
     res.iterations = r.iterations;
     res.infeasible = r.status == solver::NlpStatus::Infeasible;
     if (r.ok()) {

@@ -10,6 +10,12 @@ namespace pcmpc::hierarchy {
 
 using Eigen::VectorXd;
 
+namespace {
+// A tube exit is counted when the violation exceeds round-off: 1e-7 plus 1e-8 of the state's
+// magnitude (condensed QPs over 100+ steps on states of ~1e4 leave ~3e-5 on active corridor rows).
+double tubeTolerance(const VectorXd& z) { return 1e-7 + 1e-8 * z.lpNorm<Eigen::Infinity>(); }
+}  // namespace
+
 StackController::StackController(std::string name, std::vector<LevelSpec> levels, std::optional<LevelSpec> secondary)
     : name_(std::move(name)) {
   if (levels.empty()) throw Error(name_ + ": a controller needs at least one level");
@@ -61,7 +67,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
   // Tube check of the Child (or secondary): x_k in z_{k|k-1} (+) E_0 (paper Theorem 2's premise).
   const Plan& lowPlan = inSecondary_ ? secondaryPlan_ : plans_.front();
   const size_t lowIdx = inSecondary_ ? stats_.size() - 1 : 0;
-  if (lowPlan.valid() && lowPlan.covers(k, 0) && !child.tube.polytope.contains(VectorXd(x - lowPlan.state(k)), 1e-7)) {
+  if (lowPlan.valid() && lowPlan.covers(k, 0) && !child.tube.polytope.contains(VectorXd(x - lowPlan.state(k)), tubeTolerance(x))) {
     ++stats_[lowIdx].tubeViolations;
     spdlog::debug("{}: k={} the state left the Child tube", name_, k);
     if (!inSecondary_ && top_ > 0) {
@@ -155,8 +161,12 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     const Plan& lower = plans_[static_cast<size_t>(l - 1)];
     const Plan& upper = plans_[static_cast<size_t>(l)];
     if (lower.covers(k, 0) && upper.covers(k, 0) &&
-        !levels_[static_cast<size_t>(l)].spec().tube.polytope.contains(VectorXd(lower.state(k) - upper.state(k)), 1e-6))
+        !levels_[static_cast<size_t>(l)].spec().tube.polytope.contains(VectorXd(lower.state(k) - upper.state(k)),
+                                                                     tubeTolerance(upper.state(k)))) {
       ++stats_[static_cast<size_t>(l)].tubeViolations;
+      spdlog::debug("{}: k={} the nominal of level {} left the tube of level {} by {:.3g}", name_, k, l - 1, l,
+                    levels_[static_cast<size_t>(l)].spec().tube.polytope.violation(VectorXd(lower.state(k) - upper.state(k))));
+    }
   }
   for (size_t l = 1; l < levels_.size(); ++l) {
     const Plan& pl = plans_[l];

@@ -1,5 +1,7 @@
 #include "sim/closed_loop.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -91,6 +93,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   double cost = 0.0, maxViol = 0.0, maxExcess = 0.0;
   int k = 0, saturations = 0, violationSteps = 0;
   const auto ub = sys.U.boundingBox();
+  try {
   for (; k < steps; ++k) {
     if (interrupted && interrupted->load()) break;
     const VectorXd x = r.x.col(k);
@@ -111,9 +114,13 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
     maxViol = std::max(maxViol, viol);
     sys.model->calc(*data, x, rec.u);
     r.x.col(k + 1) = data->xnext + w.col(k);  // the real plant: nominal model plus disturbance
-    if (!r.x.col(k + 1).allFinite()) throw Error(c.name() + ": the state became non-finite at step " + std::to_string(k + 1));
+    if (!r.x.col(k + 1).allFinite()) throw Error("the state became non-finite");
     r.steps.push_back(std::move(rec));
     if (progress) progress(k + 1);
+  }
+  } catch (const Error& e) {  // a fault ends this run; the steps done so far are kept and reported
+    r.error = "step " + std::to_string(k) + ": " + e.what();
+    spdlog::error("{}: {}", c.name(), r.error);
   }
   r.complete = k == steps;
   const VectorXd xf = r.x.col(k);
@@ -139,6 +146,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   r.summary = {{"controller", r.controller},
                {"steps", k},
                {"complete", r.complete},
+               {"error", r.error.empty() ? json(nullptr) : json(r.error)},
                {"total_cost", cost},
                {"converged", c.converged(xf, sys.W)},
                {"nominal_in_terminal_set", !r.steps.empty() && c.nominalInTerminal(r.steps.back().z)},

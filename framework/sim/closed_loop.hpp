@@ -25,10 +25,12 @@ struct RunResult {
   std::vector<hierarchy::StepRecord> steps;
   Eigen::MatrixXd x;  ///< n x (steps+1) states
   bool complete = false;
+  std::string error;  ///< why the run ended early (a fault); empty when it ran or was interrupted
   nlohmann::json summary;
 };
 
-/// Runs `steps` steps; stops early (complete = false) when `interrupted` becomes true.
+/// Runs `steps` steps; stops early (complete = false) when `interrupted` becomes true or a step
+/// fails with a pcmpc::Error (a model fault, a non-finite state): then `error` says why.
 RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys, const Eigen::VectorXd& x0,
                         const Eigen::MatrixXd& w, const std::atomic<bool>* interrupted = nullptr,
                         const std::function<void(int)>& progress = {});

@@ -214,8 +214,14 @@ CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, con
           json rec = makeRecord(index, dist, c.name);
           try {
             const RunResult r = runClosedLoop(*c.controller, s.system, s.simulation.x0, w, interrupted);
-            if (!r.complete) return;  // interrupted: this run is redone when the campaign resumes
-            rec = recordFromSummary(std::move(rec), r.summary);
+            if (!r.error.empty()) {
+              rec["complete"] = false;
+              rec["error"] = r.error;
+            } else if (!r.complete) {
+              return;  // interrupted: this run is redone when the campaign resumes
+            } else {
+              rec = recordFromSummary(std::move(rec), r.summary);
+            }
           } catch (const Error& e) {  // a fault of this run (plugin, numerics): recorded, the campaign goes on
             rec["complete"] = false;
             rec["error"] = e.what();

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The second CI stage: clang build with AddressSanitizer + UndefinedBehaviorSanitizer (and
+# libFuzzer coverage on the framework), the test suite under it (PCMPC_TEST_QUICK=1: a tenth of the
+# repetitions of the longest tests), then the config fuzzer for a bounded time.
+# Usage: scripts/sanitize.sh [--build-dir DIR] [--fuzz-seconds S]
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+build_dir="$here/build-asan"
+fuzz_seconds=60
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --build-dir) build_dir=$2; shift ;;
+    --fuzz-seconds) fuzz_seconds=$2; shift ;;
+    *) echo "sanitize.sh: unknown argument '$1'" >&2; exit 2 ;;
+  esac
+  shift
+done
+"$here/scripts/setup.sh" --deps-only
+for p in clang libclang-rt-14-dev; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="${missing:-} $p"
+done
+if [ -n "${missing:-}" ]; then
+  echo "sanitize.sh: installing$missing"
+  sudo_cmd=""; [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends $missing >/dev/null
+fi
+CC=clang CXX=clang++ cmake -S "$here" -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPCMPC_SANITIZE=ON -DPCMPC_FUZZ=ON \
+  -DPCMPC_BUILD_BENCH=OFF >/dev/null
+cmake --build "$build_dir" -j2
+export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+(cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2)
+# fuzzing: every regression input first, then new inputs for a bounded time
+"$build_dir/tests/fuzz_config" -runs=0 "$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/* "$here"/examples/*.json
+corpus=$(mktemp -d)
+cp "$here"/tests/fuzz/corpus/* "$here"/examples/*.json "$corpus"/
+artifacts="$build_dir/fuzz-artifacts"
+mkdir -p "$artifacts"
+echo "sanitize.sh: fuzzing the config loader for ${fuzz_seconds} s"
+if ! (cd "$artifacts" && "$build_dir/tests/fuzz_config" -max_total_time="$fuzz_seconds" -timeout=30 -rss_limit_mb=3072 \
+      -max_len=8192 -dict="$here/tests/fuzz/config.dict" -print_final_stats=1 "$corpus" 2>&1 | grep -v "^#[0-9]*.*\(NEW\|REDUCE\|pulse\)"); then
+  echo "sanitize.sh: the fuzzer found a failing input in $artifacts; add it to tests/fuzz/regressions/ with a fix" >&2
+  exit 1
+fi
+rm -rf "$corpus"

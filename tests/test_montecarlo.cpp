@@ -1,0 +1,176 @@
+// pcmpc montecarlo / merge through the real CLI: shards merge into the unsplit campaign, results
+// do not depend on threads, an interrupted campaign keeps its runs and resumes, a run replays from
+// its seed and index; and 200 runs of each example (the paper's guarantees over many disturbances).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "cli_helpers.hpp"
+#include "config/json.hpp"
+#include "sim/montecarlo.hpp"
+
+using namespace pcmpc;
+using config::Json;
+using e2e::contains;
+using e2e::runCli;
+namespace fs = std::filesystem;
+
+namespace {
+
+Json report(const fs::path& dir) { return config::readFile((dir / "report.json").string()); }
+
+// run records without the timing field, sorted by (run, controller)
+std::vector<Json> records(const fs::path& dir) {
+  std::vector<Json> r = sim::readRecords(dir.string());
+  for (auto& j : r) j.erase("ms_per_iteration_mean");
+  std::sort(r.begin(), r.end(), [](const Json& a, const Json& b) {
+    return std::make_pair(a["run"].get<int>(), a["controller"].get<std::string>()) <
+           std::make_pair(b["run"].get<int>(), b["controller"].get<std::string>());
+  });
+  return r;
+}
+
+std::string cs1Short(const fs::path& dir, int steps) {
+  Json cfg = config::readFile(e2e::example("cs1-linear.json"));
+  cfg["simulation"]["steps"] = steps;
+  return e2e::writeConfig(dir, cfg);
+}
+
+}  // namespace
+
+TEST(MonteCarlo, SeedsAreDerivedFromTheCampaignSeedAndTheRunIndexAlone) {
+  EXPECT_EQ(sim::runDisturbance(5, 3), sim::runDisturbance(5, 3));
+  EXPECT_NE(sim::runDisturbance(5, 3)["seed"], sim::runDisturbance(5, 4)["seed"]);
+  EXPECT_NE(sim::runDisturbance(5, 3)["seed"], sim::runDisturbance(6, 3)["seed"]);
+  EXPECT_EQ(sim::runDisturbance(5, 2)["kind"], "uniform");
+  EXPECT_EQ(sim::runDisturbance(5, 3)["kind"], "vertices");
+  EXPECT_EQ(sim::parseShard("3/8"), std::make_pair(2, 8));
+  EXPECT_THROW(sim::parseShard("0/8"), Error);
+  EXPECT_THROW(sim::parseShard("9/8"), Error);
+  EXPECT_THROW(sim::parseShard("3-8"), Error);
+}
+
+TEST(MonteCarlo, QuantilesInterpolateBetweenOrderStatistics) {
+  EXPECT_DOUBLE_EQ(sim::quantile({3, 1, 2}, 0.5), 2.0);
+  EXPECT_DOUBLE_EQ(sim::quantile({0, 10}, 0.05), 0.5);
+  EXPECT_DOUBLE_EQ(sim::quantile({0, 10, 20, 30, 40}, 0.95), 38.0);
+}
+
+TEST(MonteCarlo, MergedShardsEqualTheUnsplitCampaignWhateverTheThreads) {
+  const fs::path dir = e2e::scratch("mc-shards");
+  const std::string cfg = cs1Short(dir, 30);
+  const std::string common = "montecarlo " + cfg + " --runs 9 --seed 11 --no-progress";
+  ASSERT_EQ(runCli(common + " --jobs 2 -o " + (dir / "all").string()).rc, 0);
+  for (int k = 1; k <= 3; ++k) {
+    const e2e::Cli r = runCli(common + " --shard " + std::to_string(k) + "/3 -o " + (dir / ("s" + std::to_string(k))).string());
+    ASSERT_EQ(r.rc, 0) << r.out;
+  }
+  const e2e::Cli partial = runCli("merge " + (dir / "s1").string() + " " + (dir / "s3").string());
+  EXPECT_EQ(partial.rc, 0) << partial.out;
+  EXPECT_TRUE(contains(partial.out, "missing shards: [\"2/3\"]")) << partial.out;
+  const e2e::Cli m = runCli("merge " + (dir / "s1").string() + " " + (dir / "s2").string() + " " + (dir / "s3").string() +
+                            " -o " + (dir / "merged").string());
+  ASSERT_EQ(m.rc, 0) << m.out;
+  const Json a = report(dir / "all"), b = report(dir / "merged");
+  EXPECT_EQ(a["controllers"], b["controllers"]);
+  EXPECT_TRUE(b["complete"].get<bool>());
+  EXPECT_EQ(b["runs_done"], 9);
+  EXPECT_EQ(records(dir / "all"), records(dir / "merged"));  // bit-identical costs: threads and slices do not matter
+  EXPECT_EQ(records(dir / "all").size(), 18u);                 // 9 runs x 2 controllers
+}
+
+TEST(MonteCarlo, SlicesOfAnotherCampaignAreNotMerged) {
+  const fs::path dir = e2e::scratch("mc-mismatch");
+  const std::string cfg = cs1Short(dir, 10);
+  ASSERT_EQ(runCli("montecarlo " + cfg + " --runs 2 --seed 1 --shard 1/2 -o " + (dir / "a").string()).rc, 0);
+  ASSERT_EQ(runCli("montecarlo " + cfg + " --runs 2 --seed 2 --shard 2/2 -o " + (dir / "b").string()).rc, 0);
+  const e2e::Cli m = runCli("merge " + (dir / "a").string() + " " + (dir / "b").string());
+  EXPECT_EQ(m.rc, 1);
+  EXPECT_TRUE(contains(m.out, "does not belong to the campaign of")) << m.out;
+  // and a folder holding one campaign refuses another
+  const e2e::Cli r = runCli("montecarlo " + cfg + " --runs 2 --seed 3 --shard 1/2 -o " + (dir / "a").string());
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_TRUE(contains(r.out, "holds another campaign")) << r.out;
+}
+
+TEST(MonteCarlo, InterruptedCampaignKeepsItsRunsAndResumesToTheSameReport) {
+  const fs::path dir = e2e::scratch("mc-interrupt");
+  const std::string cfg = cs1Short(dir, 60);
+  const std::string args = "montecarlo " + cfg + " --runs 80 --seed 4 --no-progress -o ";
+  const int rc = e2e::runCliAndSignal(args + (dir / "cut").string(), "TERM", 2.5, (dir / "log").string());
+  EXPECT_EQ(rc, 130);
+  const auto kept = records(dir / "cut");
+  EXPECT_GT(kept.size(), 0u);
+  EXPECT_LT(kept.size(), 160u);
+  EXPECT_FALSE(report(dir / "cut")["complete"].get<bool>());
+  // a torn last line, as if killed while writing, is dropped on resume
+  std::ofstream(dir / "cut" / "runs.jsonl", std::ios::app) << "{\"run\": 79, \"contr";
+  const e2e::Cli resumed = runCli(args + (dir / "cut").string());
+  ASSERT_EQ(resumed.rc, 0) << resumed.out;
+  ASSERT_EQ(runCli(args + (dir / "whole").string()).rc, 0);
+  EXPECT_EQ(report(dir / "cut")["controllers"], report(dir / "whole")["controllers"]);
+  EXPECT_EQ(records(dir / "cut"), records(dir / "whole"));
+}
+
+TEST(MonteCarlo, ReplayReproducesOneRunWithItsTrajectories) {
+  const fs::path dir = e2e::scratch("mc-replay");
+  const std::string cfg = cs1Short(dir, 20);
+  ASSERT_EQ(runCli("montecarlo " + cfg + " --runs 4 --seed 9 -o " + (dir / "c").string()).rc, 0);
+  const e2e::Cli r = runCli("montecarlo " + cfg + " --seed 9 --replay 3 -o " + (dir / "c").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  for (const auto& rec : records(dir / "c")) {
+    if (rec["run"] != 3) continue;
+    const Json s = config::readFile((dir / "c" / "run-3" / rec["controller"].get<std::string>() / "summary.json").string());
+    EXPECT_EQ(s["total_cost"], rec["total_cost"]) << rec["controller"];
+  }
+}
+
+TEST(MonteCarlo, RunsThatFailAreRecordedWithTheirErrorAndTheCampaignGoesOn) {
+  Json cfg = config::readFile(e2e::example("cs2-nonlinear.json"));
+  cfg["controllers"].erase("tmpc-original");
+  cfg["controllers"].erase("parent-child");
+  cfg["plugin_paths"] = {PCMPC_FAULT_PLUGIN_DIR};
+  cfg["system"]["model"] = {{"plugin", "faulty"}, {"options", {{"fault", "throw"}, {"in", "calc"}, {"after_calls", 300}}}};
+  const fs::path dir = e2e::scratch("mc-faulty");
+  const e2e::Cli r = runCli("montecarlo " + e2e::writeConfig(dir, cfg) + " --runs 3 --jobs 2 -o " + (dir / "c").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const Json c = report(dir / "c")["controllers"]["tmpc-extended"];
+  EXPECT_EQ(c["failed_runs"], 3);
+  EXPECT_EQ(c["failed_run_indices"], Json({0, 1, 2}));
+  for (const auto& rec : records(dir / "c")) EXPECT_TRUE(contains(rec["error"].get<std::string>(), "simulated failure"));
+}
+
+namespace {
+// 200 runs of an example; every Parent-Child stack: no constraint violation, and with
+// `robustTubes` no tube violation at any level, no saturation, and convergence in every run.
+void twoHundredRuns(const std::string& example, const std::vector<std::string>& stacks, bool robustTubes = true) {
+  const fs::path dir = e2e::scratch("mc200-" + example);
+  const int runs = pcmpcTestCount(200, 10);
+  const e2e::Cli r = runCli("montecarlo " + e2e::example(example) + " --runs " + std::to_string(runs) +
+                            " --seed 2026 --jobs 2 --no-progress -o " + (dir / "c").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::cout << r.out;  // the table: what the baselines do on the same disturbances
+  const Json rep = report(dir / "c");
+  ASSERT_TRUE(rep["complete"].get<bool>());
+  for (const auto& name : stacks) {
+    const Json& c = rep["controllers"][name];
+    EXPECT_EQ(c["runs"], runs) << name;
+    EXPECT_EQ(c["failed_runs"], 0) << name;
+    EXPECT_EQ(c["runs_with_constraint_violations"], 0) << name;
+    EXPECT_EQ(c["constraint_violation_steps"], 0) << name;
+    if (!robustTubes) continue;
+    EXPECT_EQ(c["tube_violations"], 0) << name << " " << c["tube_violations_per_level"].dump();
+    EXPECT_EQ(c["input_saturations"], 0) << name;
+    EXPECT_DOUBLE_EQ(c["convergence_rate"].get<double>(), 1.0) << name;
+  }
+}
+}  // namespace
+
+TEST(MonteCarlo, CaseStudy1TwoHundredRuns) { twoHundredRuns("cs1-linear.json", {"parent-child"}); }
+// Case study 2's Child tube (|e| <= 0.04, our design: the paper gives none) is smaller than the
+// disturbance (|w| <= 0.1) and no fixed tube is robustly invariant for this Child (docs/results.md):
+// its tube exits are counted and reported, not asserted away; the constraints must still hold.
+TEST(MonteCarlo, CaseStudy2TwoHundredRuns) { twoHundredRuns("cs2-nonlinear.json", {"parent-child"}, false); }
+TEST(MonteCarlo, ThreeLevelTwoHundredRuns) { twoHundredRuns("three-level.json", {"three-level"}); }

@@ -29,7 +29,9 @@ CC=clang CXX=clang++ cmake -S "$here" -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWith
 cmake --build "$build_dir" -j2
 export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-(cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2)
+# The Ipopt reference solve of the badly scaled N = 60 QP takes ~4 min here and LeakSanitizer's
+# tracer crashes at its exit (inside MUMPS' threads): that one test runs in the Release stage only.
+(cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 -E "QpSolvers.BadlyScaledCondensedMpcQpOfCaseStudy1")
 # fuzzing: every regression input first, then new inputs for a bounded time
 "$build_dir/tests/fuzz_config" -runs=0 "$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/* "$here"/examples/*.json
 corpus=$(mktemp -d)

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -29,6 +30,12 @@ inline Cli runCli(const std::string& args) {
   while (p && fgets(buf, sizeof buf, p)) out += buf;
   const int rc = p ? pclose(p) : -1;
   return {WEXITSTATUS(rc), out};
+}
+
+/// A wait that must cover the program's start-up: 8x longer in the sanitizer run (PCMPC_TEST_QUICK=1).
+inline double startupWait(double seconds) {
+  const char* q = std::getenv("PCMPC_TEST_QUICK");
+  return q && q[0] == '1' ? 8 * seconds : seconds;
 }
 
 /// Starts `pcmpc ARGS` in the background, sends `signal` after `seconds`, returns the exit status.

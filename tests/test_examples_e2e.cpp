@@ -123,7 +123,7 @@ TEST(ExamplesE2E, InterruptKeepsTheStepsDoneAndMarksTheSummaryIncomplete) {
   const fs::path dir = tmp("sigint");
   std::ofstream(dir / "long.json") << cfg.dump(2);
   const int rc = e2e::runCliAndSignal("run " + (dir / "long.json").string() + " -o " + (dir / "out").string() + " --no-progress",
-                                          "INT", 2, (dir / "log").string());
+                                          "INT", e2e::startupWait(2), (dir / "log").string());
   EXPECT_EQ(rc, 130);
   const fs::path first = dir / "out" / "parent-child";
   ASSERT_TRUE(fs::exists(first / "summary.json"));

@@ -156,7 +156,7 @@ TEST(Faults, SigtermDuringARunKeepsTheStepsAndMarksTheSummaryIncomplete) {
   cfg["simulation"]["steps"] = 200000;  // cannot finish before the signal
   const fs::path dir = e2e::scratch("sigterm");
   const std::string file = e2e::writeConfig(dir, cfg);
-  const int rc = e2e::runCliAndSignal("run " + file + " -o " + (dir / "out").string() + " --no-progress", "TERM", 3,
+  const int rc = e2e::runCliAndSignal("run " + file + " -o " + (dir / "out").string() + " --no-progress", "TERM", e2e::startupWait(3),
                                       (dir / "log").string());
   EXPECT_EQ(rc, 130);
   const Json s = summaryOf(dir / "out", "tmpc");

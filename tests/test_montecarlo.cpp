@@ -98,15 +98,16 @@ TEST(MonteCarlo, SlicesOfAnotherCampaignAreNotMerged) {
 TEST(MonteCarlo, InterruptedCampaignKeepsItsRunsAndResumesToTheSameReport) {
   const fs::path dir = e2e::scratch("mc-interrupt");
   const std::string cfg = cs1Short(dir, 60);
-  const std::string args = "montecarlo " + cfg + " --runs 80 --seed 4 --no-progress -o ";
-  const int rc = e2e::runCliAndSignal(args + (dir / "cut").string(), "TERM", 2.5, (dir / "log").string());
+  const int runs = 80;  // more than can finish before the signal, also under the sanitizers
+  const std::string args = "montecarlo " + cfg + " --runs " + std::to_string(runs) + " --seed 4 --no-progress -o ";
+  const int rc = e2e::runCliAndSignal(args + (dir / "cut").string(), "TERM", e2e::startupWait(2.5), (dir / "log").string());
   EXPECT_EQ(rc, 130);
   const auto kept = records(dir / "cut");
   EXPECT_GT(kept.size(), 0u);
-  EXPECT_LT(kept.size(), 160u);
+  EXPECT_LT(kept.size(), 2u * runs);
   EXPECT_FALSE(report(dir / "cut")["complete"].get<bool>());
   // a torn last line, as if killed while writing, is dropped on resume
-  std::ofstream(dir / "cut" / "runs.jsonl", std::ios::app) << "{\"run\": 79, \"contr";
+  std::ofstream(dir / "cut" / "runs.jsonl", std::ios::app) << "{\"run\": 3, \"contr";
   const e2e::Cli resumed = runCli(args + (dir / "cut").string());
   ASSERT_EQ(resumed.rc, 0) << resumed.out;
   ASSERT_EQ(runCli(args + (dir / "whole").string()).rc, 0);

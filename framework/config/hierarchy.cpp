@@ -444,7 +444,9 @@ class Builder {
     const VectorXd d = x0.norm() > 0 ? VectorXd(x0 / x0.norm()) : VectorXd::Unit(x0.size(), 0);
     const auto r = sets::rayShoot(mpcSpec(top, true), VectorXd::Zero(x0.size()), d, 1e7);
     return {{"direction", std::vector<double>(d.data(), d.data() + d.size())}, {"distance", r.feasible ? r.t : 0.0},
-            {"feasible_at_origin", r.feasible}, {"x0_distance", x0.norm()}, {"x0_feasible", r.feasible && r.t >= x0.norm()}};
+            {"feasible_at_origin", r.feasible}, {"x0_distance", x0.norm()},
+            // x0 on the boundary counts as inside (the LP's tolerance is ~1e-7 relative)
+            {"x0_feasible", r.feasible && r.t >= x0.norm() * (1 - 1e-6)}};
   }
 
   // paper eq. (EP_stability): r_up (+) E_up inside the N_low-step controllable set of the level below.

@@ -33,7 +33,10 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # tracer crashes at its exit (inside MUMPS' threads): that one test runs in the Release stage only.
 (cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 -E "QpSolvers.BadlyScaledCondensedMpcQpOfCaseStudy1")
 # fuzzing: every regression input first, then new inputs for a bounded time
-"$build_dir/tests/fuzz_config" -runs=0 "$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/* "$here"/examples/*.json
+shopt -s nullglob
+replay=("$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/* "$here"/examples/*.json)
+shopt -u nullglob
+"$build_dir/tests/fuzz_config" "${replay[@]}"
 corpus=$(mktemp -d)
 cp "$here"/tests/fuzz/corpus/* "$here"/examples/*.json "$corpus"/
 artifacts="$build_dir/fuzz-artifacts"

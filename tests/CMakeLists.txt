@@ -40,7 +40,7 @@ pcmpc_test(test_sqp)
 pcmpc_test(test_faults)
 pcmpc_test(test_montecarlo)
 add_test(NAME OutOfTree.PluginBuiltAgainstTheInstalledPackage
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} "${PCMPC_TEST_CXX_FLAGS}")
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} "${PCMPC_TEST_CXX_FLAGS}" ${CMAKE_CXX_COMPILER})
 set_tests_properties(OutOfTree.PluginBuiltAgainstTheInstalledPackage PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")
 
 # libFuzzer target (clang, -DPCMPC_FUZZ=ON): the config loader and validator.

@@ -5,11 +5,12 @@ set -euo pipefail
 src=$1
 build=$2
 extra_flags=${3:-}  # the sanitizer build passes its flags: plugins must share the host's
+cxx=${4:-c++}      # and its compiler (clang's and gcc's ASan runtimes do not mix)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cmake --install "$build" --prefix "$work/prefix" >/dev/null
 cmake -S "$src/examples/custom-model-plugin" -B "$work/plugin" -DCMAKE_PREFIX_PATH="$work/prefix" \
-  -DCMAKE_CXX_FLAGS="$extra_flags" >/dev/null
+  -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_CXX_FLAGS="$extra_flags" >/dev/null
 cmake --build "$work/plugin" -j2 >/dev/null
 test -f "$work/plugin/plugins/pcmpc-model-pendulum.so"
 listing=$(PCMPC_PLUGIN_PATH="$work/plugin/plugins" "$work/prefix/bin/pcmpc" plugins)

@@ -97,8 +97,10 @@ TEST(MonteCarlo, SlicesOfAnotherCampaignAreNotMerged) {
 
 TEST(MonteCarlo, InterruptedCampaignKeepsItsRunsAndResumesToTheSameReport) {
   const fs::path dir = e2e::scratch("mc-interrupt");
-  const std::string cfg = cs1Short(dir, 60);
-  const int runs = 80;  // more than can finish before the signal, also under the sanitizers
+  // more runs than can finish before the signal; shorter under the sanitizers (about 30x slower)
+  const bool quick = pcmpcTestCount(10) == 1;
+  const std::string cfg = cs1Short(dir, quick ? 20 : 60);
+  const int runs = quick ? 24 : 80;
   const std::string args = "montecarlo " + cfg + " --runs " + std::to_string(runs) + " --seed 4 --no-progress -o ";
   const int rc = e2e::runCliAndSignal(args + (dir / "cut").string(), "TERM", e2e::startupWait(2.5), (dir / "log").string());
   EXPECT_EQ(rc, 130);

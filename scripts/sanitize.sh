@@ -38,7 +38,8 @@ replay=("$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/* "$here"/exa
 shopt -u nullglob
 "$build_dir/tests/fuzz_config" "${replay[@]}"
 corpus=$(mktemp -d)
-cp "$here"/tests/fuzz/corpus/* "$here"/examples/*.json "$corpus"/
+# small, fast seeds only (an example takes up to 13 s under ASan; they were replayed above)
+cp "$here"/tests/fuzz/corpus/* "$corpus"/
 artifacts="$build_dir/fuzz-artifacts"
 mkdir -p "$artifacts"
 echo "sanitize.sh: fuzzing the config loader for ${fuzz_seconds} s"

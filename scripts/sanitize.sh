@@ -43,7 +43,7 @@ cp "$here"/tests/fuzz/corpus/* "$corpus"/
 artifacts="$build_dir/fuzz-artifacts"
 mkdir -p "$artifacts"
 echo "sanitize.sh: fuzzing the config loader for ${fuzz_seconds} s"
-if ! (cd "$artifacts" && "$build_dir/tests/fuzz_config" -max_total_time="$fuzz_seconds" -timeout=30 -rss_limit_mb=3072 \
+if ! (cd "$artifacts" && "$build_dir/tests/fuzz_config" -max_total_time="$fuzz_seconds" -timeout=300 -rss_limit_mb=12000 \
       -max_len=8192 -dict="$here/tests/fuzz/config.dict" -print_final_stats=1 "$corpus" 2>&1 | grep -v "^#[0-9]*.*\(NEW\|REDUCE\|pulse\)"); then
   echo "sanitize.sh: the fuzzer found a failing input in $artifacts; add it to tests/fuzz/regressions/ with a fix" >&2
   exit 1

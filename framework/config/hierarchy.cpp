@@ -42,7 +42,7 @@ const Json& hierarchySchema() {
     "simulation": {"type": "object", "additionalProperties": false, "required": ["x0", "steps"],
       "properties": {
         "x0": {"type": "array"},
-        "steps": {"type": "integer", "minimum": 1},
+        "steps": {"type": "integer", "minimum": 1, "maximum": 10000000},
         "disturbance": {"type": "object", "additionalProperties": false,
           "properties": {"kind": {"enum": ["uniform", "vertices", "zero", "file"]},
                          "seed": {"type": "integer", "minimum": 0}, "file": {"type": "string"}}}}},
@@ -60,7 +60,7 @@ const Json& levelSchema() {
     "type": {"enum": ["tmpc", "stack"]},
     "description": {"type": "string"},
     "role": {"enum": ["parent", "child"]},
-    "horizon": {"type": "integer", "minimum": 1},
+    "horizon": {"type": "integer", "minimum": 1, "maximum": 1000},
     "blocking": {"type": "integer", "minimum": 1},
     "update_every": {"type": "integer", "minimum": 1},
     "target": {"type": "array"},

@@ -117,26 +117,30 @@ TEST(Faults, InitialStateOutsideEveryFeasibleRegionSaysHowFarOutside) {
   EXPECT_FALSE(fs::exists(o.out / "tmpc" / "summary.json"));  // nothing was run
 }
 
-TEST(Faults, DisturbanceFileShorterThanTheRun) {
+namespace {
+// Case study 1 with its disturbance read from a CSV file holding `csv`; returns the CLI's outcome.
+e2e::Cli runWithDisturbanceFile(const std::string& name, const std::string& csv, fs::path& file) {
   Json cfg = config::readFile(e2e::example("cs1-linear.json"));
-  const fs::path dir = e2e::scratch("short-file");
-  std::ofstream(dir / "w.csv") << "w1,w2\n0.1,0.2\n-0.3,0.4\n0.5,-0.6\n";
+  const fs::path dir = e2e::scratch(name);
+  file = dir / "w.csv";
+  std::ofstream(file) << csv;
   cfg["simulation"]["disturbance"] = {{"kind", "file"}, {"file", "w.csv"}};
-  const std::string file = e2e::writeConfig(dir, cfg);
-  const e2e::Cli r = runCli("run " + file + " -o " + (dir / "out").string());
+  return runCli("run " + e2e::writeConfig(dir, cfg) + " -o " + (dir / "out").string());
+}
+}  // namespace
+
+TEST(Faults, DisturbanceFileShorterThanTheRun) {
+  fs::path file;
+  const e2e::Cli r = runWithDisturbanceFile("short-file", "w1,w2\n0.1,0.2\n-0.3,0.4\n0.5,-0.6\n", file);
   EXPECT_EQ(r.rc, 1) << r.out;
-  EXPECT_TRUE(contains(r.out, (dir / "w.csv").string() + ": holds 3 disturbance rows, the run needs 60")) << r.out;
+  EXPECT_TRUE(contains(r.out, file.string() + ": holds 3 disturbance rows, the run needs 60")) << r.out;
 }
 
 TEST(Faults, DisturbanceFileWithTheWrongWidth) {
-  Json cfg = config::readFile(e2e::example("cs1-linear.json"));
-  const fs::path dir = e2e::scratch("wide-file");
-  std::ofstream(dir / "w.csv") << "0.1,0.2\n0.1,0.2,0.3\n";
-  cfg["simulation"]["disturbance"] = {{"kind", "file"}, {"file", "w.csv"}};
-  const std::string file = e2e::writeConfig(dir, cfg);
-  const e2e::Cli r = runCli("run " + file + " -o " + (dir / "out").string());
+  fs::path file;
+  const e2e::Cli r = runWithDisturbanceFile("wide-file", "0.1,0.2\n0.1,0.2,0.3\n", file);
   EXPECT_EQ(r.rc, 1) << r.out;
-  EXPECT_TRUE(contains(r.out, (dir / "w.csv").string() + ":2: expected 2 columns (one per state), got 3")) << r.out;
+  EXPECT_TRUE(contains(r.out, file.string() + ":2: expected 2 columns (one per state), got 3")) << r.out;
 }
 
 TEST(Faults, OutputFolderThatCannotBeCreated) {

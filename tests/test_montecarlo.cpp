@@ -25,10 +25,7 @@ Json report(const fs::path& dir) { return config::readFile((dir / "report.json")
 std::vector<Json> records(const fs::path& dir) {
   std::vector<Json> r = sim::readRecords(dir.string());
   for (auto& j : r) j.erase("ms_per_iteration_mean");
-  std::sort(r.begin(), r.end(), [](const Json& a, const Json& b) {
-    return std::make_pair(a["run"].get<int>(), a["controller"].get<std::string>()) <
-           std::make_pair(b["run"].get<int>(), b["controller"].get<std::string>());
-  });
+  sim::sortRecords(r);
   return r;
 }
 

@@ -145,24 +145,13 @@ config::Json setsReport(const config::Setup& s) {
   return j;
 }
 
-void ensureDir(const std::string& d) {
-  std::error_code ec;
-  fs::create_directories(d, ec);
-  if (ec || !fs::is_directory(d)) throw Error("cannot create output folder '" + d + "': " + ec.message());
-  const fs::path probe = fs::path(d) / ".pcmpc-write-test";
-  FILE* f = std::fopen(probe.c_str(), "w");
-  if (!f) throw Error("output folder '" + d + "' is not writable");
-  std::fclose(f);
-  fs::remove(probe, ec);
-}
-
 int cmdRun(const Args& a) {
   std::signal(SIGINT, onSignal);  // from here on an interrupt ends the run cleanly with partial results
   std::signal(SIGTERM, onSignal);
   config::Setup s = load(a);
   for (const auto& w : config::checkInitialState(s)) spdlog::warn("{}", w);
   const std::string dir = outDir(a, s);
-  ensureDir(dir);
+  sim::ensureOutputDirectory(dir);
   sim::writeFileAtomic((fs::path(dir) / "sets.json").string(), setsReport(s).dump(2) + "\n");
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   {
@@ -319,7 +308,7 @@ int cmdBench(const Args& a) {
     report["ratios"][c1.name + "/" + base] = {{"mean", rm}, {"median", rmed}};
   }
   if (!a.out.empty()) {
-    ensureDir(a.out);
+    sim::ensureOutputDirectory(a.out);
     sim::writeFileAtomic((fs::path(a.out) / "bench.json").string(), report.dump(2) + "\n");
   }
   return 0;
@@ -423,6 +412,15 @@ int cmdCheckModel(const Args& a) {
   return jacOk && g0ok ? 0 : 5;
 }
 
+// Whether any "plugin" key of a configuration names `name`.
+bool usesPlugin(const config::Json& j, const std::string& name) {
+  if (j.is_object() && j.contains("plugin") && j["plugin"] == name) return true;
+  if (j.is_structured())
+    for (const auto& v : j)
+      if (usesPlugin(v, name)) return true;
+  return false;
+}
+
 void printCampaign(const config::Json& report) {
   std::printf("%-16s %5s %6s %9s %9s %7s %7s %7s %7s %6s %12s %12s %12s\n", "controller", "runs", "failed", "viol_runs",
               "viol_stp", "tube_v", "tube_r", "infeas", "fallb", "conv", "cost_median", "cost_p5", "cost_p95");
@@ -455,7 +453,7 @@ int cmdMonteCarlo(const Args& a) {
     const std::string dir = (fs::path(a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out) /
                              ("run-" + std::to_string(a.replay)))
                                 .string();
-    ensureDir(dir);
+    sim::ensureOutputDirectory(dir);
     const config::Json dist = sim::runDisturbance(a.seed, a.replay);
     const Eigen::MatrixXd w = sim::makeDisturbance(dist, first.system.W, first.simulation.steps, first.baseDirectory);
     std::printf("run %d of seed %llu: %s disturbance, seed %s\n", a.replay, static_cast<unsigned long long>(a.seed),
@@ -477,10 +475,10 @@ int cmdMonteCarlo(const Args& a) {
   spec.seed = a.seed;
   std::tie(spec.shardIndex, spec.shardCount) = sim::parseShard(a.shard);
   spec.jobs = a.jobs == 0 ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) : a.jobs;
-  if (spec.jobs > 1 && cfg.dump().find("\"ipopt\"") != std::string::npos)
+  if (spec.jobs > 1 && usesPlugin(cfg, "ipopt"))
     spdlog::warn("montecarlo: Ipopt solves are serialised across the {} threads (MUMPS in Debian 12 is not thread-safe)", spec.jobs);
   const std::string dir = a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out;
-  ensureDir(dir);
+  sim::ensureOutputDirectory(dir);
   const config::Json identity = sim::campaignIdentity(cfg, spec, names, first.simulation.steps);
   bool reused = false;
   auto makeSetup = [&]() -> config::Setup {
@@ -495,7 +493,7 @@ int cmdMonteCarlo(const Args& a) {
     if (bar) std::fprintf(stderr, "\rmontecarlo: %d/%d runs%s", done, total, done == total ? "\n" : "");
   };
   const sim::CampaignOutcome o = sim::runCampaign(makeSetup, identity, spec, dir, &gInterrupted, progress);
-  const config::Json report = config::readFile((fs::path(dir) / "report.json").string());
+  const config::Json& report = o.report;
   std::printf("campaign: %d runs, seed %llu, shard %s, %d thread(s); %d runs done now\n", spec.runs,
               static_cast<unsigned long long>(spec.seed), a.shard.c_str(), spec.jobs, o.ranNow);
   printCampaign(report);
@@ -536,7 +534,7 @@ int cmdSets(const Args& a) {
   if (a.out.empty()) {
     std::fputs(text.c_str(), stdout);
   } else {
-    ensureDir(a.out);
+    sim::ensureOutputDirectory(a.out);
     sim::writeFileAtomic((fs::path(a.out) / "sets.json").string(), text);
     std::printf("wrote %s\n", (fs::path(a.out) / "sets.json").c_str());
   }

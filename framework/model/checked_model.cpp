@@ -65,30 +65,25 @@ void CheckedModel::check(const ModelData& d, const VectorXd& x, const VectorXd& 
   if (!d.Fx.allFinite() || !d.Fu.allFinite()) fault("returned non-finite Jacobians", x, u);
 }
 
-void CheckedModel::calc(ModelData& d, const VectorXd& x, const VectorXd& u) const {
+void CheckedModel::evaluate(bool withJacobians, ModelData& d, const VectorXd& x, const VectorXd& u) const {
+  const char* what = withJacobians ? "calcDiff" : "calc";
   try {
-    inner_->calc(d, x, u);
+    if (withJacobians)
+      inner_->calcDiff(d, x, u);
+    else
+      inner_->calc(d, x, u);
   } catch (const ModelFault&) {
     throw;
   } catch (const std::exception& e) {
-    fault(std::string("calc threw '") + e.what() + "'", x, u);
+    fault(std::string(what) + " threw '" + e.what() + "'", x, u);
   } catch (...) {
-    fault("calc threw an unknown exception", x, u);
+    fault(std::string(what) + " threw an unknown exception", x, u);
   }
-  check(d, x, u, false);
+  check(d, x, u, withJacobians);
 }
 
-void CheckedModel::calcDiff(ModelData& d, const VectorXd& x, const VectorXd& u) const {
-  try {
-    inner_->calcDiff(d, x, u);
-  } catch (const ModelFault&) {
-    throw;
-  } catch (const std::exception& e) {
-    fault(std::string("calcDiff threw '") + e.what() + "'", x, u);
-  } catch (...) {
-    fault("calcDiff threw an unknown exception", x, u);
-  }
-  check(d, x, u, true);
-}
+void CheckedModel::calc(ModelData& d, const VectorXd& x, const VectorXd& u) const { evaluate(false, d, x, u); }
+
+void CheckedModel::calcDiff(ModelData& d, const VectorXd& x, const VectorXd& u) const { evaluate(true, d, x, u); }
 
 }  // namespace pcmpc::model

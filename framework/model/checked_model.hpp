@@ -32,6 +32,7 @@ class CheckedModel final : public Model {
   const Model& inner() const { return *inner_; }
 
  private:
+  void evaluate(bool withJacobians, ModelData& d, const Eigen::VectorXd& x, const Eigen::VectorXd& u) const;
   void check(const ModelData& d, const Eigen::VectorXd& x, const Eigen::VectorXd& u, bool withJacobians) const;
   [[noreturn]] void fault(const std::string& what, const Eigen::VectorXd& x, const Eigen::VectorXd& u) const;
   std::shared_ptr<const Model> inner_;

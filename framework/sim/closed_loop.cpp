@@ -167,6 +167,18 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   return r;
 }
 
+void ensureOutputDirectory(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) throw Error("cannot create output folder '" + dir + "': " + ec.message());
+  const fs::path probe = fs::path(dir) / ".pcmpc-write-test";
+  FILE* f = std::fopen(probe.c_str(), "w");
+  if (!f) throw Error("output folder '" + dir + "' is not writable");
+  std::fclose(f);
+  fs::remove(probe, ec);
+}
+
 void writeFileAtomic(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp";
   {
@@ -184,9 +196,7 @@ void writeFileAtomic(const std::string& path, const std::string& text) {
 void writeResults(const std::string& dir, const RunResult& r, const std::vector<std::string>& levelNames) {
   namespace fs = std::filesystem;
   const fs::path d = fs::path(dir) / r.controller;
-  std::error_code ec;
-  fs::create_directories(d, ec);
-  if (ec) throw Error("cannot create output folder '" + d.string() + "': " + ec.message());
+  ensureOutputDirectory(d.string());
   writeFileAtomic((d / "summary.json").string(), r.summary.dump(2) + "\n");
   std::ostringstream csv;
   const Index n = r.x.rows();

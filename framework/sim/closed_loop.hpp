@@ -38,6 +38,10 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
 /// Writes DIR/<controller>/summary.json and trajectory.csv atomically (temporary file, then rename).
 void writeResults(const std::string& dir, const RunResult& r, const std::vector<std::string>& levelNames);
 
+/// Creates `dir` (and its parents) and checks that a file can be written in it; throws
+/// pcmpc::Error naming the folder otherwise.
+void ensureOutputDirectory(const std::string& dir);
+
 /// Writes `text` to `path` atomically; throws pcmpc::Error naming the path on failure.
 void writeFileAtomic(const std::string& path, const std::string& text);
 

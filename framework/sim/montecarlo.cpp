@@ -92,6 +92,13 @@ void requireSame(const json& a, const json& b, const std::string& what) {
 
 }  // namespace
 
+void sortRecords(std::vector<json>& records) {
+  std::sort(records.begin(), records.end(), [](const json& a, const json& b) {
+    return std::make_pair(a["run"].get<int>(), a["controller"].get<std::string>()) <
+           std::make_pair(b["run"].get<int>(), b["controller"].get<std::string>());
+  });
+}
+
 json runDisturbance(std::uint64_t seed, int index) {
   const std::uint64_t s = splitmix64(splitmix64(seed) + static_cast<std::uint64_t>(index));
   return {{"kind", index % 2 == 0 ? "uniform" : "vertices"}, {"seed", s}};
@@ -158,9 +165,7 @@ std::vector<json> readRecords(const std::string& dir) {
 CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, const json& identity, const CampaignSpec& spec,
                             const std::string& dir, const std::atomic<bool>* interrupted,
                             const std::function<void(int, int)>& progress) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir)) throw Error("cannot create output folder '" + dir + "': " + ec.message());
+  ensureOutputDirectory(dir);
   const fs::path campaignPath = fs::path(dir) / "campaign.json";
   const json mine = campaignFile(identity, spec);
   CampaignOutcome outcome;
@@ -254,20 +259,17 @@ CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, con
     for (auto& t : threads) t.join();
   }
   if (firstError) std::rethrow_exception(firstError);
-  outcome.ranNow = static_cast<int>(fresh.size() / std::max<size_t>(1, controllers.size()));
+  outcome.ranNow = finished - (sliceSize - static_cast<int>(todo.size()));
   outcome.records.insert(outcome.records.end(), fresh.begin(), fresh.end());
   outcome.interrupted = interrupted && interrupted->load();
-  json report = campaignReport(identity, outcome.records);
-  report["shard"] = mine["shard"];
-  writeFileAtomic((fs::path(dir) / "report.json").string(), report.dump(2) + "\n");
+  outcome.report = campaignReport(identity, outcome.records);
+  outcome.report["shard"] = mine["shard"];
+  writeFileAtomic((fs::path(dir) / "report.json").string(), outcome.report.dump(2) + "\n");
   return outcome;
 }
 
 json campaignReport(const json& identity, std::vector<json> records) {
-  std::sort(records.begin(), records.end(), [](const json& a, const json& b) {
-    return std::make_pair(a["run"].get<int>(), a["controller"].get<std::string>()) <
-           std::make_pair(b["run"].get<int>(), b["controller"].get<std::string>());
-  });
+  sortRecords(records);
   const int runs = identity["runs"].get<int>();
   json report = {{"identity", identity}, {"controllers", json::object()}, {"timing_ms_per_iteration", json::object()}};
   std::set<int> seen;
@@ -381,13 +383,8 @@ json mergeCampaigns(const std::vector<std::string>& dirs, const std::string& out
   report["merged_shards"] = std::vector<std::string>(shards.begin(), shards.end());
   report["missing_shards"] = missing;
   if (!out.empty()) {
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec || !fs::is_directory(out)) throw Error("cannot create output folder '" + out + "': " + ec.message());
-    std::sort(records.begin(), records.end(), [](const json& a, const json& b) {
-      return std::make_pair(a["run"].get<int>(), a["controller"].get<std::string>()) <
-             std::make_pair(b["run"].get<int>(), b["controller"].get<std::string>());
-    });
+    ensureOutputDirectory(out);
+    sortRecords(records);
     std::string text;
     for (const auto& r : records) text += r.dump() + "\n";
     writeFileAtomic((fs::path(out) / "runs.jsonl").string(), text);

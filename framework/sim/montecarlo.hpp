@@ -37,6 +37,7 @@ nlohmann::json campaignIdentity(const nlohmann::json& config, const CampaignSpec
 
 struct CampaignOutcome {
   std::vector<nlohmann::json> records;  ///< every run record in DIR (earlier ones included)
+  nlohmann::json report;                ///< campaignReport of `records` (also written to DIR/report.json)
   int ranNow = 0;                       ///< runs done by this call
   bool interrupted = false;
 };
@@ -48,6 +49,9 @@ struct CampaignOutcome {
 CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, const nlohmann::json& identity,
                             const CampaignSpec& spec, const std::string& dir, const std::atomic<bool>* interrupted,
                             const std::function<void(int done, int total)>& progress = {});
+
+/// Sorts run records by (run, controller).
+void sortRecords(std::vector<nlohmann::json>& records);
 
 /// Reads DIR/runs.jsonl; a torn last line (a campaign killed while writing) is dropped.
 std::vector<nlohmann::json> readRecords(const std::string& dir);

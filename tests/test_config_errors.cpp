@@ -100,3 +100,12 @@ TEST(ConfigErrors, ModelSizesThatDisagreeWithTheConfig) {
   d["controllers"]["parent-child"]["levels"][0]["model"] = {{"plugin", "linear"}, {"options", {{"A", {{1}}}, {"B", {{1}}}}}};
   expectError(d, "/controllers/parent-child/levels/0/model", "has 1 states and 1 inputs; the system has 2 and 1");
 }
+
+TEST(ConfigErrors, CompensationNeedsAMatchedInputAffineModel) {
+  Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/bench/cart-pole-solvers.json");
+  const std::string name = c["controllers"].begin().key();
+  c["controllers"][name]["ancillary"]["compensate"] = true;
+  const std::string e = errorOf(c);
+  EXPECT_EQ(e.substr(0, e.find(" | ")), "/controllers/" + name + "/ancillary/compensate") << e;
+  EXPECT_NE(e.find("needs"), std::string::npos) << e;
+}

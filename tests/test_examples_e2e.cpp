@@ -92,7 +92,12 @@ TEST(ExamplesE2E, CaseStudy2NonlinearChildWithIpopt) {
   EXPECT_EQ(pc["fallbacks"].get<int>(), pc["fallbacks_per_level"]["parent-child/child"].get<int>() +
                                             pc["fallbacks_per_level"]["parent-child/parent 1"].get<int>() +
                                             pc["fallbacks_per_level"]["parent-child/secondary"].get<int>());
-  for (const Json* j : {&pc, &ext}) {
+  // the compensated Child (and tmpc-robust) keep their tubes; the paper's box tube does not
+  for (auto& [level, n] : pc["tube_violations"].items()) EXPECT_EQ(n.get<int>(), 0) << level;
+  const Json robust = summary(out, "tmpc-robust");
+  EXPECT_EQ(robust["tube_violations"]["tmpc-robust"].get<int>(), 0);
+  EXPECT_GT(ext["tube_violations"]["tmpc-extended"].get<int>(), 0);
+  for (const Json* j : {&pc, &ext, &robust}) {
     EXPECT_TRUE((*j)["converged"].get<bool>()) << (*j)["controller"];
     EXPECT_EQ((*j)["max_constraint_violation"].get<double>(), 0.0) << (*j)["controller"];
   }

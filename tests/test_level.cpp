@@ -2,6 +2,8 @@
 // the warm start of Theorem 2 and the block structure.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "config/hierarchy.hpp"
 #include "hierarchy/level.hpp"
 #include "plugin/registry.hpp"
@@ -60,4 +62,28 @@ TEST(Level, Theorem2WarmStartOfTheChildIsFeasible) {
     EXPECT_TRUE(rc.solved) << rc.status;
     EXPECT_LE(child.violation(cr, rc.plan), 1e-7);
   }
+}
+
+TEST(Level, CompensatedAncillaryLawMakesTheChildErrorDynamicsLinear) {
+  // case study 2's Child: u = v + K e - B^+ (g(x) - g(z)) with K = [-1, 0] around the linearisation
+  // A = [0 1; 1 0], so e+ = [0 1; 0 0] e + w exactly, whatever x, z, v (the independent number)
+  auto s = config::loadSetup(config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json"), "",
+                             {"parent-child"});
+  hierarchy::Level child = s.controllers[0].controller->level(0);
+  ASSERT_TRUE(child.spec().compensate);
+  const Eigen::Matrix2d AK = (Eigen::Matrix2d() << 0, 1, 0, 0).finished();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> ud(-1, 1);
+  for (int t = 0; t < 200; ++t) {
+    const VectorXd z = 4 * VectorXd::NullaryExpr(2, [&] { return ud(rng); });
+    const VectorXd e = 0.2 * VectorXd::NullaryExpr(2, [&] { return ud(rng); });
+    const VectorXd v = 0.1 * VectorXd::NullaryExpr(1, [&] { return ud(rng); });
+    const VectorXd u = child.ancillaryInput(v, z + e, z);
+    const VectorXd eNext = s.system.model->step(z + e, u) - s.system.model->step(z, v);
+    EXPECT_LT((eNext - AK * e).lpNorm<Eigen::Infinity>(), 1e-12);
+    EXPECT_LE(std::abs(u(0) - v(0)), std::abs(e(0)) + 1e-12);  // |u - v| = |sin x1 - sin z1| <= |e1|
+  }
+  // the sampled input bound of the tube |e| <= [0.2, 0.1]: max |sin(z1 + e1) - sin z1| = 2 sin(0.1) = 0.1997
+  const double vMax = child.spec().V.boundingBox().second(0);
+  EXPECT_NEAR(vMax, 0.3 - 1.02 * 2 * std::sin(0.1), 2e-3);
 }

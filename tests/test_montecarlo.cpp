@@ -143,9 +143,9 @@ TEST(MonteCarlo, RunsThatFailAreRecordedWithTheirErrorAndTheCampaignGoesOn) {
 }
 
 namespace {
-// 200 runs of an example; every Parent-Child stack: no constraint violation, and with
-// `robustTubes` no tube violation at any level, no saturation, and convergence in every run.
-void twoHundredRuns(const std::string& example, const std::vector<std::string>& stacks, bool robustTubes = true) {
+// 200 runs of an example; every named controller: no constraint violation, no tube exit at any
+// level, no input saturation, and convergence in every run.
+void twoHundredRuns(const std::string& example, const std::vector<std::string>& stacks) {
   const fs::path dir = e2e::scratch("mc200-" + example);
   const int runs = pcmpcTestCount(200, 10);
   const e2e::Cli r = runCli("montecarlo " + e2e::example(example) + " --runs " + std::to_string(runs) +
@@ -160,7 +160,6 @@ void twoHundredRuns(const std::string& example, const std::vector<std::string>& 
     EXPECT_EQ(c["failed_runs"], 0) << name;
     EXPECT_EQ(c["runs_with_constraint_violations"], 0) << name;
     EXPECT_EQ(c["constraint_violation_steps"], 0) << name;
-    if (!robustTubes) continue;
     EXPECT_EQ(c["tube_violations"], 0) << name << " " << c["tube_violations_per_level"].dump();
     EXPECT_EQ(c["input_saturations"], 0) << name;
     EXPECT_DOUBLE_EQ(c["convergence_rate"].get<double>(), 1.0) << name;
@@ -169,8 +168,8 @@ void twoHundredRuns(const std::string& example, const std::vector<std::string>& 
 }  // namespace
 
 TEST(MonteCarlo, CaseStudy1TwoHundredRuns) { twoHundredRuns("cs1-linear.json", {"parent-child"}); }
-// Case study 2's Child tube (|e| <= 0.04, our design: the paper gives none) is smaller than the
-// disturbance (|w| <= 0.1) and no fixed tube is robustly invariant for this Child (docs/results.md):
-// its tube exits are counted and reported, not asserted away; the constraints must still hold.
-TEST(MonteCarlo, CaseStudy2TwoHundredRuns) { twoHundredRuns("cs2-nonlinear.json", {"parent-child"}, false); }
+// Case study 2: the Parent-Child stack's Child and tmpc-robust use the compensated ancillary law
+// and its mRPI tube; the paper's baselines (box tube |e| <= 0.04 < |w| <= 0.1) leave their tubes,
+// which the table printed by twoHundredRuns reports.
+TEST(MonteCarlo, CaseStudy2TwoHundredRuns) { twoHundredRuns("cs2-nonlinear.json", {"parent-child", "tmpc-robust"}); }
 TEST(MonteCarlo, ThreeLevelTwoHundredRuns) { twoHundredRuns("three-level.json", {"three-level"}); }

@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <random>
 #include <sstream>
 
 #include "control/lqr.hpp"
@@ -67,7 +68,7 @@ const Json& levelSchema() {
     "model": {"type": "object", "additionalProperties": false, "required": ["plugin"],
               "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
     "ancillary": {"type": "object", "additionalProperties": false,
-                  "properties": {"K": {"type": "array"},
+                  "properties": {"K": {"type": "array"}, "compensate": {"type": "boolean"},
                                  "lqr": {"type": "object", "additionalProperties": false, "required": ["Q", "R"],
                                          "properties": {"Q": {"type": "array"}, "R": {"type": "array"}}}}},
     "tube": {"type": "object", "additionalProperties": false, "required": ["designer"],
@@ -176,6 +177,81 @@ class Builder {
     return K;
   }
 
+  // Sample points of a box: a grid for n <= 3, random points otherwise (deterministic).
+  static std::vector<VectorXd> boxSamples(const Polytope& P) {
+    const auto [lo, hi] = P.boundingBox();
+    const Index n = lo.size();
+    std::vector<VectorXd> pts;
+    if (n <= 3) {
+      const int per = n == 1 ? 401 : (n == 2 ? 61 : 15);
+      std::vector<int> idx(static_cast<size_t>(n), 0);
+      for (;;) {
+        VectorXd x(n);
+        for (Index i = 0; i < n; ++i) x(i) = lo(i) + (hi(i) - lo(i)) * idx[static_cast<size_t>(i)] / (per - 1);
+        pts.push_back(x);
+        Index i = 0;
+        while (i < n && ++idx[static_cast<size_t>(i)] == per) idx[static_cast<size_t>(i++)] = 0;
+        if (i == n) break;
+      }
+    } else {
+      std::mt19937_64 rng(7);
+      std::uniform_real_distribution<double> ud(0, 1);
+      for (int k = 0; k < 4000; ++k) {
+        VectorXd x(n);
+        for (Index i = 0; i < n; ++i) x(i) = lo(i) + (hi(i) - lo(i)) * ud(rng);
+        pts.push_back(x);
+      }
+    }
+    return pts;
+  }
+
+  // The compensated ancillary law needs f(x, u) = f(x, 0) + B u and (I - B B^+) g = const
+  // (the nonlinearity in the range of B): checked on samples of the state set.
+  static void checkCompensation(const hierarchy::LevelSpec& s, const Polytope& X, const std::string& p) {
+    const Index n = s.Ac.rows(), m = s.Bpinv.rows();
+    const MatrixXd B = s.Bpinv.completeOrthogonalDecomposition().pseudoInverse();
+    const MatrixXd Pn = MatrixXd::Identity(n, n) - B * s.Bpinv;
+    const VectorXd g0 = s.model->step(VectorXd::Zero(n), VectorXd::Zero(m));
+    for (const VectorXd& x : boxSamples(X)) {
+      const VectorXd f0 = s.model->step(x, VectorXd::Zero(m));
+      for (Index i = 0; i < m; ++i) {
+        const VectorXd e = VectorXd::Unit(m, i);
+        if ((s.model->step(x, e) - f0 - B * e).lpNorm<Eigen::Infinity>() > 1e-8 * (1 + f0.lpNorm<Eigen::Infinity>())) {
+          std::ostringstream os;
+          os << "needs a model affine in u with the constant B of the linearisation; at x = [" << x.transpose() << "] it is not";
+          throw ConfigError(p, os.str());
+        }
+      }
+      if ((Pn * (f0 - s.Ac * x - g0)).lpNorm<Eigen::Infinity>() > 1e-8 * (1 + f0.lpNorm<Eigen::Infinity>())) {
+        std::ostringstream os;
+        os << "needs the nonlinearity f(x, 0) - A x in the range of B (matched); at x = [" << x.transpose() << "] it is not";
+        throw ConfigError(p, os.str());
+      }
+    }
+  }
+
+  // Per input: max |K e - B^+ (g(z + e) - g(z))| over samples z of X and e of the tube (vertices,
+  // centre and a grid of its bounding box kept inside it).
+  static VectorXd compensationInputBound(const hierarchy::LevelSpec& s, const Polytope& X) {
+    const Index m = s.Bpinv.rows();
+    std::vector<VectorXd> es;
+    const MatrixXd V = s.tube.polytope.vertices();
+    for (Index j = 0; j < V.cols(); ++j) es.push_back(V.col(j));
+    for (const VectorXd& e : boxSamples(s.tube.polytope))
+      if (s.tube.polytope.contains(e, 1e-12)) es.push_back(e);
+    auto g = [&](const VectorXd& y) { return VectorXd(s.model->step(y, VectorXd::Zero(m)) - s.Ac * y); };
+    VectorXd b = VectorXd::Zero(m);
+    const std::vector<VectorXd> zs = boxSamples(X);
+    const size_t stride = std::max<size_t>(1, zs.size() / 400);  // about 400 states spread over the box
+    for (size_t iz = 0; iz < zs.size(); iz += stride) {
+      const VectorXd& z = zs[iz];
+      const VectorXd gz = g(z);
+      for (size_t ie = 0; ie < es.size(); ie += (ie < static_cast<size_t>(V.cols()) ? 1 : 7))
+        b = b.cwiseMax((s.K * es[ie] - s.Bpinv * (g(z + es[ie]) - gz)).cwiseAbs());
+    }
+    return b;
+  }
+
   hierarchy::LevelSpec level(const Json& j, const std::string& p, const std::string& name, const Below& below,
                              bool isChild, bool needTerminal, Json& report) {
     validate(j, levelSchema(), p);
@@ -226,6 +302,12 @@ class Builder {
     // ancillary gain
     if (!j.contains("ancillary")) throw ConfigError(ptr(p, "ancillary"), "required key is missing (give {\"K\": ...} or {\"lqr\": ...})");
     s.K = gain(j["ancillary"], ptr(p, "ancillary"), A, B, "the ancillary gain");
+    if (j["ancillary"].value("compensate", false)) {
+      s.compensate = true;
+      s.Ac = A;
+      s.Bpinv = B.completeOrthogonalDecomposition().pseudoInverse();
+      checkCompensation(s, below.X, ptr(ptr(p, "ancillary"), "compensate"));
+    }
     // tube
     tube::TubeContext ctx{A, B, s.K, isChild ? sys.W : Polytope::point(VectorXd::Zero(n))};
     const Json tj = j.value("tube", Json{{"designer", "mrpi-outer"}});
@@ -249,7 +331,15 @@ class Builder {
       s.X = given;
     }
     if (s.X.isEmpty()) throw ConfigError(ptr(p, "tube"), "the tightened state set X (-) E is empty: the tube is too large for the state constraints");
-    s.V = below.V.pontryagin(ImageSupport(s.K, s.tube.support));
+    Json compensationBound;
+    if (s.compensate) {
+      // V = V_below (-) {K e - B^+ (g(z + e) - g(z))}: the box of that set, sampled, plus 2 %
+      const VectorXd b = compensationInputBound(s, below.X);
+      compensationBound = std::vector<double>(b.data(), b.data() + b.size());
+      s.V = below.V.pontryagin(Polytope::symmetricBox(1.02 * b));
+    } else {
+      s.V = below.V.pontryagin(ImageSupport(s.K, s.tube.support));
+    }
     if (j.contains("input_set")) {
       const VectorXd hw = readVector(j["input_set"].at("half_widths"), ptr(ptr(p, "input_set"), "half_widths"), m);
       const Polytope given = Polytope::symmetricBox(hw);
@@ -316,6 +406,7 @@ class Builder {
                                                              s.tube.support->support(-VectorXd::Unit(n, i))));
     for (Index i = 0; i < m; ++i)
       report["tube_support"]["max_abs_Ke"].push_back(s.tube.support->support(s.K.row(i).transpose()));
+    if (s.compensate) report["compensated_ancillary_input_bound"] = compensationBound;  // sampled max |u - v|
     if (s.terminal) {
       report["terminal_box"] = boxJson(*s.terminal);
       report["terminal_vertices"] = verticesJson(*s.terminal);

@@ -60,6 +60,21 @@ Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
   if (!spec_.linear && !spec_.nlp) throw Error(spec_.name + ": a nonlinear level needs an nlp_solver plugin");
 }
 
+VectorXd Level::ancillaryInput(const VectorXd& v, const VectorXd& x, const VectorXd& z) {
+  VectorXd u = v + spec_.K * (x - z);  // paper eq. (ancillary): u = v + K (x - z)
+  if (!spec_.compensate) return u;
+  // matched compensation: - B^+ (g(x) - g(z)) with g(y) = f(y, 0) - Ac y
+  if (!ancillary_.data) ancillary_.data = spec_.model->createData();
+  model::ModelData& d = *ancillary_.data;
+  const VectorXd zero = VectorXd::Zero(v.size());
+  spec_.model->calc(d, x, zero);
+  VectorXd dg = d.xnext - spec_.Ac * x;
+  spec_.model->calc(d, z, zero);
+  dg -= d.xnext - spec_.Ac * z;
+  u -= spec_.Bpinv * dg;
+  return u;
+}
+
 Level::Structure Level::build(const LevelRequest& req, bool dense) const {
   const LevelSpec& s = spec_;
   Structure st;

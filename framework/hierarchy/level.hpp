@@ -44,6 +44,11 @@ struct LevelSpec {
   int horizon = 1, blocking = 1, updateEvery = 1;
   tube::Tube tube;       ///< E_l
   Eigen::MatrixXd K;     ///< ancillary gain of this level (u = v + K (x - z))
+  /// Matched-nonlinearity compensation in the ancillary law: u = v + K (x - z) - Bpinv (g(x) - g(z)),
+  /// g(x) = f(x, 0) - Ac x, so that x - z evolves as (Ac + B K) e + w for input-affine models whose
+  /// nonlinearity lies in the range of B (checked by the config loader).
+  bool compensate = false;
+  Eigen::MatrixXd Ac, Bpinv;
   Eigen::MatrixXd Kf;    ///< terminal gain (terminal set, terminal cost, warm-start tails)
   Eigen::VectorXd target, vss;  ///< r and the steady input at r
   sets::Polytope X;      ///< tightened state set X_l
@@ -83,6 +88,9 @@ class Level {
   explicit Level(LevelSpec spec);
   const LevelSpec& spec() const { return spec_; }
   LevelResult solve(const LevelRequest& req);
+  /// The actual input of the ancillary law for nominal (z, v) at the actual state x (paper eq.
+  /// ancillary; with the matched compensation when spec().compensate).
+  Eigen::VectorXd ancillaryInput(const Eigen::VectorXd& v, const Eigen::VectorXd& x, const Eigen::VectorXd& z);
   /// Forgets the solver warm-start state (active set, multipliers) of earlier solves.
   void reset() {
     lastActiveSet_.clear();
@@ -100,6 +108,15 @@ class Level {
   Structure build(const LevelRequest& req, bool dense) const;
   LevelSpec spec_;
   std::vector<int> lastActiveSet_;
+  // workspace of the compensation, created on first use; a copied Level gets its own
+  struct Workspace {
+    std::unique_ptr<model::ModelData> data;
+    Workspace() = default;
+    Workspace(const Workspace&) {}
+    Workspace& operator=(const Workspace&) { return *this; }
+    Workspace(Workspace&&) = default;
+    Workspace& operator=(Workspace&&) = default;
+  } ancillary_;
   solver::NlpWarmStart lastNlp_;
 };
 

@@ -97,7 +97,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     rec.phase = "secondary";
     rec.parentZ.assign(levels_.size() - 1, VectorXd::Constant(x.size(), std::numeric_limits<double>::quiet_NaN()));
     rec.z = secondaryPlan_.state(k);
-    rec.u = secondaryPlan_.input(k) + child.K * (x - rec.z);  // actual input from the ancillary law
+    rec.u = secondary_->ancillaryInput(secondaryPlan_.input(k), x, rec.z);  // actual input from the ancillary law
     rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return rec;
   }
@@ -177,7 +177,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
   const Plan& cp = plans_.front();
   rec.phase = top_ > 0 ? "P" + std::to_string(top_) : (levels_.size() == 1 ? "tmpc" : "child");
   rec.z = cp.state(k);
-  rec.u = cp.input(k) + child.K * (x - rec.z);  // u_k = v^C_k + K_0 (x_k - z^C_k)
+  rec.u = levels_.front().ancillaryInput(cp.input(k), x, rec.z);  // u_k = v^C_k + K_0 (x_k - z^C_k) (+ compensation)
 
   // Phases: the top is dropped once the level below's nominal enters r_top (+) E_top.
   if (top_ > 0) {

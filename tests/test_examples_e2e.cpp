@@ -109,8 +109,7 @@ TEST(ExamplesE2E, CaseStudy2NonlinearChildWithIpopt) {
 TEST(ExamplesE2E, CaseStudy2WithTheIpoptChild) {
   // the same file with the Child switched to Ipopt by one key, run through the CLI
   Json cfg = config::readFile(example("cs2-nonlinear.json"));
-  cfg["controllers"].erase("tmpc-original");
-  cfg["controllers"].erase("tmpc-extended");
+  cfg["controllers"] = {{"parent-child", cfg["controllers"]["parent-child"]}};
   cfg["controllers"]["parent-child"]["levels"][1]["solver"] = {{"plugin", "ipopt"}};
   const fs::path dir = tmp("cs2-ipopt");
   std::ofstream(dir / "cs2-ipopt.json") << cfg.dump(2);

@@ -19,8 +19,7 @@ namespace {
 // Case study 2's extended TMPC (a nonlinear, NLP-solved level) on the faulty model, 12 steps.
 Json faultyCs2(const std::string& fault, const std::string& in, long after) {
   Json cfg = config::readFile(e2e::example("cs2-nonlinear.json"));
-  cfg["controllers"].erase("tmpc-original");
-  cfg["controllers"].erase("parent-child");
+  cfg["controllers"] = {{"tmpc-extended", cfg["controllers"]["tmpc-extended"]}};
   cfg["plugin_paths"] = {PCMPC_FAULT_PLUGIN_DIR};
   cfg["system"]["model"] = {{"plugin", "faulty"}, {"options", {{"fault", fault}, {"in", in}, {"after_calls", after}}}};
   cfg["simulation"]["steps"] = 12;

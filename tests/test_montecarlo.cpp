@@ -129,8 +129,7 @@ TEST(MonteCarlo, ReplayReproducesOneRunWithItsTrajectories) {
 
 TEST(MonteCarlo, RunsThatFailAreRecordedWithTheirErrorAndTheCampaignGoesOn) {
   Json cfg = config::readFile(e2e::example("cs2-nonlinear.json"));
-  cfg["controllers"].erase("tmpc-original");
-  cfg["controllers"].erase("parent-child");
+  cfg["controllers"] = {{"tmpc-extended", cfg["controllers"]["tmpc-extended"]}};
   cfg["plugin_paths"] = {PCMPC_FAULT_PLUGIN_DIR};
   cfg["system"]["model"] = {{"plugin", "faulty"}, {"options", {{"fault", "throw"}, {"in", "calc"}, {"after_calls", 300}}}};
   const fs::path dir = e2e::scratch("mc-faulty");

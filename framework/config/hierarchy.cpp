@@ -207,9 +207,8 @@ class Builder {
 
   // The compensated ancillary law needs f(x, u) = f(x, 0) + B u and (I - B B^+) g = const
   // (the nonlinearity in the range of B): checked on samples of the state set.
-  static void checkCompensation(const hierarchy::LevelSpec& s, const Polytope& X, const std::string& p) {
+  static void checkCompensation(const hierarchy::LevelSpec& s, const MatrixXd& B, const Polytope& X, const std::string& p) {
     const Index n = s.Ac.rows(), m = s.Bpinv.rows();
-    const MatrixXd B = s.Bpinv.completeOrthogonalDecomposition().pseudoInverse();
     const MatrixXd Pn = MatrixXd::Identity(n, n) - B * s.Bpinv;
     const VectorXd g0 = s.model->step(VectorXd::Zero(n), VectorXd::Zero(m));
     for (const VectorXd& x : boxSamples(X)) {
@@ -230,8 +229,8 @@ class Builder {
     }
   }
 
-  // Per input: max |K e - B^+ (g(z + e) - g(z))| over samples z of X and e of the tube (vertices,
-  // centre and a grid of its bounding box kept inside it).
+  // Per input: max |K e - B^+ (g(z + e) - g(z))| over about 400 states z spread over X and, for
+  // each, the tube's vertices and every 7th point of a grid of its bounding box inside the tube.
   static VectorXd compensationInputBound(const hierarchy::LevelSpec& s, const Polytope& X) {
     const Index m = s.Bpinv.rows();
     std::vector<VectorXd> es;
@@ -306,7 +305,7 @@ class Builder {
       s.compensate = true;
       s.Ac = A;
       s.Bpinv = B.completeOrthogonalDecomposition().pseudoInverse();
-      checkCompensation(s, below.X, ptr(ptr(p, "ancillary"), "compensate"));
+      checkCompensation(s, B, below.X, ptr(ptr(p, "ancillary"), "compensate"));
     }
     // tube
     tube::TubeContext ctx{A, B, s.K, isChild ? sys.W : Polytope::point(VectorXd::Zero(n))};

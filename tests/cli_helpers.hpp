@@ -32,17 +32,15 @@ inline Cli runCli(const std::string& args) {
   return {WEXITSTATUS(rc), out};
 }
 
-/// A wait that must cover the program's start-up: 8x longer in the sanitizer run (PCMPC_TEST_QUICK=1).
-inline double startupWait(double seconds) {
-  const char* q = std::getenv("PCMPC_TEST_QUICK");
-  return q && q[0] == '1' ? 8 * seconds : seconds;
-}
-
-/// Starts `pcmpc ARGS` in the background, sends `signal` after `seconds`, returns the exit status.
-inline int runCliAndSignal(const std::string& args, const std::string& signal, double seconds, const std::string& log) {
-  // paths in `args` and `log` must not contain single quotes
-  const std::string cmd = "(" + std::string(PCMPC_CLI) + " " + args + " > " + log + " 2>&1 & pid=$!; sleep " +
-                          std::to_string(seconds) + "; kill -" + signal + " $pid; wait $pid; echo $?)";
+/// Starts `pcmpc ARGS` in the background and sends `signal` once the file `ready` exists and is
+/// not empty (evidence that the work to interrupt has begun, whatever the machine's load), plus
+/// `delay` seconds; gives up waiting after 600 s. Returns the command's exit status.
+inline int runCliAndSignal(const std::string& args, const std::string& signal, const std::string& ready, double delay,
+                           const std::string& log) {
+  // paths must not contain single quotes
+  const std::string cmd = "(" + std::string(PCMPC_CLI) + " " + args + " > " + log + " 2>&1 & pid=$!; " +
+                          "for i in $(seq 6000); do [ -s " + ready + " ] && break; sleep 0.1; done; sleep " +
+                          std::to_string(delay) + "; kill -" + signal + " $pid; wait $pid; echo $?)";
   FILE* p = popen(("bash -c '" + cmd + "'").c_str(), "r");
   char buf[64] = {0};
   if (!p || !fgets(buf, sizeof buf, p)) return -1;

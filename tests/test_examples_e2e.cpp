@@ -126,8 +126,9 @@ TEST(ExamplesE2E, InterruptKeepsTheStepsDoneAndMarksTheSummaryIncomplete) {
   cfg["simulation"]["steps"] = 1000000;  // cannot finish before the signal
   const fs::path dir = tmp("sigint");
   std::ofstream(dir / "long.json") << cfg.dump(2);
+  // the disturbance file is written just before the first controller starts
   const int rc = e2e::runCliAndSignal("run " + (dir / "long.json").string() + " -o " + (dir / "out").string() + " --no-progress",
-                                          "INT", e2e::startupWait(2), (dir / "log").string());
+                                      "INT", (dir / "out" / "disturbance.csv").string(), 1.0, (dir / "log").string());
   EXPECT_EQ(rc, 130);
   const fs::path first = dir / "out" / "parent-child";
   ASSERT_TRUE(fs::exists(first / "summary.json"));

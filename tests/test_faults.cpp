@@ -159,8 +159,8 @@ TEST(Faults, SigtermDuringARunKeepsTheStepsAndMarksTheSummaryIncomplete) {
   cfg["simulation"]["steps"] = 200000;  // cannot finish before the signal
   const fs::path dir = e2e::scratch("sigterm");
   const std::string file = e2e::writeConfig(dir, cfg);
-  const int rc = e2e::runCliAndSignal("run " + file + " -o " + (dir / "out").string() + " --no-progress", "TERM", e2e::startupWait(3),
-                                      (dir / "log").string());
+  const int rc = e2e::runCliAndSignal("run " + file + " -o " + (dir / "out").string() + " --no-progress", "TERM",
+                                      (dir / "out" / "disturbance.csv").string(), 1.0, (dir / "log").string());
   EXPECT_EQ(rc, 130);
   const Json s = summaryOf(dir / "out", "tmpc");
   EXPECT_FALSE(s["complete"].get<bool>());

@@ -99,7 +99,9 @@ TEST(MonteCarlo, InterruptedCampaignKeepsItsRunsAndResumesToTheSameReport) {
   const std::string cfg = cs1Short(dir, quick ? 20 : 60);
   const int runs = quick ? 24 : 80;
   const std::string args = "montecarlo " + cfg + " --runs " + std::to_string(runs) + " --seed 4 --no-progress -o ";
-  const int rc = e2e::runCliAndSignal(args + (dir / "cut").string(), "TERM", e2e::startupWait(2.5), (dir / "log").string());
+  // signalled as soon as the first run is recorded
+  const int rc = e2e::runCliAndSignal(args + (dir / "cut").string(), "TERM", (dir / "cut" / "runs.jsonl").string(), 0.0,
+                                      (dir / "log").string());
   EXPECT_EQ(rc, 130);
   const auto kept = records(dir / "cut");
   EXPECT_GT(kept.size(), 0u);

@@ -19,6 +19,7 @@
 #include <tuple>
 #include <vector>
 
+#include "cli/terminal_progress.hpp"
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
@@ -43,6 +44,7 @@ namespace fs = std::filesystem;
 
 std::atomic<bool> gInterrupted{false};
 void onSignal(int) { gInterrupted = true; }
+pcmpc::cli::TerminalProgress* gTerminal = nullptr;  // the progress line (main)
 
 /// A mistake on the command line (unknown command or option, missing or malformed argument): exit 2.
 class UsageError : public Error {
@@ -712,20 +714,10 @@ int cmdMonteCarlo(const Args& a) {
   const std::string dir = a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out;
   sim::ensureOutputDirectory(dir);
   const config::Json identity = sim::campaignIdentity(cfg, spec, names, first.simulation.steps);
-  bool reused = false;
-  auto makeSetup = [&]() -> config::Setup {
-    if (!reused) {
-      reused = true;
-      return std::move(first);
-    }
-    return load(a);
-  };
-  const bool bar = a.progress && isatty(STDERR_FILENO);
-  auto progress = [&](int done, int total) {
-    if (bar) std::fprintf(stderr, "\rmontecarlo: %d/%d runs%s", done, total, done == total ? "\n" : "");
-  };
+  const bool bar = gTerminal && gTerminal->active();
+  auto progress = [&](int done, int total) { gTerminal->runs("montecarlo", done, total); };
   const auto tc = std::chrono::steady_clock::now();
-  const sim::CampaignOutcome o = sim::runCampaign(makeSetup, identity, spec, dir, &gInterrupted, progress);
+  const sim::CampaignOutcome o = sim::runCampaign(first, identity, spec, dir, &gInterrupted, bar ? progress : std::function<void(int, int)>{});
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
   const config::Json& report = o.report;
   std::printf("campaign: %d runs, seed %llu, shard %s, %d thread(s); %d runs done now in %.1f s (%.2f runs/s, every controller)\n",
@@ -850,6 +842,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (a.command == "help") return help(a);
+    cli::TerminalProgress terminal(a.progress);  // set computations, campaigns
+    gTerminal = &terminal;
     if (a.command == "run") return cmdRun(a);
     if (a.command == "validate") return cmdValidate(a);
     if (a.command == "montecarlo") return cmdMonteCarlo(a);

@@ -14,6 +14,7 @@
 #include "tube/certificate.hpp"
 #include "tube/tube_designer.hpp"
 #include "util/error.hpp"
+#include "util/progress.hpp"
 
 namespace pcmpc::config {
 
@@ -398,6 +399,8 @@ class Builder {
     const Json tj = j.value("tube", Json{{"designer", "mrpi-outer"}});
     auto designer = s_.registry->create<tube::TubeDesigner>(tj.at("designer").get<std::string>(),
                                                              tj.value("options", Json::object()), ptr(ptr(p, "tube"), "options"));
+    std::optional<util::ProgressStage> stage;
+    stage.emplace(name + ": tube (" + tj.at("designer").get<std::string>() + ") and its certificate");
     try {
       s.tube = designer->design(ctx);
     } catch (const ConfigError& e) {  // the designer's pointers are relative to its options
@@ -408,6 +411,7 @@ class Builder {
       throw ConfigError(ptr(p, "tube"), "tube designer '" + tj.at("designer").get<std::string>() + "' failed: " + e.what());
     }
     certifyTube(s, ctx, A, B, isChild, name, ptr(p, "tube"));
+    stage.emplace(name + ": tightened sets X (-) E, V (-) K E");
     // tightened sets: X_l = X_{l-1} (-) E_l, V_l = V_{l-1} (-) K_l E_l (paper eqs. state, input)
     s.X = below.X.pontryagin(*s.tube.support);
     if (j.contains("state_set")) {
@@ -442,6 +446,7 @@ class Builder {
       throw ConfigError(ptr(p, "tube"), "the tightened input set V (-) K E is empty: K E does not fit in the input constraints (input set: box " +
                                             boxString(below.V) + ")");
     // terminal set and cost
+    stage.emplace(name + ": terminal set");
     const Json term = j.value("terminal", Json::object());
     const std::string tp = ptr(p, "terminal");
     const std::string kind = term.value("set", needTerminal ? "max-invariant" : "none");
@@ -470,13 +475,23 @@ class Builder {
     if (s.terminal && s.terminal->isEmpty()) throw ConfigError(tp, "the terminal set is empty");
     if (needTerminal && !s.terminal) throw ConfigError(ptr(tp, "set"), "this level is a top level and needs a terminal set");
     s.P = term.contains("cost") ? readMatrix(term["cost"], ptr(tp, "cost"), n, n) : control::terminalCost(A, B, s.Kf, s.Q, s.R);
+    stage.reset();
     // solver
     const Json sj = j.value("solver", Json{{"plugin", s.linear ? "dense-active-set" : "ipopt"}});
     const std::string sp = ptr(p, "solver");
-    if (s.linear)
-      s.qp = s_.registry->create<solver::QpSolver>(sj.at("plugin").get<std::string>(), sj.value("options", Json::object()), ptr(sp, "options"));
-    else
-      s.nlp = s_.registry->create<solver::NlpSolver>(sj.at("plugin").get<std::string>(), sj.value("options", Json::object()), ptr(sp, "options"));
+    {
+      // the factory makes the replicas' solvers (one per Monte Carlo thread) from the same plugin and options
+      const auto registry = s_.registry;
+      const std::string plugin = sj.at("plugin").get<std::string>(), op = ptr(sp, "options");
+      const Json options = sj.value("options", Json::object());
+      if (s.linear) {
+        s.makeQp = [registry, plugin, options, op] { return registry->create<solver::QpSolver>(plugin, options, op); };
+        s.qp = s.makeQp();
+      } else {
+        s.makeNlp = [registry, plugin, options, op] { return registry->create<solver::NlpSolver>(plugin, options, op); };
+        s.nlp = s.makeNlp();
+      }
+    }
     // report
     report = {{"name", name},
               {"model", s.model->name()},
@@ -591,6 +606,7 @@ class Builder {
         if (up.updateEvery % low.updateEvery != 0)
           throw ConfigError(ptr(upPtr, "update_every"), "update periods must nest: a multiple of the level below's (" +
                                                             std::to_string(low.updateEvery) + ")");
+        const util::ProgressStage ep(up.name + ": hand-over check (paper eq. EP_stability)");
         reports[l]["ep_stability"] = epStability(up, l == 1 ? secSpec : low);
         if (!reports[l]["ep_stability"].value("shown", false))
           s_.warnings.push_back(up.name + ": could not show E subset of the controllable set of the controller that takes over (paper eq. EP_stability): " +
@@ -629,6 +645,7 @@ class Builder {
   // initial tube) is feasible: 2-D linear levels only, for plots (paper Fig. reach).
   static Json controllableVertices(const hierarchy::LevelSpec& top, const std::optional<Polytope>& terminal, bool withTube = true) {
     if (top.A.rows() != 2 || !terminal) return Json::array();
+    const util::ProgressStage stage(top.name + ": feasible region's vertices (for plots)");
     sets::LinearMpcSpec spec = mpcSpec(top, withTube);
     spec.terminalSet = terminal;
     try {
@@ -641,6 +658,7 @@ class Builder {
 
   // Largest t with x0 * t / |x0| feasible for the controller's top problem (x0 direction).
   Json rayFrom(const hierarchy::LevelSpec& top) {
+    const util::ProgressStage stage(top.name + ": feasible region along x0 (ray shooting)");
     const VectorXd x0 = s_.simulation.x0;
     const VectorXd d = x0.norm() > 0 ? VectorXd(x0 / x0.norm()) : VectorXd::Unit(x0.size(), 0);
     const auto r = sets::rayShoot(mpcSpec(top, true), VectorXd::Zero(x0.size()), d, 1e7);
@@ -754,6 +772,19 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
   if (s.controllers.empty()) throw ConfigError("/controllers", "no controller to run");
   for (const auto& w : s.warnings) spdlog::warn("{}", w);
   return s;
+}
+
+Setup replicate(const Setup& s) {
+  Setup r;
+  r.registry = s.registry;
+  r.system = s.system;
+  r.simulation = s.simulation;
+  r.outputDirectory = s.outputDirectory;
+  r.warnings = s.warnings;
+  r.baseDirectory = s.baseDirectory;
+  for (const auto& c : s.controllers)
+    r.controllers.push_back({c.name, std::make_unique<hierarchy::StackController>(c.controller->replica()), c.sets});
+  return r;
 }
 
 std::vector<std::string> checkInitialState(const Setup& s) {

@@ -50,6 +50,11 @@ const Json& hierarchySchema();
 /// design conditions). `only` restricts to the named controllers (empty: all).
 Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {});
 
+/// A copy of `s` for another thread: system, simulation and the controllers' read-only design are
+/// shared or copied (no set is recomputed); each controller gets fresh solvers and workspaces
+/// (StackController::replica). `s.sets` reports are copied. Cheap next to loadSetup.
+Setup replicate(const Setup& s);
+
 /// Throws pcmpc::Error when x0 lies outside the feasible region of every controller whose region
 /// is known (linear top levels: ray shooting from the origin along x0's direction); the message
 /// says how far outside x0 is for each. Controllers with an unknown region (nonlinear top level)

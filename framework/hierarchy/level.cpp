@@ -60,6 +60,20 @@ Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
   if (!spec_.linear && !spec_.nlp) throw Error(spec_.name + ": a nonlinear level needs an nlp_solver plugin");
 }
 
+Level Level::replica() const {
+  Level copy(*this);  // workspaces are not copied (see Workspace)
+  if (spec_.qp) {
+    if (!spec_.makeQp) throw Error(spec_.name + ": its QP solver cannot be replicated for another thread (no factory)");
+    copy.spec_.qp = spec_.makeQp();
+  }
+  if (spec_.nlp) {
+    if (!spec_.makeNlp) throw Error(spec_.name + ": its NLP solver cannot be replicated for another thread (no factory)");
+    copy.spec_.nlp = spec_.makeNlp();
+  }
+  copy.reset();
+  return copy;
+}
+
 VectorXd Level::ancillaryInput(const VectorXd& v, const VectorXd& x, const VectorXd& z) {
   VectorXd u = v + spec_.K * (x - z);  // paper eq. (ancillary): u = v + K (x - z)
   if (!spec_.compensate) return u;

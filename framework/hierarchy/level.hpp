@@ -11,6 +11,7 @@
 //   z_j in {z^P_j} (+) E_P (j = 0..N) under a parent, z_N in Z^f when the top
 //   cost  sum_i |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <limits>
 #include <optional>
@@ -58,6 +59,11 @@ struct LevelSpec {
   Eigen::MatrixXd Q, R, P;
   std::shared_ptr<solver::QpSolver> qp;
   std::shared_ptr<solver::NlpSolver> nlp;
+  /// New, independent instances of the same solver plugin with the same options (Level::replica:
+  /// a solver keeps per-solve memory, so each thread needs its own). Empty: the level cannot be
+  /// replicated.
+  std::function<std::shared_ptr<solver::QpSolver>()> makeQp;
+  std::function<std::shared_ptr<solver::NlpSolver>()> makeNlp;
   // derived by Level's constructor (used to drop QP rows that cannot be active)
   Eigen::VectorXd tubeHalfWidths, vLower, vUpper;
 };
@@ -96,6 +102,9 @@ class Level {
  public:
   explicit Level(LevelSpec spec);
   const LevelSpec& spec() const { return spec_; }
+  /// An independent copy for another thread: the same read-only design (sets, tubes, gains,
+  /// model), fresh solver instances and workspaces, no warm-start memory.
+  Level replica() const;
   LevelResult solve(const LevelRequest& req);
   /// The actual input of the ancillary law for nominal (z, v) at the actual state x (paper eq.
   /// ancillary; with the matched compensation when spec().compensate).

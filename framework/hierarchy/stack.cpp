@@ -41,6 +41,14 @@ StackController::StackController(std::string name, std::vector<LevelSpec> levels
   reset();
 }
 
+StackController StackController::replica() const {
+  StackController copy(*this);
+  for (size_t l = 0; l < levels_.size(); ++l) copy.levels_[l] = levels_[l].replica();
+  if (secondary_) copy.secondary_.emplace(secondary_->replica());
+  copy.reset();
+  return copy;
+}
+
 void StackController::reset() {
   for (auto& l : levels_) l.reset();
   if (secondary_) secondary_->reset();

@@ -75,6 +75,9 @@ class StackController {
   }
   ResolveTrigger resolveTrigger() const { return trigger_; }
   const std::string& name() const { return name_; }
+  /// An independent controller for another thread (Monte Carlo workers): it shares the read-only
+  /// design (sets, tubes, models) and owns fresh solvers and workspaces; it starts reset.
+  StackController replica() const;
   void reset();
   StepRecord step(long k, const Eigen::VectorXd& x);
 

@@ -165,7 +165,7 @@ std::vector<json> readRecords(const std::string& dir) {
   return out;
 }
 
-CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, const json& identity, const CampaignSpec& spec,
+CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, const CampaignSpec& spec,
                             const std::string& dir, const std::atomic<bool>* interrupted,
                             const std::function<void(int, int)>& progress) {
   ensureOutputDirectory(dir);
@@ -205,8 +205,11 @@ CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, con
   std::atomic<int> next{0}, finished{sliceSize - static_cast<int>(todo.size())};
   std::exception_ptr firstError;
   const int jobs = std::max(1, std::min(spec.jobs, static_cast<int>(todo.size())));
+  // The design (sets, tubes, checks) was built once; each thread runs replicas of the controllers
+  // (own solvers and workspaces) over the same read-only sets and models.
   std::vector<config::Setup> setups;
-  for (int j = 0; j < jobs; ++j) setups.push_back(makeSetup());  // built here: set computations are not thread-safe
+  for (int j = 0; j < jobs; ++j) setups.push_back(config::replicate(setup));
+  if (progress) progress(finished.load(), sliceSize);  // the runs done before (resumed campaign)
   auto worker = [&](config::Setup& s) {
     try {
       for (;;) {

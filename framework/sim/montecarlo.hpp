@@ -45,8 +45,10 @@ struct CampaignOutcome {
 /// Runs the campaign's slice into `dir`: DIR/campaign.json (identity), DIR/runs.jsonl (one record
 /// per controller and run, appended and flushed as each run ends) and DIR/report.json. A folder
 /// that already holds records of the same campaign is resumed (done runs are skipped); one that
-/// holds another campaign is refused. `makeSetup` builds one independent Setup per worker thread.
-CampaignOutcome runCampaign(const std::function<config::Setup()>& makeSetup, const nlohmann::json& identity,
+/// holds another campaign is refused. `setup` is built once (sets, tubes, checks) and only read:
+/// each worker thread runs its own config::replicate of it. `progress(done, total)` is called
+/// once before the first run (with the runs already done) and after every run.
+CampaignOutcome runCampaign(const config::Setup& setup, const nlohmann::json& identity,
                             const CampaignSpec& spec, const std::string& dir, const std::atomic<bool>* interrupted,
                             const std::function<void(int done, int total)>& progress = {});
 

@@ -62,7 +62,8 @@ apt_get() {
 packages=(build-essential cmake pkg-config git
   libeigen3-dev coinor-libipopt-dev libsundials-dev libspdlog-dev nlohmann-json3-dev
   libboost-dev libboost-filesystem-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libcdd-dev libglpk-dev python3-matplotlib)
+  libcdd-dev libglpk-dev python3-matplotlib
+  slurm-wlm munge)  # a local single-node Slurm for the test of scripts/slurm-campaign.sh
 read -r -a extra <<<"$also"
 missing=()
 for p in "${packages[@]}" "${extra[@]}"; do

@@ -48,6 +48,12 @@ pcmpc_test(test_formulation PkgConfig::IPOPT)
 add_test(NAME OutOfTree.PluginBuiltAgainstTheInstalledPackage
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} "${PCMPC_TEST_CXX_FLAGS}" ${CMAKE_CXX_COMPILER})
 set_tests_properties(OutOfTree.PluginBuiltAgainstTheInstalledPackage PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")
+# a 4-slice campaign as a Slurm job array on a local single-node Slurm (scripts/local-slurm.sh),
+# merged by a dependent job, equals the unsplit campaign; skipped (77) without slurm-wlm and munge
+add_test(NAME Slurm.FourSliceJobArrayEqualsUnsplitCampaign
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_campaign.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:pcmpc>)
+set_tests_properties(Slurm.FourSliceJobArrayEqualsUnsplitCampaign PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS slurm
+                     ENVIRONMENT "${PCMPC_TEST_ENV}")
 
 # libFuzzer target (clang, -DPCMPC_FUZZ=ON): the config loader and validator.
 if(PCMPC_FUZZ)

@@ -55,39 +55,50 @@ alive_pid() {
   [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && echo "$pid"
 }
 
-daemons=(slurmd slurmctld munged)  # in the order they are stopped
+daemons=(slurmd slurmctld munged)
 pidfile() { echo "$dir/run/$1.pid"; }
 
-# stops one daemon by its pid file: SIGTERM, then SIGKILL after the timeout
-stop_daemon() {
-  local name=$1 pid waited=0
-  pid=$(alive_pid "$(pidfile "$name")") || { rm -f "$(pidfile "$name")"; return 0; }
-  kill -TERM "$pid" 2>/dev/null || true
-  while kill -0 "$pid" 2>/dev/null; do
+# stops the daemons by their pid files, all at once: SIGTERM, then SIGKILL after the timeout
+stop_daemons() {
+  local d pid waited=0 names=() pids=()
+  for d in "$@"; do
+    if pid=$(alive_pid "$(pidfile "$d")"); then
+      kill -TERM "$pid" 2>/dev/null || true
+      names+=("$d") pids+=("$pid")
+    fi
+  done
+  local i left
+  while :; do
+    left=0
+    for i in "${!pids[@]}"; do kill -0 "${pids[$i]}" 2>/dev/null && left=1; done
+    [ "$left" -eq 1 ] || break
     if [ "$waited" -ge $((timeout_s * 10)) ]; then
-      say "$name (pid $pid) did not stop after ${timeout_s}s; killing it"
-      kill -KILL "$pid" 2>/dev/null || true
+      for i in "${!pids[@]}"; do
+        if kill -0 "${pids[$i]}" 2>/dev/null; then
+          say "${names[$i]} (pid ${pids[$i]}) did not stop after ${timeout_s}s; killing it"
+          kill -KILL "${pids[$i]}" 2>/dev/null || true
+        fi
+      done
       break
     fi
     sleep 0.1
     waited=$((waited + 1))
   done
-  rm -f "$(pidfile "$name")"
-  say "stopped $name (pid $pid)"
+  for i in "${!pids[@]}"; do say "stopped ${names[$i]} (pid ${pids[$i]})"; done
+  for d in "$@"; do rm -f "$(pidfile "$d")"; done
 }
 
 do_stop() {
   if [ -f "$conf" ] && alive_pid "$(pidfile slurmctld)" >/dev/null; then
     # the jobs first, so that no job step outlives its slurmd
-    timeout 10 scancel --quiet --full --state=RUNNING,PENDING --user="$(id -un)" 2>/dev/null || true
+    timeout 10 scancel --quiet --user="$(id -un)" 2>/dev/null || true
     local waited=0
     while [ "$waited" -lt $((timeout_s * 2)) ] && [ -n "$(timeout 5 squeue --noheader --format=%i 2>/dev/null)" ]; do
       sleep 0.5
       waited=$((waited + 1))
     done
   fi
-  local d
-  for d in "${daemons[@]}"; do stop_daemon "$d"; done
+  stop_daemons "${daemons[@]}"
 }
 
 do_status() {

@@ -23,7 +23,8 @@ export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # The Ipopt reference solve of the badly scaled N = 60 QP takes ~4 min here and LeakSanitizer's
 # tracer crashes at its exit (inside MUMPS' threads): that one test runs in the Release stage only.
-(cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 -E "QpSolvers.BadlyScaledCondensedMpcQpOfCaseStudy1")
+# The Slurm test (label slurm) checks scripts and a cluster, not new code paths: Release stage only.
+(cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 -E "QpSolvers.BadlyScaledCondensedMpcQpOfCaseStudy1" -LE slurm)
 # fuzzing: every regression input first, then new inputs for a bounded time
 shopt -s nullglob
 replay=("$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/* "$here"/examples/*.json)

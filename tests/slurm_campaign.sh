@@ -31,7 +31,7 @@ secs() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.1f", b - a }'; }
 cleanup() {
   local rc=$?
   trap - EXIT INT TERM
-  timeout 120 "$src/scripts/local-slurm.sh" stop --dir "$state" --timeout 20 || echo "slurm_campaign.sh: stopping the local Slurm failed" >&2
+  timeout 60 "$src/scripts/local-slurm.sh" stop --dir "$state" --timeout 20 || echo "slurm_campaign.sh: stopping the local Slurm failed" >&2
   if [ "$rc" -ne 0 ] && [ -d "$state/log" ]; then
     for f in "$state"/log/*.log; do echo "--- $f (last lines)" >&2; tail -n 15 "$f" >&2; done
   fi
@@ -40,22 +40,24 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM
+# every step has a time limit; together (90 + 240 + 150 + 30 + 60 s) they stay below ctest's 600 s,
+# so the local Slurm is stopped by the trap before ctest would kill this script
 
 t_start=$(now)
-timeout 120 "$src/scripts/local-slurm.sh" start --dir "$state" --timeout 90
+timeout 90 "$src/scripts/local-slurm.sh" start --dir "$state" --timeout 60
 t_up=$(now)
 export SLURM_CONF=$state/slurm.conf
 
 # the campaign as a job array of 4 slices and a dependent merge job
-(cd "$work" && timeout 400 "$src/scripts/slurm-campaign.sh" "$config" --runs $runs --slices $slices --seed $seed \
-   --out "$work/split" --pcmpc "$pcmpc" --wait --timeout 360)
+(cd "$work" && timeout 240 "$src/scripts/slurm-campaign.sh" "$config" --runs $runs --slices $slices --seed $seed \
+   --out "$work/split" --pcmpc "$pcmpc" --wait --timeout 200)
 t_split=$(now)
 
 # the same campaign, unsplit, without Slurm
-timeout 300 "$pcmpc" montecarlo "$config" --runs $runs --seed $seed --no-progress -o "$work/whole" >"$work/whole.out"
+timeout 150 "$pcmpc" montecarlo "$config" --runs $runs --seed $seed --no-progress -o "$work/whole" >"$work/whole.out"
 t_whole=$(now)
 
-python3 - "$work" "$runs" "$slices" <<'PY'
+timeout 30 python3 - "$work" "$runs" "$slices" <<'PY'
 import json, re, sys
 work, runs, slices = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 # timings differ between any two campaigns; throughput too

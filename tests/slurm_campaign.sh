@@ -54,7 +54,8 @@ export SLURM_CONF=$state/slurm.conf
 t_split=$(now)
 
 # the same campaign, unsplit, without Slurm
-timeout 150 "$pcmpc" montecarlo "$config" --runs $runs --seed $seed --no-progress -o "$work/whole" >"$work/whole.out"
+timeout 150 "$pcmpc" montecarlo "$config" --runs $runs --seed $seed --no-progress -o "$work/whole" >"$work/whole.out" 2>&1 ||
+  { echo "slurm_campaign.sh: the unsplit campaign failed:" >&2; tail -n 20 "$work/whole.out" >&2; exit 1; }
 t_whole=$(now)
 
 timeout 30 python3 - "$work" "$runs" "$slices" <<'PY'

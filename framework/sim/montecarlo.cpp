@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -208,7 +209,10 @@ CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, co
   // The design (sets, tubes, checks) was built once; each thread runs replicas of the controllers
   // (own solvers and workspaces) over the same read-only sets and models.
   std::vector<config::Setup> setups;
+  const auto tr = std::chrono::steady_clock::now();
   for (int j = 0; j < jobs; ++j) setups.push_back(config::replicate(setup));
+  spdlog::info("montecarlo: {} replica(s) of the design made in {:.3f} ms (no set recomputed)", jobs,
+               std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tr).count());
   if (progress) progress(finished.load(), sliceSize);  // the runs done before (resumed campaign)
   auto worker = [&](config::Setup& s) {
     try {

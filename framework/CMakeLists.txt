@@ -9,6 +9,7 @@ add_library(pcmpc_framework SHARED
   sets/zonotope.cpp
   sets/template_rpi.cpp
   tube/certificate.cpp
+  tube/model_error.cpp
   util/progress.cpp
   config/json.cpp
   plugin/registry.cpp

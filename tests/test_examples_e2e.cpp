@@ -270,3 +270,43 @@ TEST(ExamplesE2E, ExamplesBeyondThePaperRunWithCertifiedTubes) {
     EXPECT_FALSE(summary(out, c.stack)["phase_switch_steps"].empty());
   }
 }
+
+// The continuous-time cart-pole (plant: CVODES) under a bi-level stack whose tubes are designed
+// for the nonlinear error dynamics (tube "model_error"): certified at every level, no violation,
+// no tube exit. Without the model-error bound the Child's certificate covers only the
+// linearisation, and the command says so.
+TEST(ExamplesE2E, ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes) {
+  const fs::path out = tmp("cart-pole");
+  const Cli r = runCli("run " + example("cart-pole.json") + " -o " + out.string() + " --no-progress");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_EQ(r.out.find("guarantees do not hold"), std::string::npos) << r.out;
+  const Json sets = config::readFile((out / "sets.json").string());
+  for (const std::string c : {"parent-child", "tmpc"})
+    for (const auto& lv : sets["controllers"][c]["levels"]) {
+      SCOPED_TRACE(lv["name"].get<std::string>());
+      EXPECT_TRUE(lv["tube"]["certificate"]["guaranteed"].get<bool>());
+      ASSERT_TRUE(lv["tube"].contains("model_error"));
+      EXPECT_GE(lv["tube"]["model_error"]["designs"].get<int>(), 2);  // the bound depends on E: a fixed point
+      for (const auto& h : lv["tube"]["model_error"]["half_widths"]) EXPECT_GT(h.get<double>(), 0.0);
+    }
+  for (const std::string c : {"parent-child", "tmpc"}) {
+    SCOPED_TRACE(c);
+    const Json s = summary(out, c);
+    EXPECT_TRUE(s["converged"].get<bool>());
+    EXPECT_EQ(s["constraint_violation_steps"].get<int>(), 0);
+    EXPECT_EQ(s["fallbacks"].get<int>(), 0);
+    for (const auto& [level, n] : s["tube_violations"].items()) EXPECT_EQ(n.get<int>(), 0) << level;
+    EXPECT_TRUE(s["levels_without_tube_guarantee"].empty());
+  }
+  EXPECT_FALSE(summary(out, "parent-child")["phase_switch_steps"].empty());
+
+  // the same Child tube without its model-error bound: no guarantee, and a warning that says why
+  Json cfg = config::readFile(example("cart-pole.json"));
+  cfg["controllers"]["parent-child"]["levels"][1]["tube"].erase("model_error");
+  cfg["controllers"].erase("tmpc");
+  const fs::path file = tmp("cart-pole-no-model-error") / "h.json";
+  std::ofstream(file) << cfg.dump(2);
+  const Cli v = runCli("validate " + file.string());
+  ASSERT_EQ(v.rc, 0) << v.out;
+  EXPECT_NE(v.out.find("holds for the linearisation at the target only"), std::string::npos) << v.out;
+}

@@ -475,8 +475,9 @@ int cmdBench(const Args& a) {
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   const int reps = a.repeat;
   config::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", config::Json::object()}};
-  std::printf("%-16s %-28s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "mean_ms", "solves",
-              "iter_med", "iter_p95");
+  std::printf("%-16s %-28s %10s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "p99_ms", "mean_ms",
+              "solves", "iter_med", "iter_p95");
+  const double tsMs = 1e3 * s.system.model->samplingTime();
   for (auto& c : s.controllers) {
     std::vector<double> perIter;
     std::vector<std::vector<double>> perLevel(c.controller->stats().size()), itLevel(perLevel.size());
@@ -493,8 +494,8 @@ int cmdBench(const Args& a) {
     }
     config::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", config::Json::object()}, {"total_cost", cost}};
     auto row = [&](const std::string& level, const config::Json& t, const config::Json* it) {
-      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
-                  t["p95"].get<double>(), t["mean"].get<double>(), t["count"].get<int>());
+      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
+                  t["p95"].get<double>(), t["p99"].get<double>(), t["mean"].get<double>(), t["count"].get<int>());
       if (it) std::printf(" %9.0f %8.0f", (*it)["median"].get<double>(), (*it)["p95"].get<double>());
       std::printf("\n");
     };
@@ -505,7 +506,10 @@ int cmdBench(const Args& a) {
       cj["levels"][ln]["iterations"] = sim::timeStats(itLevel[l]);
       if (!perLevel[l].empty()) row(ln, cj["levels"][ln], &cj["levels"][ln]["iterations"]);
     }
-    std::printf("%-16s %-28s closed-loop cost %.6g\n", c.name.c_str(), "", cost);
+    std::printf("%-16s %-28s closed-loop cost %.6g; step median %.2f %%, p99 %.2f %% of the sampling time (%g ms)\n", c.name.c_str(),
+                "", cost, 100 * cj["per_iteration"]["median"].get<double>() / tsMs, 100 * cj["per_iteration"]["p99"].get<double>() / tsMs,
+                tsMs);
+    cj["sampling_time_ms"] = tsMs;
     report["controllers"][c.name] = cj;
   }
   // ratios of every stack to every one-level controller, measured in this run

@@ -4,6 +4,8 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdint>
+#include <map>
 #include <random>
 #include <sstream>
 
@@ -12,6 +14,7 @@
 #include "sets/controllable.hpp"
 #include "sets/invariant.hpp"
 #include "tube/certificate.hpp"
+#include "tube/model_error.hpp"
 #include "tube/tube_designer.hpp"
 #include "util/error.hpp"
 #include "util/progress.hpp"
@@ -79,7 +82,12 @@ const Json& levelSchema() {
                                  "lqr": {"type": "object", "additionalProperties": false, "required": ["Q", "R"],
                                          "properties": {"Q": {"type": "array"}, "R": {"type": "array"}}}}},
     "tube": {"type": "object", "additionalProperties": false, "required": ["designer"],
-             "properties": {"designer": {"type": "string"}, "options": {"type": "object"}}},
+             "properties": {"designer": {"type": "string"}, "options": {"type": "object"},
+                            "model_error": {"type": "object", "additionalProperties": false,
+                                            "properties": {"samples": {"type": "integer", "minimum": 0, "maximum": 10000000},
+                                                           "seed": {"type": "integer", "minimum": 0},
+                                                           "margin": {"type": "number", "minimum": 1},
+                                                           "max_iterations": {"type": "integer", "minimum": 1, "maximum": 1000}}}}},
     "terminal": {"type": "object", "additionalProperties": false,
                  "properties": {"set": {"enum": ["max-invariant", "box", "point", "none"]},
                                 "gain": {"type": ["string", "object"]},
@@ -137,6 +145,13 @@ Json boxJson(const Polytope& P) {
   return {{"lower", std::vector<double>(bb.first.data(), bb.first.data() + bb.first.size())},
           {"upper", std::vector<double>(bb.second.data(), bb.second.data() + bb.second.size())},
           {"facets", P.numConstraints()}};
+}
+
+std::string vectorString(const VectorXd& v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << "[" << v.transpose().format(Eigen::IOFormat(4, Eigen::DontAlignCols, ", ", ", ")) << "]";
+  return os.str();
 }
 
 Json matrixJson(const MatrixXd& M) {
@@ -197,6 +212,7 @@ Json projectionsJson(const Polytope& P) {
 
 struct Below {  // what a level inherits from the level below (the system for the Child)
   Polytope X, V;
+  std::shared_ptr<const model::Model> model;  ///< what the nominal below follows (the plant for the Child)
 };
 
 class Builder {
@@ -309,6 +325,89 @@ class Builder {
 
   // LP certificate of the tube (A_K E (+) W subset E) and whether the level's guarantees hold;
   // a tube without one is a warning (an error under validate --strict).
+  // Tube for the nonlinear error dynamics (tube/model_error.hpp): the designer is run for
+  // W (+) R, R the box of the sampled model-error bound, until R stops growing (fixed point: R
+  // depends on E's size for a Child, on the region E lets the level below reach for a Parent).
+  template <class Design>
+  tube::Tube designWithModelError(const hierarchy::LevelSpec& s, const tube::TubeContext& ctx, const Json& tj, const Below& below,
+                                  bool isChild, const std::optional<Polytope>& stateSet, const std::string& name, const std::string& p,
+                                  Design&& design) {
+    const Json& o = tj["model_error"];
+    const std::string op = ptr(p, "model_error");
+    if (tj.value("options", Json::object()).contains("disturbance"))
+      throw ConfigError(ptr(ptr(p, "options"), "disturbance"), "model_error computes the disturbance the tube rejects; remove this one");
+    tube::SamplingOptions so;
+    so.samples = o.value("samples", 4000);
+    so.seed = o.value("seed", 1);
+    const double margin = o.value("margin", 1.1);
+    const int maxIt = o.value("max_iterations", 50);
+    const Index n = ctx.A.rows(), m = ctx.B.cols();
+    const auto xb = below.X.boundingBox(), ub = below.V.boundingBox();
+    VectorXd base = VectorXd::Zero(n);  // discretisation difference (Child) or the whole model error (Parent)
+    MatrixXd M = MatrixXd::Zero(n, n + m);
+    auto widths = [&](const tube::Tube& t) {  // [max |e_i|; max |(K e)_j|] over E
+      VectorXd h(n + m);
+      for (Index i = 0; i < n; ++i)
+        h(i) = std::max(t.support->support(VectorXd::Unit(n, i)), t.support->support(-VectorXd::Unit(n, i)));
+      const ImageSupport ke(s.K, t.support);
+      for (Index j = 0; j < m; ++j) h(n + j) = std::max(ke.support(VectorXd::Unit(m, j)), ke.support(-VectorXd::Unit(m, j)));
+      return h;
+    };
+    if (isChild) {
+      // the plant's x+ against the level's model, and M >= |J - [A B]| over X x U (z + s e in X, v + s K e in U)
+      if (s.model.get() != below.model.get()) base = tube::modelDifferenceBound(*below.model, *s.model, xb.first, xb.second, ub.first, ub.second, so);
+      if (!s.linear) M = tube::jacobianDeviationBound(*s.model, ctx.A, ctx.B, xb.first, xb.second, ub.first, ub.second, so);
+    }
+    tube::Tube t;
+    VectorXd r = margin * base;
+    int it = 0;
+    for (; it < maxIt; ++it) {
+      tube::TubeContext c = ctx;
+      c.W = ctx.W.minkowskiSum(Polytope::symmetricBox(r));  // paper's W, enlarged by the model error
+      t = design(c);
+      VectorXd rNext;
+      if (isChild) {
+        rNext = margin * (base + M * widths(t));  // |r| <= M [|e|; |K e|]
+      } else {
+        // the level below's nominal lies in z (+) E with z in this level's state set: X_l (+) E <= X_below
+        // (boxes: the bounding box of state_set (+) E, within the level below's box)
+        auto rb = xb;
+        if (stateSet) {
+          const auto sb = stateSet->boundingBox(), eb = t.polytope.boundingBox();
+          rb.first = (sb.first + eb.first).cwiseMax(xb.first);
+          rb.second = (sb.second + eb.second).cwiseMin(xb.second);
+        }
+        rNext = margin * tube::modelDifferenceBound(*below.model, *s.model, rb.first, rb.second, ub.first, ub.second, so);
+      }
+      if (!rNext.allFinite() || (rNext.array() > 1e6 * (1.0 + (xb.second - xb.first).array().abs())).any())
+        throw ConfigError(op, "the model-error bound diverges: the tube grows faster than the error it must absorb (tube E: box " +
+                                  boxString(t.polytope) + " against the state set " + boxString(below.X) + ")");
+      const bool settled = ((rNext - r).array().abs() <= 1e-3 * r.array().abs() + 1e-12).all();
+      r = rNext.cwiseMax(r);  // monotone: E only grows
+      if (settled) break;
+      if (t.polytope.boundingBox().second.cwiseQuotient(xb.second - xb.first).maxCoeff() > 1.0)
+        throw ConfigError(op, "the tube outgrows the state set while absorbing the model error (tube E: box " + boxString(t.polytope) +
+                                  ", state set " + boxString(below.X) + ", model-error box half-widths " + vectorString(r) +
+                                  "): shrink the region (state_set), or use a faster ancillary gain");
+    }
+    if (it == maxIt)
+      throw ConfigError(op, "the model-error bound did not settle in " + std::to_string(maxIt) + " designs (last half-widths " +
+                                vectorString(r) + "); raise max_iterations");
+    // the certificate is checked against the final W (+) R
+    t.disturbance = ctx.W.minkowskiSum(Polytope::symmetricBox(r));
+    t.modelErrorBounded = true;
+    t.report["model_error"] = {{"method", isChild ? "sampled Jacobian deviation |J - [A B]| over X x U, mean-value bound M [|e|; |K e|]"
+                                                  : "sampled difference between the model below and this level's prediction"},
+                               {"samples", so.samples},
+                               {"seed", so.seed},
+                               {"margin", margin},
+                               {"designs", it + 1},
+                               {"half_widths", std::vector<double>(r.data(), r.data() + n)}};
+    if (isChild && !s.linear) t.report["model_error"]["jacobian_deviation"] = matrixJson(M);
+    spdlog::info("{}: model-error bound {} after {} designs", name, vectorString(r), it + 1);
+    return t;
+  }
+
   void certifyTube(hierarchy::LevelSpec& s, const tube::TubeContext& ctx, const MatrixXd& A, const MatrixXd& B, bool isChild,
                    const std::string& name, const std::string& p) {
     tube::Tube& t = s.tube;
@@ -318,9 +417,10 @@ class Builder {
     if (!t.certificate.robustlyInvariant) {
       why << "the tube is not robustly invariant: A_K E (+) W leaves E at " << t.certificate.failingFacets << " of "
           << t.certificate.facets << " facets (largest excess " << t.certificate.worstExcess << ")";
-    } else if (!s.linear && !s.compensate) {
+    } else if (!s.linear && !s.compensate && !t.modelErrorBounded) {
       why << "the certificate holds for the linearisation at the target only: the model is nonlinear and the ancillary "
-             "law does not cancel the nonlinearity (\"compensate\": true)";
+             "law does not cancel the nonlinearity (\"compensate\": true) and no model-error bound was designed in "
+             "(tube \"model_error\")";
     } else if (isChild && t.disturbance && !t.disturbance->contains(ctx.W, 1e-9)) {
       why << "the tube was designed for a disturbance set that does not contain the system's W";
     }
@@ -401,14 +501,38 @@ class Builder {
                                                              tj.value("options", Json::object()), ptr(ptr(p, "tube"), "options"));
     std::optional<util::ProgressStage> stage;
     stage.emplace(name + ": tube (" + tj.at("designer").get<std::string>() + ") and its certificate");
-    try {
-      s.tube = designer->design(ctx);
-    } catch (const ConfigError& e) {  // the designer's pointers are relative to its options
-      throw e.under(ptr(ptr(p, "tube"), "options"));
-    } catch (const Error& e) {
-      throw ConfigError(ptr(p, "tube"), e.what());
-    } catch (const std::exception& e) {  // copied here: the exception object may live in the plugin's code
-      throw ConfigError(ptr(p, "tube"), "tube designer '" + tj.at("designer").get<std::string>() + "' failed: " + e.what());
+    auto design = [&](const tube::TubeContext& c) {
+      try {
+        return designer->design(c);
+      } catch (const ConfigError& e) {  // the designer's pointers are relative to its options
+        throw e.under(ptr(ptr(p, "tube"), "options"));
+      } catch (const Error& e) {
+        throw ConfigError(ptr(p, "tube"), e.what());
+      } catch (const std::exception& e) {  // copied here: the exception object may live in the plugin's code
+        throw ConfigError(ptr(p, "tube"), "tube designer '" + tj.at("designer").get<std::string>() + "' failed: " + e.what());
+      }
+    };
+    Json key = {{"tube", tj}, {"A", matrixJson(ctx.A)}, {"B", matrixJson(ctx.B)}, {"K", matrixJson(ctx.K)},
+                {"W", {matrixJson(ctx.W.H()), matrixJson(ctx.W.h())}}, {"child", isChild}};
+    if (tj.contains("model_error"))  // the model-error bound also depends on the models and the sets below
+      key["below"] = {matrixJson(below.X.H()), matrixJson(below.X.h()), matrixJson(below.V.H()), matrixJson(below.V.h()),
+                      isChild ? Json("system") : Json(reinterpret_cast<std::uintptr_t>(below.model.get())), j.value("model", Json()),
+                      j.value("state_set", Json())};
+    const std::string tubeKey = key.dump();
+    if (const auto it = tubes_.find(tubeKey); it != tubes_.end()) {
+      s.tube = it->second;
+      s.tube.report["same_as"] = it->second.report.value("designed_for", std::string());
+    } else if (tj.contains("model_error")) {
+      std::optional<Polytope> stateSet;  // read again (with its checks) once the tube is known
+      if (j.contains("state_set"))
+        stateSet = Polytope::symmetricBox(readVector(j["state_set"].at("half_widths"), ptr(ptr(p, "state_set"), "half_widths"), n));
+      s.tube = designWithModelError(s, ctx, tj, below, isChild, stateSet, name, ptr(p, "tube"), design);
+    } else {
+      s.tube = design(ctx);
+    }
+    if (!tubes_.count(tubeKey)) {
+      s.tube.report["designed_for"] = name;
+      tubes_.emplace(tubeKey, s.tube);
     }
     certifyTube(s, ctx, A, B, isChild, name, ptr(p, "tube"));
     stage.emplace(name + ": tightened sets X (-) E, V (-) K E");
@@ -543,7 +667,7 @@ class Builder {
     ControllerSetup cs;
     cs.name = name;
     Json report = {{"controller", name}, {"type", type}, {"levels", Json::array()}};
-    const Below sysBelow{s_.system.X, s_.system.U};
+    const Below sysBelow{s_.system.X, s_.system.U, s_.system.model};
     if (type == "tmpc") {
       if (c.contains("levels") || c.contains("secondary")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
       Json lr;
@@ -574,7 +698,7 @@ class Builder {
         const std::string lname = name + "/" + (isChild ? std::string("child") : "parent " + std::to_string(levelNo));
         specs.push_back(level(L[idx], ptr(lp, idx), lname, below, isChild, idx == 0, lr));
         reports.push_back(lr);
-        below = Below{specs.back().X, specs.back().V};
+        below = Below{specs.back().X, specs.back().V, specs.back().model};
       }
       // secondary: a short tube MPC on the Child's model with a terminal set
       Json sec = c.value("secondary", Json::object());
@@ -711,6 +835,9 @@ class Builder {
 
  private:
   Setup& s_;
+  // Tubes designed so far in this file, by everything a design depends on: a Child's tube is
+  // the same for the Child, the secondary and a TMPC with the same gain (one design, not three).
+  std::map<std::string, tube::Tube> tubes_;
 };
 
 }  // namespace

@@ -241,7 +241,8 @@ namespace {
 class LevelNlp final : public solver::NlpProblem {
  public:
   LevelNlp(const Level::Structure& st, const model::Model& m, model::ModelData& data, model::ModelData& dataFd)
-      : st_(st), model_(m), data_(&data), dataFd_(&dataFd) {}
+      : st_(st), model_(m), data_(&data), dataFd_(&dataFd), key_(st.n + st.m, st.N), next_(st.n, st.N),
+        fx_(st.n, st.n * st.N), fu_(st.n, st.m * st.N), have_(static_cast<size_t>(st.N), 0) {}
   Index numVariables() const override { return st_.ny; }
   Index numConstraints() const override { return st_.n * st_.N + st_.C.rows(); }
   void bounds(VectorXd& xl, VectorXd& xu, VectorXd& gl, VectorXd& gu) const override {
@@ -262,20 +263,21 @@ class LevelNlp final : public solver::NlpProblem {
   }
   void constraints(const VectorXd& y, VectorXd& c) const override {
     c.resize(numConstraints());
-    for (int i = 0; i < st_.N; ++i) {  // paper eq. (model2): z_{i+1} = f(z_i, v_i)
-      model_.calc(*data_, y.segment(st_.zCol(i), st_.n), input(y, i));
-      c.segment(st_.n * i, st_.n) = y.segment(st_.zCol(i + 1), st_.n) - data_->xnext;
-    }
+    for (int i = 0; i < st_.N; ++i)  // paper eq. (model2): z_{i+1} = f(z_i, v_i)
+      c.segment(st_.n * i, st_.n) = y.segment(st_.zCol(i + 1), st_.n) - stage(y, i, false);
     c.tail(st_.C.rows()) = st_.C * y;
   }
   void jacobian(const VectorXd& y, MatrixXd& J) const override {
     J.setZero(numConstraints(), st_.ny);
+    const Index n = st_.n, m = st_.m;
     for (int i = 0; i < st_.N; ++i) {
-      model_.calcDiff(*data_, y.segment(st_.zCol(i), st_.n), input(y, i));
-      const Index r = st_.n * i;
-      J.block(r, st_.zCol(i + 1), st_.n, st_.n).setIdentity();
-      J.block(r, st_.zCol(i), st_.n, st_.n) = -(data_->Fx + data_->Fu * st_.Kp);
-      J.block(r, st_.wCol(st_.blk[static_cast<size_t>(i)]), st_.n, st_.m) -= data_->Fu;
+      stage(y, i, true);
+      const Index r = n * i;
+      const auto Fx = fx_.middleCols(n * i, n);
+      const auto Fu = fu_.middleCols(m * i, m);
+      J.block(r, st_.zCol(i + 1), n, n).setIdentity();
+      J.block(r, st_.zCol(i), n, n) = -(Fx + Fu * st_.Kp);
+      J.block(r, st_.wCol(st_.blk[static_cast<size_t>(i)]), n, m) -= Fu;
     }
     J.bottomRows(st_.C.rows()) = st_.C;
   }
@@ -325,10 +327,39 @@ class LevelNlp final : public solver::NlpProblem {
   }
 
  private:
+  // f(z_i, v_i) of stage i at y, and with derivatives its Fx, Fu (in fx_, fu_): evaluated once per
+  // point. Solvers ask for constraints and Jacobian at the same y (SQP: the line search's accepted
+  // point is the next iterate; Ipopt: eval_g then eval_jac_g), and each evaluation of a continuous
+  // model is an integration.
+  Eigen::Ref<const VectorXd> stage(const VectorXd& y, int i, bool diff) const {
+    const Index n = st_.n, m = st_.m;
+    const size_t si = static_cast<size_t>(i);
+    auto key = key_.col(i);
+    const auto z = y.segment(st_.zCol(i), n);
+    const VectorXd v = input(y, i);
+    const bool same = have_[si] && key.head(n) == z && key.tail(m) == v;
+    if (same && (have_[si] == 2 || !diff)) return next_.col(i);
+    if (diff)
+      model_.calcDiff(*data_, z, v);
+    else
+      model_.calc(*data_, z, v);
+    key << z, v;
+    next_.col(i) = data_->xnext;
+    if (diff) {
+      fx_.middleCols(n * i, n) = data_->Fx;
+      fu_.middleCols(m * i, m) = data_->Fu;
+    }
+    have_[si] = diff ? 2 : 1;
+    return next_.col(i);
+  }
+
   const Level::Structure& st_;
   const model::Model& model_;
   model::ModelData* data_;  // the Level's workspaces (reused across solves)
   model::ModelData* dataFd_;
+  // per-stage evaluation cache: key (z_i, v_i), f, Fx, Fu; have_ 0 none, 1 value, 2 value and derivatives
+  mutable MatrixXd key_, next_, fx_, fu_;
+  mutable std::vector<char> have_;
 };
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include "model/continuous.hpp"
 
 #include <cvodes/cvodes.h>
+
+#include <algorithm>
 #include <nvector/nvector_serial.h>
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
@@ -23,12 +25,13 @@ LinearStructure structureAtOrigin(const Model& m) {
 }
 
 struct CvodesData final : ModelData {
-  CvodesData(const ContinuousModel& m, const CvodesOptions& opt) : ModelData(m.nx(), m.nu()), model(m), fx(m.nx(), m.nx()), fu(m.nx(), m.nu()) {
+  CvodesData(const ContinuousModel& m, const CvodesOptions& opt)
+      : ModelData(m.nx(), m.nu()), model(m), fx(m.nx(), m.nx()), fu(m.nx(), m.nu()), options(opt) {
     const sunindextype n = static_cast<sunindextype>(m.nx());
     if (SUNContext_Create(nullptr, &ctx) != 0) throw NumericalError("CVODES: cannot create a SUNContext");
     y = N_VNew_Serial(n, ctx);
     N_VConst(0.0, y);
-    mem = CVodeCreate(CV_BDF, ctx);
+    mem = CVodeCreate(opt.method == CvodesOptions::Method::Adams ? CV_ADAMS : CV_BDF, ctx);
     if (!mem || CVodeInit(mem, &CvodesData::rhsFn, 0.0, y) != CV_SUCCESS) throw NumericalError("CVODES: CVodeInit failed");
     CVodeSStolerances(mem, opt.relTol, opt.absTol);
     CVodeSetMaxNumSteps(mem, opt.maxSteps);
@@ -85,6 +88,10 @@ struct CvodesData final : ModelData {
     u = u0;
     Eigen::Map<VectorXd>(N_VGetArrayPointer(y), x0.size()) = x0;
     if (CVodeReInit(mem, 0.0, y) != CV_SUCCESS) throw NumericalError("CVODES: CVodeReInit failed");
+    // the step size of the last integration of the same kind (with or without sensitivities) as
+    // the first step of this one: a re-initialised integrator otherwise restarts from a tiny step
+    double& hint = sens ? hintSens : hintPlain;
+    if (options.reuseStepSize) CVodeSetInitStep(mem, hint);
     if (sens) {
       for (int j = 0; j < ns; ++j) {
         N_VConst(0.0, yS[j]);
@@ -94,7 +101,7 @@ struct CvodesData final : ModelData {
         if (CVodeSensInit(mem, ns, CV_SIMULTANEOUS, &CvodesData::sensFn, yS) != CV_SUCCESS)
           throw NumericalError("CVODES: CVodeSensInit failed");
         CVodeSensEEtolerances(mem);
-        CVodeSetSensErrCon(mem, SUNTRUE);
+        CVodeSetSensErrCon(mem, options.sensitivityErrorControl ? SUNTRUE : SUNFALSE);
         sensInit = true;
       } else if (CVodeSensReInit(mem, CV_SIMULTANEOUS, yS) != CV_SUCCESS) {
         throw NumericalError("CVODES: CVodeSensReInit failed");
@@ -108,6 +115,10 @@ struct CvodesData final : ModelData {
     const int rc = CVode(mem, Ts, y, &t, CV_NORMAL);
     if (rc < 0) throw NumericalError("CVODES: integration of " + model.name() + " failed (flag " + std::to_string(rc) + ")");
     xnext = Eigen::Map<const VectorXd>(N_VGetArrayPointer(y), x0.size());
+    if (options.reuseStepSize) {
+      realtype h = 0.0;
+      if (CVodeGetLastStep(mem, &h) == CV_SUCCESS && h > 0) hint = std::min<double>(h, Ts);
+    }
     if (sens) {
       CVodeGetSens(mem, &t, yS);
       for (int j = 0; j < ns; ++j) {
@@ -131,6 +142,8 @@ struct CvodesData final : ModelData {
   SUNLinearSolver LS = nullptr;
   int ns = 0;
   bool sensInit = false, sensOn = false;
+  CvodesOptions options;
+  double hintPlain = 0.0, hintSens = 0.0;  ///< initial-step hints (0: CVODES estimates it)
 };
 
 class CvodesModel final : public Model {

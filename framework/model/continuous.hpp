@@ -48,6 +48,14 @@ class AutoDiffContinuousModel : public ContinuousModel {
 struct CvodesOptions {
   double relTol = 1e-10, absTol = 1e-10;
   long maxSteps = 100000;
+  /// Linear multistep family: BDF (stiff systems) or Adams-Moulton (non-stiff; higher orders, fewer
+  /// steps on smooth mechanical models). Both use a dense Newton iteration.
+  enum class Method { Bdf, Adams } method = Method::Bdf;
+  /// Include the sensitivities in the local error test (more accurate derivatives, more steps).
+  bool sensitivityErrorControl = true;
+  /// Start each integration with the step size the previous one ended with (the integrator is
+  /// re-initialised per call; without a hint it restarts from a tiny estimated step).
+  bool reuseStepSize = true;
 };
 
 /// x+ = x(Ts) of dx/dt = f(x, u), u held constant (zero-order hold), by CVODES (BDF, dense

@@ -34,6 +34,9 @@ struct Tube {
   /// level's tube guarantees do not hold and `guaranteeNote` says why.
   bool guaranteed = false;
   std::string guaranteeNote;
+  /// The framework designed E for W (+) a sampled model-error bound (tube "model_error"), so the
+  /// certificate covers the nonlinear error dynamics (up to the sampling).
+  bool modelErrorBounded = false;
 };
 
 class TubeDesigner {

@@ -24,10 +24,14 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # The Ipopt reference solve of the badly scaled N = 60 QP takes ~4 min here and LeakSanitizer's
 # tracer crashes at its exit (inside MUMPS' threads): that one test runs in the Release stage only.
 # The Slurm test (label slurm) checks scripts and a cluster, not new code paths: Release stage only.
-(cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 -E "QpSolvers.BadlyScaledCondensedMpcQpOfCaseStudy1" -LE slurm)
+# The cart-pole example designs its tubes to a fixed point (30 s in Release, minutes under ASan):
+# its end-to-end test and its replay as a fuzz seed run in the Release stage only.
+(cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 -LE slurm \
+  -E "QpSolvers.BadlyScaledCondensedMpcQpOfCaseStudy1|ExamplesE2E.ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes")
 # fuzzing: every regression input first, then new inputs for a bounded time
 shopt -s nullglob
-replay=("$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/* "$here"/examples/*.json)
+replay=("$here"/tests/fuzz/regressions/* "$here"/tests/fuzz/corpus/*)
+for e in "$here"/examples/*.json; do [ "$(basename "$e")" = cart-pole.json ] || replay+=("$e"); done
 shopt -u nullglob
 "$build_dir/tests/fuzz_config" "${replay[@]}"
 corpus=$(mktemp -d)

@@ -70,6 +70,29 @@ TEST(Continuous, CartPoleSensitivitiesMatchCentralDifferences) {
   EXPECT_LT(((m->step(x, u + du) - m->step(x, u - du)) / (2 * h) - Fu.col(0)).lpNorm<Eigen::Infinity>(), 1e-6);
 }
 
+// The Adams family and sensitivities outside the error test are other ways to the same map: each
+// agrees with a BDF run at tolerance 1e-13, states and sensitivities.
+TEST(Continuous, CvodesMethodsAgreeWithATightReference) {
+  auto ref = plugin::Registry().create<model::Model>("cart-pole", {{"Ts", 0.1}, {"rel_tol", 1e-13}, {"abs_tol", 1e-13}});
+  auto dr = ref->createData();
+  const VectorXd x = (VectorXd(4) << 0.1, 0.3, -0.2, 0.5).finished(), u = VectorXd::Constant(1, 0.7);
+  ref->calcDiff(*dr, x, u);
+  for (const nlohmann::json& o : {nlohmann::json{{"method", "adams"}}, nlohmann::json{{"sensitivity_error_control", false}},
+                                  nlohmann::json{{"method", "adams"}, {"sensitivity_error_control", false}}}) {
+    SCOPED_TRACE(o.dump());
+    nlohmann::json opts = o;
+    opts["Ts"] = 0.1;
+    auto m = plugin::Registry().create<model::Model>("cart-pole", opts);
+    auto d = m->createData();
+    for (int rep = 0; rep < 2; ++rep) {  // the second call runs the re-initialised integrator
+      m->calcDiff(*d, x, u);
+      EXPECT_LT((d->xnext - dr->xnext).lpNorm<Eigen::Infinity>(), 1e-8);
+      EXPECT_LT((d->Fx - dr->Fx).lpNorm<Eigen::Infinity>(), 1e-6);
+      EXPECT_LT((d->Fu - dr->Fu).lpNorm<Eigen::Infinity>(), 1e-6);
+    }
+  }
+}
+
 TEST(Continuous, Rk4ConvergesToCvodesAtFourthOrder) {
   const nlohmann::json base = {{"Ts", 0.2}};
   auto ref = plugin::Registry().create<model::Model>("cart-pole", base);

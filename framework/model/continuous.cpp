@@ -88,10 +88,6 @@ struct CvodesData final : ModelData {
     u = u0;
     Eigen::Map<VectorXd>(N_VGetArrayPointer(y), x0.size()) = x0;
     if (CVodeReInit(mem, 0.0, y) != CV_SUCCESS) throw NumericalError("CVODES: CVodeReInit failed");
-    // the step size of the last integration of the same kind (with or without sensitivities) as
-    // the first step of this one: a re-initialised integrator otherwise restarts from a tiny step
-    double& hint = sens ? hintSens : hintPlain;
-    if (options.reuseStepSize) CVodeSetInitStep(mem, hint);
     if (sens) {
       for (int j = 0; j < ns; ++j) {
         N_VConst(0.0, yS[j]);
@@ -115,10 +111,6 @@ struct CvodesData final : ModelData {
     const int rc = CVode(mem, Ts, y, &t, CV_NORMAL);
     if (rc < 0) throw NumericalError("CVODES: integration of " + model.name() + " failed (flag " + std::to_string(rc) + ")");
     xnext = Eigen::Map<const VectorXd>(N_VGetArrayPointer(y), x0.size());
-    if (options.reuseStepSize) {
-      realtype h = 0.0;
-      if (CVodeGetLastStep(mem, &h) == CV_SUCCESS && h > 0) hint = std::min<double>(h, Ts);
-    }
     if (sens) {
       CVodeGetSens(mem, &t, yS);
       for (int j = 0; j < ns; ++j) {
@@ -143,7 +135,6 @@ struct CvodesData final : ModelData {
   int ns = 0;
   bool sensInit = false, sensOn = false;
   CvodesOptions options;
-  double hintPlain = 0.0, hintSens = 0.0;  ///< initial-step hints (0: CVODES estimates it)
 };
 
 class CvodesModel final : public Model {

@@ -53,9 +53,6 @@ struct CvodesOptions {
   enum class Method { Bdf, Adams } method = Method::Bdf;
   /// Include the sensitivities in the local error test (more accurate derivatives, more steps).
   bool sensitivityErrorControl = true;
-  /// Start each integration with the step size the previous one ended with (the integrator is
-  /// re-initialised per call; without a hint it restarts from a tiny estimated step).
-  bool reuseStepSize = true;
 };
 
 /// x+ = x(Ts) of dx/dt = f(x, u), u held constant (zero-order hold), by CVODES (BDF, dense

@@ -39,7 +39,6 @@ std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
   co.method = o.at("method").get<std::string>() == "adams" ? pcmpc::model::CvodesOptions::Method::Adams
                                                              : pcmpc::model::CvodesOptions::Method::Bdf;
   co.sensitivityErrorControl = o.at("sensitivity_error_control").get<bool>();
-  co.reuseStepSize = o.at("reuse_step_size").get<bool>();
   return pcmpc::model::makeCvodesModel(ct, Ts, co);
 }
 
@@ -56,8 +55,7 @@ constexpr const char* kSchema = R"JSON({
     "rel_tol": {"type": "number", "exclusiveMinimum": 0, "default": 1e-10, "description": "CVODES relative tolerance"},
     "abs_tol": {"type": "number", "exclusiveMinimum": 0, "default": 1e-10, "description": "CVODES absolute tolerance"},
     "method": {"enum": ["bdf", "adams"], "default": "bdf", "description": "CVODES multistep family: BDF (stiff) or Adams (non-stiff)"},
-    "sensitivity_error_control": {"type": "boolean", "default": true, "description": "CVODES: sensitivities in the local error test"},
-    "reuse_step_size": {"type": "boolean", "default": true, "description": "CVODES: start each integration with the previous one's last step size"}
+    "sensitivity_error_control": {"type": "boolean", "default": true, "description": "CVODES: sensitivities in the local error test"}
   }
 })JSON";
 

@@ -54,11 +54,14 @@ double kktResidual(const QpProblem& p, const QpSolution& s) {
   if (p.bin.size()) {
     r += p.Ain.transpose() * s.lambdaIn;
     const Eigen::VectorXd slack = p.bin - p.Ain * s.x;
+    // norms hoisted out of the row loop (column-major Ain: row norms in one pass over the columns)
+    const Eigen::VectorXd rowNorm = p.Ain.cwiseAbs().rowwise().maxCoeff();
+    const double xNorm = s.x.lpNorm<Eigen::Infinity>(), lamScale = 1.0 + s.lambdaIn.lpNorm<Eigen::Infinity>();
     for (Eigen::Index i = 0; i < slack.size(); ++i) {
-      const double rowScale = 1.0 + std::abs(p.bin(i)) + p.Ain.row(i).lpNorm<Eigen::Infinity>() * s.x.lpNorm<Eigen::Infinity>();
+      const double rowScale = 1.0 + std::abs(p.bin(i)) + rowNorm(i) * xNorm;
       res = std::max(res, std::max(0.0, -slack(i)) / rowScale);                              // primal
       res = std::max(res, std::max(0.0, -s.lambdaIn(i)));                                     // dual sign
-      res = std::max(res, std::abs(s.lambdaIn(i) * slack(i)) / (rowScale * (1.0 + s.lambdaIn.lpNorm<Eigen::Infinity>())));  // complementarity
+      res = std::max(res, std::abs(s.lambdaIn(i) * slack(i)) / (rowScale * lamScale));       // complementarity
     }
   }
   (void)n;

@@ -166,3 +166,41 @@ TEST(ConfigErrors, UnknownResolveTrigger) {
   c["controllers"]["parent-child"]["resolve_trigger"] = "sometimes";
   expectError(c, "/controllers/parent-child/resolve_trigger", "");
 }
+
+// tube "model_error": the combinations whose bound would not hold are refused at their pointer
+TEST(ConfigErrors, ModelErrorTubesRefuseWhatTheirBoundDoesNotCover) {
+  const Json cs2 = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json");
+  {  // the compensated law's input is not v + K e
+    Json c = cs2;
+    c["controllers"]["parent-child"]["levels"][1]["tube"]["model_error"] = Json::object();
+    expectError(c, "/controllers/parent-child/levels/1/tube/model_error", "do not combine");
+  }
+  {  // a Parent predicting with a nonlinear model of its own
+    Json c = cs2;
+    auto& parent = c["controllers"]["parent-child"]["levels"][0];
+    parent["model"] = {{"plugin", "cs2-sine"}};
+    parent["tube"]["options"].erase("disturbance");
+    parent["tube"]["model_error"] = Json::object();
+    expectError(c, "/controllers/parent-child/levels/0/tube/model_error", "linear prediction");
+  }
+  {  // the bound replaces the designer's own disturbance
+    Json c = cs2;
+    c["controllers"]["parent-child"]["levels"][0]["tube"]["model_error"] = Json::object();
+    expectError(c, "/controllers/parent-child/levels/0/tube/options/disturbance", "remove this one");
+  }
+  {  // no samples is no bound
+    Json c = cs2;
+    c["controllers"]["tmpc-robust"]["tube"]["model_error"] = {{"samples", 0}};
+    expectError(c, "/controllers/tmpc-robust/tube/model_error/samples", "");
+  }
+}
+
+// The cart-pole over |theta| <= 0.5: the Jacobian moves too far for the tube to absorb its own
+// model error; the message gives the tube, the state box and the bound reached.
+TEST(ConfigErrors, ModelErrorThatOutgrowsTheStateSetSaysTheSizes) {
+  Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cart-pole.json");
+  c["controllers"].erase("parent-child");
+  c["system"]["state_bounds"] = {{"lower", {-5, -0.5, -2, -2}}, {"upper", {5, 0.5, 2, 2}}};
+  expectError(c, "/controllers/tmpc/tube/model_error", "outgrows the state set");
+  EXPECT_NE(errorOf(c).find("model-error box half-widths"), std::string::npos) << errorOf(c);
+}

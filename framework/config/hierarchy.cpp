@@ -84,7 +84,7 @@ const Json& levelSchema() {
     "tube": {"type": "object", "additionalProperties": false, "required": ["designer"],
              "properties": {"designer": {"type": "string"}, "options": {"type": "object"},
                             "model_error": {"type": "object", "additionalProperties": false,
-                                            "properties": {"samples": {"type": "integer", "minimum": 0, "maximum": 10000000},
+                                            "properties": {"samples": {"type": "integer", "minimum": 1, "maximum": 10000000},
                                                            "seed": {"type": "integer", "minimum": 0},
                                                            "margin": {"type": "number", "minimum": 1},
                                                            "max_iterations": {"type": "integer", "minimum": 1, "maximum": 1000}}}}},
@@ -336,6 +336,12 @@ class Builder {
     const std::string op = ptr(p, "model_error");
     if (tj.value("options", Json::object()).contains("disturbance"))
       throw ConfigError(ptr(ptr(p, "options"), "disturbance"), "model_error computes the disturbance the tube rejects; remove this one");
+    if (!isChild && !s.linear)
+      throw ConfigError(op, "a Parent's model-error bound is for a linear prediction (the Parent's own model is nonlinear here); "
+                            "give the Parent a linear model or none");
+    if (s.compensate)
+      throw ConfigError(op, "model_error and ancillary.compensate do not combine (the compensated law's input is not v + K e); "
+                            "use one of them");
     tube::SamplingOptions so;
     so.samples = o.value("samples", 4000);
     so.seed = o.value("seed", 1);
@@ -343,8 +349,6 @@ class Builder {
     const int maxIt = o.value("max_iterations", 50);
     const Index n = ctx.A.rows(), m = ctx.B.cols();
     const auto xb = below.X.boundingBox(), ub = below.V.boundingBox();
-    VectorXd base = VectorXd::Zero(n);  // discretisation difference (Child) or the whole model error (Parent)
-    MatrixXd M = MatrixXd::Zero(n, n + m);
     auto widths = [&](const tube::Tube& t) {  // [max |e_i|; max |(K e)_j|] over E
       VectorXd h(n + m);
       for (Index i = 0; i < n; ++i)
@@ -353,51 +357,75 @@ class Builder {
       for (Index j = 0; j < m; ++j) h(n + j) = std::max(ke.support(VectorXd::Unit(m, j)), ke.support(-VectorXd::Unit(m, j)));
       return h;
     };
-    if (isChild) {
-      // the plant's x+ against the level's model, and M >= |J - [A B]| over X x U (z + s e in X, v + s K e in U)
-      if (s.model.get() != below.model.get()) base = tube::modelDifferenceBound(*below.model, *s.model, xb.first, xb.second, ub.first, ub.second, so);
-      if (!s.linear) M = tube::jacobianDeviationBound(*s.model, ctx.A, ctx.B, xb.first, xb.second, ub.first, ub.second, so);
-    }
+    auto sampled = [&](auto&& f) {  // sampling errors (a model fault, an unbounded box) name this pointer
+      try {
+        return f();
+      } catch (const ConfigError&) {
+        throw;
+      } catch (const Error& e) {
+        throw ConfigError(op, std::string("sampling the model error failed: ") + e.what());
+      }
+    };
+    // Child: the plant's x+ against the level's model over X x U (x in X, u in U), and
+    // M >= |J - [A B]| along z + s e, v + s K e: v + s K e lies in U (v in U (-) K E), and z + s e in
+    // X, since x in X and z in X (-) E (z_0 too: LevelSpec::initialStateInX).
+    VectorXd base = VectorXd::Zero(n);
+    if (isChild && s.model.get() != below.model.get())
+      base = sampled([&] { return tube::modelDifferenceBound(*below.model, *s.model, xb.first, xb.second, ub.first, ub.second, so); });
+    MatrixXd M = MatrixXd::Zero(n, n + m);
     tube::Tube t;
-    VectorXd r = margin * base;
+    VectorXd r = margin * base, h = VectorXd::Zero(n + m);
     int it = 0;
-    for (; it < maxIt; ++it) {
+    bool settled = false;
+    for (; it < maxIt && !settled; ++it) {
       tube::TubeContext c = ctx;
       c.W = ctx.W.minkowskiSum(Polytope::symmetricBox(r));  // paper's W, enlarged by the model error
       t = design(c);
+      h = widths(t);
       VectorXd rNext;
       if (isChild) {
-        rNext = margin * (base + M * widths(t));  // |r| <= M [|e|; |K e|]
+        if (!s.linear)
+          M = sampled([&] {
+            return tube::jacobianDeviationBound(*s.model, ctx.A, ctx.B, xb.first, xb.second, ub.first, ub.second, so);
+          });
+        rNext = margin * (base + M * h);  // |r| <= M [|e|; |K e|]
       } else {
-        // the level below's nominal lies in z (+) E with z in this level's state set: X_l (+) E <= X_below
-        // (boxes: the bounding box of state_set (+) E, within the level below's box)
+        // Theorem 2's warm start: the level below's nominal follows its model under this level's
+        // ancillary law, e+ = A_K e + d, d = f_below(x, u) - (A x + B u), with x in z (+) E, z in
+        // this level's state set (z_0 too: LevelSpec::initialStateInX), u in the input set below
+        // (boxes: state_set (+) E within X_below)
         auto rb = xb;
         if (stateSet) {
-          const auto sb = stateSet->boundingBox(), eb = t.polytope.boundingBox();
-          rb.first = (sb.first + eb.first).cwiseMax(xb.first);
-          rb.second = (sb.second + eb.second).cwiseMin(xb.second);
+          const auto sb = stateSet->boundingBox();
+          rb.first = (sb.first - h.head(n)).cwiseMax(xb.first);
+          rb.second = (sb.second + h.head(n)).cwiseMin(xb.second);
         }
-        rNext = margin * tube::modelDifferenceBound(*below.model, *s.model, rb.first, rb.second, ub.first, ub.second, so);
+        rNext = margin * sampled([&] { return tube::modelDifferenceBound(*below.model, *s.model, rb.first, rb.second, ub.first, ub.second, so); });
       }
-      if (!rNext.allFinite() || (rNext.array() > 1e6 * (1.0 + (xb.second - xb.first).array().abs())).any())
-        throw ConfigError(op, "the model-error bound diverges: the tube grows faster than the error it must absorb (tube E: box " +
-                                  boxString(t.polytope) + " against the state set " + boxString(below.X) + ")");
-      const bool settled = ((rNext - r).array().abs() <= 1e-3 * r.array().abs() + 1e-12).all();
+      if (!rNext.allFinite())
+        throw ConfigError(op, "the model-error bound is not finite (tube E: box " + boxString(t.polytope) + ")");
+      settled = ((rNext - r).array().abs() <= 1e-3 * r.array().abs() + 1e-12).all();
       r = rNext.cwiseMax(r);  // monotone: E only grows
-      if (settled) break;
-      if (t.polytope.boundingBox().second.cwiseQuotient(xb.second - xb.first).maxCoeff() > 1.0)
+      if (!settled && (h.head(n).array() > 0.5 * (xb.second - xb.first).array()).any())
         throw ConfigError(op, "the tube outgrows the state set while absorbing the model error (tube E: box " + boxString(t.polytope) +
                                   ", state set " + boxString(below.X) + ", model-error box half-widths " + vectorString(r) +
                                   "): shrink the region (state_set), or use a faster ancillary gain");
     }
-    if (it == maxIt)
+    if (!settled)
       throw ConfigError(op, "the model-error bound did not settle in " + std::to_string(maxIt) + " designs (last half-widths " +
                                 vectorString(r) + "); raise max_iterations");
-    // the certificate is checked against the final W (+) R
-    t.disturbance = ctx.W.minkowskiSum(Polytope::symmetricBox(r));
+    // one more design for the settled bound itself, so that E is made for exactly the W (+) R its
+    // certificate is checked against
+    {
+      tube::TubeContext c = ctx;
+      c.W = ctx.W.minkowskiSum(Polytope::symmetricBox(r));
+      t = design(c);
+      t.disturbance = c.W;
+    }
     t.modelErrorBounded = true;
     t.report["model_error"] = {{"method", isChild ? "sampled Jacobian deviation |J - [A B]| over X x U, mean-value bound M [|e|; |K e|]"
                                                   : "sampled difference between the model below and this level's prediction"},
+                               {"bound", "sampled"},
                                {"samples", so.samples},
                                {"seed", so.seed},
                                {"margin", margin},
@@ -530,6 +558,7 @@ class Builder {
     } else {
       s.tube = design(ctx);
     }
+    s.initialStateInX = s.tube.modelErrorBounded;  // the bound holds along z_0 -> x (LevelSpec)
     if (!tubes_.count(tubeKey)) {
       s.tube.report["designed_for"] = name;
       tubes_.emplace(tubeKey, s.tube);
@@ -563,7 +592,15 @@ class Builder {
       const VectorXd hw = readVector(j["input_set"].at("half_widths"), ptr(ptr(p, "input_set"), "half_widths"), m);
       const Polytope given = Polytope::symmetricBox(hw);
       if (!s.V.contains(given, 1e-9))
+      {
         s_.warnings.push_back(name + ": input_set is larger than U (-) K E; the actual input may leave U");
+        if (s.tube.modelErrorBounded && s.tube.guaranteed) {  // the model-error bound was sampled over U
+          s.tube.guaranteed = false;
+          s.tube.guaranteeNote = "input_set is larger than U (-) K E, so the input may leave U, where the model-error bound was sampled";
+          s.tube.report["certificate"]["guaranteed"] = false;
+          s.tube.report["certificate"]["why_not"] = s.tube.guaranteeNote;
+        }
+      }
       s.V = given;
     }
     if (s.V.isEmpty())

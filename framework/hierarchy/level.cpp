@@ -116,8 +116,8 @@ Level::Structure Level::build(const LevelRequest& req, bool dense) const {
   rows.reserve(static_cast<size_t>(3 * N + 4));
   // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
   rows.push_back({0, -1, -E.H(), E.h() - E.H() * req.anchor});
-  // paper eq. (state): z_i in X_l for i = 1..N
-  for (int i = 1; i <= N; ++i) rows.push_back({i, -1, s.X.H(), s.X.h()});
+  // paper eq. (state): z_i in X_l for i = 1..N (and i = 0 for a tube with a sampled model-error bound)
+  for (int i = s.initialStateInX ? 0 : 1; i <= N; ++i) rows.push_back({i, -1, s.X.H(), s.X.h()});
   if (underParent) {
     // paper eq. (child_nominal_input): v^P_i + dv_i in V_P
     const sets::Polytope& VP = req.parentSpec->V;

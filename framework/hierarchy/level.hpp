@@ -54,6 +54,9 @@ struct LevelSpec {
   Eigen::MatrixXd Kf;    ///< terminal gain (terminal set, terminal cost, warm-start tails)
   Eigen::VectorXd target, vss;  ///< r and the steady input at r
   sets::Polytope X;      ///< tightened state set X_l
+  /// Also z_0 in X_l (paper eq. state constrains z_1..z_N only). Set for tubes with a sampled
+  /// model-error bound: the bound holds along the segment from z_0 to x, which then lies in X.
+  bool initialStateInX = false;
   sets::Polytope V;      ///< tightened nominal input set V_l
   std::optional<sets::Polytope> terminal;  ///< Z^f, used when the level is the top
   Eigen::MatrixXd Q, R, P;

@@ -13,8 +13,8 @@ using Eigen::VectorXd;
 
 namespace {
 
-// Calls visit(x, u) at the corners of the box (all of them up to 2^12, else none) and at
-// o.samples uniform points.
+// Calls visit(x, u) at the corners of the box (all 2^(n+m) up to n + m = 12, else 4096 drawn at
+// random) and at o.samples uniform points.
 void sampleBox(const VectorXd& xLo, const VectorXd& xHi, const VectorXd& uLo, const VectorXd& uHi, const SamplingOptions& o,
                const std::function<void(const VectorXd&, const VectorXd&)>& visit) {
   const Index n = xLo.size(), m = uLo.size(), d = n + m;
@@ -25,12 +25,18 @@ void sampleBox(const VectorXd& xLo, const VectorXd& xHi, const VectorXd& uLo, co
     throw Error("model-error sampling: the state and input boxes must be bounded (got [" + std::to_string(lo.minCoeff()) + ", " +
                 std::to_string(hi.maxCoeff()) + "])");
   VectorXd p(d);
-  if (d <= 12)
+  std::mt19937_64 g(o.seed);
+  if (d <= 12) {
     for (long c = 0; c < (1L << d); ++c) {
       for (Index i = 0; i < d; ++i) p(i) = (c >> i) & 1 ? hi(i) : lo(i);
       visit(p.head(n), p.tail(m));
     }
-  std::mt19937_64 g(o.seed);
+  } else {  // 4096 corners drawn at random
+    for (int c = 0; c < 4096; ++c) {
+      for (Index i = 0; i < d; ++i) p(i) = (g() & 1) ? hi(i) : lo(i);
+      visit(p.head(n), p.tail(m));
+    }
+  }
   std::uniform_real_distribution<double> U(0.0, 1.0);
   for (int s = 0; s < o.samples; ++s) {
     for (Index i = 0; i < d; ++i) p(i) = lo(i) + U(g) * (hi(i) - lo(i));

@@ -6,7 +6,7 @@
 //
 // Child, ancillary law u = v + K e: e+ = f(z + e, v + K e) - f(z, v) + w
 //   = A_K e + r + w,  r = int_0^1 (J(z + s e, v + s K e) - [A B]) [e; K e] ds   (mean value form),
-//   so |r| <= M [|e|; |K e|] elementwise with M >= |J(x, u) - [A B]| over x in X, u in U.
+//   so |r| <= M [|e|; |K e|] elementwise with M >= |J(x, u) - [A B]| over x in X (+) E, u in U.
 // Parent predicting z+ = A z + B v for a nonlinear system: the level below's nominal follows f,
 //   e+ = A_K e + d,  d = f(x, u) - A x - B u over the states and inputs the level below can take.
 #include <Eigen/Core>
@@ -17,7 +17,7 @@
 namespace pcmpc::tube {
 
 struct SamplingOptions {
-  int samples = 4000;          ///< uniform points besides the 2^(n+m) corners (corners capped at 4096)
+  int samples = 4000;          ///< uniform points besides the corners (all 2^(n+m) up to n + m = 12, else 4096 random ones)
   std::uint64_t seed = 1;      ///< the sample sequence (deterministic)
 };
 

@@ -1,5 +1,9 @@
-// Unit: framework/config/hierarchy -- every invalid hierarchy gets its own error and JSON pointer.
+// Unit: framework/config/hierarchy -- every invalid hierarchy gets its own error and JSON pointer;
+// checkHierarchy (the checks without the sets) reports the same error as loadSetup.
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <functional>
 
 #include "config/hierarchy.hpp"
 #include "test_config.hpp"
@@ -14,6 +18,17 @@ Json base() { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples
 std::string errorOf(const Json& cfg) {
   try {
     config::loadSetup(cfg, "");
+  } catch (const config::ConfigError& e) {
+    return e.pointer() + " | " + e.what();
+  } catch (const std::exception& e) {
+    return std::string("(no pointer) | ") + e.what();
+  }
+  return "<no error>";
+}
+// The same for checkHierarchy (the checks without the sets).
+std::string fastErrorOf(const Json& cfg, const std::string& baseDirectory = "") {
+  try {
+    config::checkHierarchy(cfg, baseDirectory);
   } catch (const config::ConfigError& e) {
     return e.pointer() + " | " + e.what();
   } catch (const std::exception& e) {
@@ -165,4 +180,141 @@ TEST(ConfigErrors, UnknownResolveTrigger) {
   Json c = base();
   c["controllers"]["parent-child"]["resolve_trigger"] = "sometimes";
   expectError(c, "/controllers/parent-child/resolve_trigger", "");
+}
+
+TEST(ConfigErrors, HalfWidthsMustBeNonNegative) {
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][0]["state_set"] = {{"half_widths", {100, -1}}};
+  expectError(c, "/controllers/parent-child/levels/0/state_set/half_widths/1", "a half width must be >= 0, got -1");
+  c = base();
+  c["controllers"]["tmpc"]["terminal"] = {{"set", "box"}, {"half_widths", {-0.5, 1}}};
+  expectError(c, "/controllers/tmpc/terminal/half_widths/0", "a half width must be >= 0, got -0.5");
+}
+
+TEST(ConfigErrors, ALowerBoundOfPlusInfinityIsNoUnboundedCoordinate) {
+  Json c = base();
+  c["system"]["state_bounds"]["lower"][0] = "inf";
+  expectError(c, "/system/state_bounds/lower/0", "a lower bound may be \"-inf\", not \"inf\"");
+  c = base();
+  c["system"]["input_bounds"]["upper"][0] = "-inf";
+  expectError(c, "/system/input_bounds/upper/0", "an upper bound may be \"inf\", not \"-inf\"");
+}
+
+TEST(ConfigErrors, LqrDesignsThatFailNameTheirPointer) {
+  Json c = base();
+  c["controllers"]["tmpc"]["ancillary"] = {{"lqr", {{"Q", {{1, 0}, {0, 1}}}, {"R", {{-1}}}}}};
+  expectError(c, "/controllers/tmpc/ancillary/lqr/R", "R must be symmetric positive definite");
+  c = base();  // Q = 0: the double integrator's modes on the unit circle are not detectable
+  c["controllers"]["tmpc"]["ancillary"] = {{"lqr", {{"Q", {{0, 0}, {0, 0}}}, {"R", {{1}}}}}};
+  expectError(c, "/controllers/tmpc/ancillary/lqr", "the ancillary gain: the LQR design failed");
+}
+
+TEST(ConfigErrors, MistypedValuesWhereTheLoaderLooksInsideAreErrorsNotCrashes) {
+  // found by fuzzing (tests/fuzz/regressions/): each one threw a JSON library exception
+  Json role = base();
+  role["controllers"]["parent-child"]["levels"][0]["role"] = 5;
+  expectError(role, "/controllers/parent-child/levels/0/role", "expected one of");
+  Json terminal = base();
+  terminal["controllers"]["parent-child"]["secondary"] = {{"terminal", 5}};
+  expectError(terminal, "/controllers/parent-child/secondary/terminal", "expected object, got integer");
+  Json gain = base();
+  gain["controllers"]["tmpc"]["terminal"]["gain"] = {{"lqr", 5}};
+  expectError(gain, "/controllers/tmpc/terminal/gain/lqr", "expected object, got integer");
+}
+
+// Bad files, one mistake each: checkHierarchy reports exactly loadSetup's error (pointer and
+// message), in microseconds instead of seconds.
+TEST(ConfigErrors, TheCheckWithoutSetsReportsTheSameErrorAsTheFullLoad) {
+  using Edit = std::function<void(Json&)>;
+  const std::vector<std::pair<std::string, Edit>> bad = {
+      {"shape of K", [](Json& c) { c["controllers"]["tmpc"]["ancillary"]["K"] = {{-0.2, -0.7, 0.1}}; }},
+      {"missing key", [](Json& c) { c["system"].erase("input_bounds"); }},
+      {"unknown key", [](Json& c) { c["controllers"]["parent-child"]["levels"][0]["horizn"] = 3; }},
+      {"unknown solver plugin", [](Json& c) { c["controllers"]["tmpc"]["solver"]["plugin"] = "no-such-solver"; }},
+      {"unknown tube designer", [](Json& c) { c["controllers"]["tmpc"]["tube"]["designer"] = "no-such-designer"; }},
+      {"non-stabilising K", [](Json& c) { c["controllers"]["tmpc"]["ancillary"]["K"] = {{0.2054, 0.7835}}; }},
+      {"update period", [](Json& c) { c["controllers"]["parent-child"]["levels"][0]["update_every"] = 108; }},
+      {"update periods nest",
+       [](Json& c) {
+         c["controllers"]["parent-child"]["levels"][1]["update_every"] = 2;
+         c["controllers"]["parent-child"]["levels"][0]["update_every"] = 3;
+       }},
+      {"tube options schema", [](Json& c) { c["controllers"]["tmpc"]["tube"]["options"]["epsilon"] = -1; }},
+      {"solver options schema", [](Json& c) { c["controllers"]["tmpc"]["solver"]["options"] = {{"max_iterations", 5000000000LL}}; }},
+      {"role", [](Json& c) { c["controllers"]["parent-child"]["levels"][1]["role"] = "parent"; }},
+      {"target", [](Json& c) { c["controllers"]["parent-child"]["levels"][0]["target"] = {40, 1}; }},
+      {"model size", [](Json& c) {
+         c["system"]["model"] = {{"plugin", "linear"}, {"options", {{"A", {{1, 1, 0}, {0, 1, 0}, {0, 0, 1}}}, {"B", {{0}, {1}, {0}}}}}};
+       }},
+      {"level model size",
+       [](Json& c) {
+         c["controllers"]["parent-child"]["levels"][0]["model"] = {{"plugin", "linear"}, {"options", {{"A", {{1}}}, {"B", {{1}}}}}};
+       }},
+      {"model options", [](Json& c) { c["system"]["model"] = {{"plugin", "linear"}, {"options", {{"A", {{1, 1}, {0, 1}, {0, 0}}}, {"B", {{0}, {1}}}}}}; }},
+      {"NaN in Q", [](Json& c) { c["cost"]["Q"][0][1] = "nan"; }},
+      {"inf in x0", [](Json& c) { c["simulation"]["x0"][1] = "inf"; }},
+      {"x0 outside the bounds", [](Json& c) { c["simulation"]["x0"][0] = -1000; }},
+      {"lower > upper", [](Json& c) { c["system"]["input_bounds"]["lower"][0] = 100; }},
+      {"R not positive definite", [](Json& c) { c["cost"]["R"] = {{0}}; }},
+      {"null in a target", [](Json& c) { c["controllers"]["parent-child"]["levels"][0]["target"] = {nullptr, 0}; }},
+      {"horizon too long", [](Json& c) { c["controllers"]["tmpc"]["horizon"] = 1001; }},
+      {"blocking", [](Json& c) { c["controllers"]["parent-child"]["levels"][0]["blocking"] = 0; }},
+      {"steps", [](Json& c) { c["simulation"]["steps"] = 0; }},
+      {"max_iterations", [](Json& c) { c["controllers"]["tmpc"]["terminal"]["max_iterations"] = 1e300; }},
+      {"state names", [](Json& c) { c["system"]["state_names"] = {"position"}; }},
+      {"units", [](Json& c) { c["system"]["units"] = {{"inputs", {3}}}; }},
+      {"resolve trigger", [](Json& c) { c["controllers"]["parent-child"]["resolve_trigger"] = "sometimes"; }},
+      {"secondary key", [](Json& c) { c["controllers"]["parent-child"]["secondary"] = {{"blocking", 2}}; }},
+      {"tmpc with levels", [](Json& c) { c["controllers"]["tmpc"]["levels"] = Json::array(); }},
+      {"top level without terminal set", [](Json& c) { c["controllers"]["tmpc"]["terminal"]["set"] = "none"; }},
+      {"box terminal set without half widths", [](Json& c) { c["controllers"]["tmpc"]["terminal"] = {{"set", "box"}}; }},
+      {"terminal cost shape", [](Json& c) { c["controllers"]["tmpc"]["terminal"]["cost"] = {{1}}; }},
+      {"terminal gain", [](Json& c) { c["controllers"]["tmpc"]["terminal"]["gain"] = "pole-placement"; }},
+      {"disturbance file", [](Json& c) { c["simulation"]["disturbance"] = {{"kind", "file"}}; }},
+      {"negative half width", [](Json& c) { c["controllers"]["parent-child"]["levels"][0]["input_set"] = {{"half_widths", {-1}}}; }},
+      {"lower bound +inf", [](Json& c) { c["system"]["state_bounds"]["lower"][1] = "inf"; }},
+      {"role not a string", [](Json& c) { c["controllers"]["parent-child"]["levels"][0]["role"] = 5; }},
+      {"secondary terminal not an object", [](Json& c) { c["controllers"]["parent-child"]["secondary"] = {{"terminal", 5}}; }},
+      {"terminal gain lqr not an object", [](Json& c) { c["controllers"]["tmpc"]["terminal"]["gain"] = {{"lqr", 5}}; }},
+      {"failing LQR", [](Json& c) { c["controllers"]["tmpc"]["ancillary"] = {{"lqr", {{"Q", {{1, 0}, {0, 1}}}, {"R", {{-1}}}}}}; }},
+      {"no controller", [](Json& c) { c["controllers"] = Json::object(); }},
+  };
+  for (const auto& [what, edit] : bad) {
+    Json c = base();
+    edit(c);
+    const std::string fast = fastErrorOf(c);
+    EXPECT_NE(fast, "<no error>") << what;
+    EXPECT_NE(fast.rfind("(no pointer)", 0), 0u) << what << ": " << fast;  // every error names its pointer
+    EXPECT_EQ(fast, errorOf(c)) << what;
+  }
+}
+
+TEST(ConfigErrors, TheCheckWithoutSetsAcceptsEveryExample) {
+  const std::filesystem::path dir = std::filesystem::path(PCMPC_SOURCE_DIR) / "examples";
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".json") continue;
+    ++files;
+    const Json c = config::readFile(e.path().string());
+    EXPECT_EQ(fastErrorOf(c, dir.string()), "<no error>") << e.path();
+    std::vector<std::string> names;
+    for (auto it = c["controllers"].begin(); it != c["controllers"].end(); ++it) names.push_back(it.key());
+    EXPECT_EQ(config::checkHierarchy(c, dir.string()).controllers, names) << e.path();
+  }
+  EXPECT_GE(files, 6);
+}
+
+TEST(ConfigErrors, TheCheckWithoutSetsLeavesTheDesignsToTheFullLoad) {
+  Json c = base();  // a Parent tube too large for the state set: found by tightening only
+  c["controllers"]["parent-child"]["levels"][1]["tube"] = {{"designer", "box"}, {"options", {{"half_widths", {6000, 1}}}}};
+  EXPECT_EQ(fastErrorOf(c), "<no error>");
+  EXPECT_NE(errorOf(c).find("tightened state set X (-) E is empty"), std::string::npos);
+  c = base();  // an LQR design (a Riccati equation) that fails
+  c["controllers"]["tmpc"]["ancillary"] = {{"lqr", {{"Q", {{0, 0}, {0, 0}}}, {"R", {{1}}}}}};
+  EXPECT_EQ(fastErrorOf(c), "<no error>");
+  EXPECT_NE(errorOf(c).find("the LQR design failed"), std::string::npos);
+  const config::CheckResult r = config::checkHierarchy(base(), "");
+  EXPECT_EQ(r.nx, 2);
+  EXPECT_EQ(r.nu, 1);
+  EXPECT_EQ(r.controllers, (std::vector<std::string>{"parent-child", "tmpc"}));
 }

@@ -4,7 +4,9 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <tuple>
 #include <sstream>
 
 #include "control/lqr.hpp"
@@ -81,7 +83,10 @@ const Json& levelSchema() {
              "properties": {"designer": {"type": "string"}, "options": {"type": "object"}}},
     "terminal": {"type": "object", "additionalProperties": false,
                  "properties": {"set": {"enum": ["max-invariant", "box", "point", "none"]},
-                                "gain": {"type": ["string", "object"]},
+                                "gain": {"type": ["string", "object"], "additionalProperties": false,
+                                         "properties": {"K": {"type": "array"},
+                                                        "lqr": {"type": "object", "additionalProperties": false, "required": ["Q", "R"],
+                                                                "properties": {"Q": {"type": "array"}, "R": {"type": "array"}}}}},
                                 "half_widths": {"type": "array"},
                                 "symmetric": {"type": "boolean"},
                                 "cost": {"type": "array"},
@@ -115,8 +120,13 @@ class ImageSupport final : public sets::SupportSet {
 Polytope readBox(const Json& j, const std::string& p, Index n, bool unbounded) {
   const VectorXd lo = unbounded ? readBoundVector(j.at("lower"), ptr(p, "lower"), n) : readVector(j.at("lower"), ptr(p, "lower"), n);
   const VectorXd hi = unbounded ? readBoundVector(j.at("upper"), ptr(p, "upper"), n) : readVector(j.at("upper"), ptr(p, "upper"), n);
-  for (Index i = 0; i < n; ++i)
-    if (lo(i) > hi(i)) throw ConfigError(ptr(ptr(p, "lower"), static_cast<size_t>(i)), "lower bound exceeds the upper bound");
+  for (Index i = 0; i < n; ++i) {
+    const auto k = static_cast<size_t>(i);
+    // a lower bound of +inf (or an upper one of -inf) is an empty set, not an unbounded coordinate
+    if (lo(i) == std::numeric_limits<double>::infinity()) throw ConfigError(ptr(ptr(p, "lower"), k), "a lower bound may be \"-inf\", not \"inf\"");
+    if (hi(i) == -std::numeric_limits<double>::infinity()) throw ConfigError(ptr(ptr(p, "upper"), k), "an upper bound may be \"inf\", not \"-inf\"");
+    if (lo(i) > hi(i)) throw ConfigError(ptr(ptr(p, "lower"), k), "lower bound exceeds the upper bound");
+  }
   return Polytope::box(lo, hi);
 }
 
@@ -194,8 +204,63 @@ Json projectionsJson(const Polytope& P) {
   return out;
 }
 
+// The plugin named by j[key] ("plugin", "designer") with its options j["options"], where j is at
+// pointer p; a plugin that is not found is an error at the name's pointer.
+template <class Interface>
+std::shared_ptr<Interface> createPlugin(const plugin::Registry& registry, const Json& j, const std::string& key, const std::string& p) {
+  try {
+    return registry.create<Interface>(j.at(key).get<std::string>(), j.value("options", Json::object()), ptr(p, "options"));
+  } catch (const plugin::PluginNotFound& e) {
+    throw ConfigError(ptr(p, key), e.what());
+  }
+}
+
 struct Below {  // what a level inherits from the level below (the system for the Child)
   Polytope X, V;
+};
+
+// Half widths of a symmetric box (state_set, input_set, a box terminal set): n finite entries >= 0.
+VectorXd readHalfWidths(const Json& j, const std::string& p, Index n) {
+  const VectorXd hw = readVector(j, p, n);
+  for (Index i = 0; i < n; ++i)
+    if (hw(i) < 0) {
+      std::ostringstream os;
+      os << "a half width must be >= 0, got " << hw(i);
+      throw ConfigError(ptr(p, static_cast<size_t>(i)), os.str());
+    }
+  return hw;
+}
+
+// A gain as the file gives it: the matrix, or the weights of an LQR design made in phase 2.
+struct GainDraft {
+  std::string pointer, what;
+  std::optional<MatrixXd> K;
+  MatrixXd Q, R;
+};
+
+// A level as read from the file (phase 1), with what its sets are built from (phase 2).
+struct LevelDraft {
+  hierarchy::LevelSpec spec;  // model, sizes, horizons, target and steady input, solver
+  std::string pointer;
+  bool isChild = false, needTerminal = false;
+  MatrixXd A, B;  // the design model: the model's (A, B), or its linearisation at the target
+  std::shared_ptr<tube::TubeDesigner> designer;
+  std::string designerName;
+  std::optional<VectorXd> stateSet, inputSet;  // half widths of state_set, input_set
+  std::string terminalKind;
+  bool terminalSymmetric = false;
+  int terminalMaxIterations = 500;
+  std::optional<VectorXd> terminalHalfWidths;
+  GainDraft ancillary;
+  std::optional<GainDraft> terminalGain;  // none: the LQR gain for the cost's Q and R
+  std::optional<MatrixXd> terminalCost;
+};
+
+struct ControllerDraft {
+  std::string name, type, pointer;
+  std::vector<LevelDraft> levels;  // Child first (a tmpc: its one level)
+  std::optional<LevelDraft> secondary;
+  std::string trigger;
 };
 
 class Builder {
@@ -208,28 +273,52 @@ class Builder {
     return m.linearize(r, vss);
   }
 
-  MatrixXd gain(const Json& j, const std::string& p, const MatrixXd& A, const MatrixXd& B, const std::string& what) {
-    MatrixXd K;
+  // Phase 1 of a gain: a matrix K (shape; A + B K must be Schur), or what an LQR design needs
+  // ("lqr": the cost's Q and R; {"lqr": {"Q", "R"}}: shapes, R positive definite).
+  GainDraft readGain(const Json& j, const std::string& p, const MatrixXd& A, const MatrixXd& B, const std::string& what) {
+    GainDraft g;
+    g.pointer = p;
+    g.what = what;
     if (j.is_string()) {
       if (j.get<std::string>() != "lqr") throw ConfigError(p, "expected \"lqr\" or an object {\"K\": ...} / {\"lqr\": {...}}");
-      K = control::dlqr(A, B, s_.system.Q, s_.system.R).K;
+      g.Q = s_.system.Q;
+      g.R = s_.system.R;
     } else if (j.contains("K")) {
-      K = readMatrix(j["K"], ptr(p, "K"), B.cols(), A.rows());
+      g.K = readMatrix(j["K"], ptr(p, "K"), B.cols(), A.rows());
+      checkStabilising(*g.K, A, B, what, ptr(p, "K"));
     } else if (j.contains("lqr")) {
-      const MatrixXd Q = readMatrix(j["lqr"].at("Q"), ptr(ptr(p, "lqr"), "Q"), A.rows(), A.rows());
-      const MatrixXd R = readMatrix(j["lqr"].at("R"), ptr(ptr(p, "lqr"), "R"), B.cols(), B.cols());
-      K = control::dlqr(A, B, Q, R).K;
+      const std::string lp = ptr(p, "lqr");
+      g.pointer = lp;
+      g.Q = readMatrix(j["lqr"].at("Q"), ptr(lp, "Q"), A.rows(), A.rows());
+      g.R = readMatrix(j["lqr"].at("R"), ptr(lp, "R"), B.cols(), B.cols());
+      if (Eigen::LLT<MatrixXd>(g.R).info() != Eigen::Success) throw ConfigError(ptr(lp, "R"), "R must be symmetric positive definite");
     } else {
       throw ConfigError(p, "expected {\"K\": [[...]]} or {\"lqr\": {\"Q\": ..., \"R\": ...}}");
     }
+    return g;
+  }
+
+  // Phase 2 of a gain: the LQR design (a Riccati equation), if the file asks for one.
+  static MatrixXd designGain(const GainDraft& g, const MatrixXd& A, const MatrixXd& B) {
+    if (g.K) return *g.K;
+    MatrixXd K;
+    try {  // a design that fails ((A, B) not stabilisable, (A, Q) not detectable) names its pointer
+      K = control::dlqr(A, B, g.Q, g.R).K;
+    } catch (const Error& e) {
+      throw ConfigError(g.pointer, g.what + ": the LQR design failed: " + e.what());
+    }
+    checkStabilising(K, A, B, g.what, g.pointer);
+    return K;
+  }
+
+  static void checkStabilising(const MatrixXd& K, const MatrixXd& A, const MatrixXd& B, const std::string& what, const std::string& p) {
     const double rho = control::spectralRadius(A + B * K);
     if (!(rho < 1.0)) {
       std::ostringstream os;
       os << what << " does not stabilise the level's model: spectral radius of A + B K is " << rho
          << " (pcmpc's convention is u = v + K (x - z); MATLAB's dlqr gain K enters here as -K)";
-      throw ConfigError(j.is_object() && j.contains("K") ? ptr(p, "K") : p, os.str());
+      throw ConfigError(p, os.str());
     }
-    return K;
   }
 
   // Sample points of a box: a grid for n <= 3, random points otherwise (deterministic).
@@ -337,17 +426,23 @@ class Builder {
     }
   }
 
-  hierarchy::LevelSpec level(const Json& j, const std::string& p, const std::string& name, const Below& below,
-                             bool isChild, bool needTerminal, Json& report) {
+  // Phase 1 of a level: every read and check that needs no design (the model, sizes, horizons,
+  // the target, gains, the plugins' options). Errors name their pointer; nothing is designed or
+  // solved (LQR gains, tubes and sets are phase 2).
+  LevelDraft readLevel(const Json& j, const std::string& p, const std::string& name, bool isChild, bool needTerminal) {
     validate(j, levelSchema(), p);
-    hierarchy::LevelSpec s;
+    LevelDraft d;
+    d.pointer = p;
+    d.isChild = isChild;
+    d.needTerminal = needTerminal;
+    hierarchy::LevelSpec& s = d.spec;
     s.name = name;
     const System& sys = s_.system;
     // model
     if (j.contains("model")) {
       const std::string plugin = j["model"].at("plugin").get<std::string>();
       s.model = std::make_shared<model::CheckedModel>(
-          s_.registry->create<model::Model>(plugin, j["model"].value("options", Json::object()), ptr(ptr(p, "model"), "options")),
+          createPlugin<model::Model>(*s_.registry, j["model"], "plugin", ptr(p, "model")),
           "model plugin '" + plugin + "' (" + ptr(p, "model") + ")");
     } else if (isChild) {
       s.model = sys.model;
@@ -375,45 +470,84 @@ class Builder {
       const auto [A0, B0] = predictionModel(*s.model, s.target, VectorXd::Zero(m));
       s.vss = B0.completeOrthogonalDecomposition().solve(VectorXd(s.target - A0 * s.target));
       const VectorXd res = s.model->step(s.target, s.vss) - s.target;
-      if (res.lpNorm<Eigen::Infinity>() > 1e-8 * (1 + s.target.lpNorm<Eigen::Infinity>()))
+      if (!(res.lpNorm<Eigen::Infinity>() <= 1e-8 * (1 + s.target.lpNorm<Eigen::Infinity>())))
         throw ConfigError(ptr(p, "target"), "the target is not a steady state of model '" + s.model->name() +
                                                 "' (no input keeps it there)");
     }
-    const auto [A, B] = s.linear ? std::make_pair(st->A, st->B) : s.model->linearize(s.target, s.vss);
+    std::tie(d.A, d.B) = s.linear ? std::make_pair(st->A, st->B) : s.model->linearize(s.target, s.vss);
     if (s.linear) {
-      s.A = A;
-      s.B = B;
+      s.A = d.A;
+      s.B = d.B;
     }
     // ancillary gain
     if (!j.contains("ancillary")) throw ConfigError(ptr(p, "ancillary"), "required key is missing (give {\"K\": ...} or {\"lqr\": ...})");
-    s.K = gain(j["ancillary"], ptr(p, "ancillary"), A, B, "the ancillary gain");
-    if (j["ancillary"].value("compensate", false)) {
+    d.ancillary = readGain(j["ancillary"], ptr(p, "ancillary"), d.A, d.B, "the ancillary gain");
+    if (j["ancillary"].value("compensate", false)) {  // checked on samples of the state set in buildLevel
       s.compensate = true;
-      s.Ac = A;
-      s.Bpinv = B.completeOrthogonalDecomposition().pseudoInverse();
-      checkCompensation(s, B, below.X, ptr(ptr(p, "ancillary"), "compensate"));
+      s.Ac = d.A;
+      s.Bpinv = d.B.completeOrthogonalDecomposition().pseudoInverse();
     }
-    // tube
-    tube::TubeContext ctx{A, B, s.K, isChild ? sys.W : Polytope::point(VectorXd::Zero(n))};
+    // tube designer: created (its options checked), the tube is designed in buildLevel
     const Json tj = j.value("tube", Json{{"designer", "mrpi-outer"}});
-    auto designer = s_.registry->create<tube::TubeDesigner>(tj.at("designer").get<std::string>(),
-                                                             tj.value("options", Json::object()), ptr(ptr(p, "tube"), "options"));
+    d.designerName = tj.at("designer").get<std::string>();
+    d.designer = createPlugin<tube::TubeDesigner>(*s_.registry, tj, "designer", ptr(p, "tube"));
+    if (j.contains("state_set"))
+      d.stateSet = readHalfWidths(j["state_set"].at("half_widths"), ptr(ptr(p, "state_set"), "half_widths"), n);
+    if (j.contains("input_set"))
+      d.inputSet = readHalfWidths(j["input_set"].at("half_widths"), ptr(ptr(p, "input_set"), "half_widths"), m);
+    // terminal set and cost
+    const Json term = j.value("terminal", Json::object());
+    const std::string tp = ptr(p, "terminal");
+    d.terminalKind = term.value("set", needTerminal ? "max-invariant" : "none");
+    d.terminalSymmetric = term.value("symmetric", false);
+    d.terminalMaxIterations = term.value("max_iterations", 500);
+    if (term.contains("gain")) d.terminalGain = readGain(term["gain"], ptr(tp, "gain"), d.A, d.B, "the terminal gain");
+    if (d.terminalKind == "box") {
+      if (!term.contains("half_widths")) throw ConfigError(ptr(tp, "half_widths"), "required for a box terminal set");
+      d.terminalHalfWidths = readHalfWidths(term["half_widths"], ptr(tp, "half_widths"), n);
+    }
+    if (needTerminal && d.terminalKind == "none") throw ConfigError(ptr(tp, "set"), "this level is a top level and needs a terminal set");
+    if (term.contains("cost")) d.terminalCost = readMatrix(term["cost"], ptr(tp, "cost"), n, n);
+    // solver: created (its options checked)
+    const Json sj = j.value("solver", Json{{"plugin", s.linear ? "dense-active-set" : "ipopt"}});
+    const std::string sp = ptr(p, "solver");
+    if (s.linear)
+      s.qp = createPlugin<solver::QpSolver>(*s_.registry, sj, "plugin", sp);
+    else
+      s.nlp = createPlugin<solver::NlpSolver>(*s_.registry, sj, "plugin", sp);
+    return d;
+  }
+
+  // Phase 2 of a level: its LQR gains, tube, certificate, tightened sets, terminal set and cost,
+  // and the compensation check (samples of the model over the state set), on the sets of the
+  // level below.
+  hierarchy::LevelSpec buildLevel(LevelDraft& d, const Below& below, Json& report) {
+    hierarchy::LevelSpec s = std::move(d.spec);
+    const std::string& p = d.pointer;
+    const std::string& name = s.name;
+    const MatrixXd& A = d.A;
+    const MatrixXd& B = d.B;
+    const Index n = s.model->nx(), m = s.model->nu();
+    const System& sys = s_.system;
+    s.K = designGain(d.ancillary, A, B);
+    if (s.compensate) checkCompensation(s, B, below.X, ptr(ptr(p, "ancillary"), "compensate"));
+    // tube
+    tube::TubeContext ctx{A, B, s.K, d.isChild ? sys.W : Polytope::point(VectorXd::Zero(n))};
     try {
-      s.tube = designer->design(ctx);
+      s.tube = d.designer->design(ctx);
     } catch (const ConfigError& e) {  // the designer's pointers are relative to its options
       throw e.under(ptr(ptr(p, "tube"), "options"));
     } catch (const Error& e) {
       throw ConfigError(ptr(p, "tube"), e.what());
     } catch (const std::exception& e) {  // copied here: the exception object may live in the plugin's code
-      throw ConfigError(ptr(p, "tube"), "tube designer '" + tj.at("designer").get<std::string>() + "' failed: " + e.what());
+      throw ConfigError(ptr(p, "tube"), "tube designer '" + d.designerName + "' failed: " + e.what());
     }
-    certifyTube(s, ctx, A, B, isChild, name, ptr(p, "tube"));
+    certifyTube(s, ctx, A, B, d.isChild, name, ptr(p, "tube"));
     // tightened sets: X_l = X_{l-1} (-) E_l, V_l = V_{l-1} (-) K_l E_l (paper eqs. state, input)
     s.X = below.X.pontryagin(*s.tube.support);
-    if (j.contains("state_set")) {
+    if (d.stateSet) {
       // a smaller nominal state set than X (-) E (e.g. the domain where a Parent's model error holds)
-      const VectorXd hw = readVector(j["state_set"].at("half_widths"), ptr(ptr(p, "state_set"), "half_widths"), n);
-      const Polytope given = Polytope::symmetricBox(hw);
+      const Polytope given = Polytope::symmetricBox(*d.stateSet);
       if (!s.X.contains(given, 1e-9))
         throw ConfigError(ptr(p, "state_set"), "must lie inside the tightened state set X (-) E");
       s.X = given;
@@ -431,9 +565,8 @@ class Builder {
     } else {
       s.V = below.V.pontryagin(ImageSupport(s.K, s.tube.support));
     }
-    if (j.contains("input_set")) {
-      const VectorXd hw = readVector(j["input_set"].at("half_widths"), ptr(ptr(p, "input_set"), "half_widths"), m);
-      const Polytope given = Polytope::symmetricBox(hw);
+    if (d.inputSet) {
+      const Polytope given = Polytope::symmetricBox(*d.inputSet);
       if (!s.V.contains(given, 1e-9))
         s_.warnings.push_back(name + ": input_set is larger than U (-) K E; the actual input may leave U");
       s.V = given;
@@ -442,41 +575,38 @@ class Builder {
       throw ConfigError(ptr(p, "tube"), "the tightened input set V (-) K E is empty: K E does not fit in the input constraints (input set: box " +
                                             boxString(below.V) + ")");
     // terminal set and cost
-    const Json term = j.value("terminal", Json::object());
     const std::string tp = ptr(p, "terminal");
-    const std::string kind = term.value("set", needTerminal ? "max-invariant" : "none");
-    s.Kf = term.contains("gain") ? gain(term["gain"], ptr(tp, "gain"), A, B, "the terminal gain")
-                                 : control::dlqr(A, B, s.Q, s.R).K;
-    if (kind == "max-invariant") {
+    if (d.terminalGain) {
+      s.Kf = designGain(*d.terminalGain, A, B);
+    } else {
+      try {
+        s.Kf = control::dlqr(A, B, s.Q, s.R).K;
+      } catch (const Error& e) {
+        throw ConfigError(tp, std::string("the default terminal gain (the LQR gain of the level's model for /cost/Q and /cost/R) "
+                                          "cannot be designed: ") + e.what());
+      }
+    }
+    if (d.terminalKind == "max-invariant") {
       Polytope Xr = s.X.translate(-s.target);
-      if (term.value("symmetric", false)) {
+      if (d.terminalSymmetric) {
         const auto bb = Xr.boundingBox();
         Xr = Polytope::symmetricBox(bb.first.cwiseAbs().cwiseMin(bb.second.cwiseAbs()));
       }
       const Polytope Ve = s.V.translate(-s.vss);
       sets::InvariantOptions io;
-      io.maxIterations = term.value("max_iterations", 500);
+      io.maxIterations = d.terminalMaxIterations;
       try {
         s.terminal = sets::maxPositiveInvariant(A + B * s.Kf, sets::feedbackAdmissible(Xr, Ve, s.Kf), io).set.translate(s.target);
       } catch (const Error& e) {
         throw ConfigError(tp, e.what());
       }
-    } else if (kind == "box") {
-      if (!term.contains("half_widths")) throw ConfigError(ptr(tp, "half_widths"), "required for a box terminal set");
-      s.terminal = Polytope::symmetricBox(readVector(term["half_widths"], ptr(tp, "half_widths"), n)).translate(s.target);
-    } else if (kind == "point") {
+    } else if (d.terminalKind == "box") {
+      s.terminal = Polytope::symmetricBox(*d.terminalHalfWidths).translate(s.target);
+    } else if (d.terminalKind == "point") {
       s.terminal = Polytope::point(s.target);
     }
     if (s.terminal && s.terminal->isEmpty()) throw ConfigError(tp, "the terminal set is empty");
-    if (needTerminal && !s.terminal) throw ConfigError(ptr(tp, "set"), "this level is a top level and needs a terminal set");
-    s.P = term.contains("cost") ? readMatrix(term["cost"], ptr(tp, "cost"), n, n) : control::terminalCost(A, B, s.Kf, s.Q, s.R);
-    // solver
-    const Json sj = j.value("solver", Json{{"plugin", s.linear ? "dense-active-set" : "ipopt"}});
-    const std::string sp = ptr(p, "solver");
-    if (s.linear)
-      s.qp = s_.registry->create<solver::QpSolver>(sj.at("plugin").get<std::string>(), sj.value("options", Json::object()), ptr(sp, "options"));
-    else
-      s.nlp = s_.registry->create<solver::NlpSolver>(sj.at("plugin").get<std::string>(), sj.value("options", Json::object()), ptr(sp, "options"));
+    s.P = d.terminalCost ? *d.terminalCost : control::terminalCost(A, B, s.Kf, s.Q, s.R);
     // report
     report = {{"name", name},
               {"model", s.model->name()},
@@ -522,17 +652,85 @@ class Builder {
     return spec;
   }
 
-  void addController(const std::string& name, const Json& c, const std::string& p) {
+  // Phase 1 of a controller: its levels (Child first), the secondary and the stack's start-up rules.
+  ControllerDraft readController(const std::string& name, const Json& c, const std::string& p) {
     validate(c, levelSchema(), p);
-    const std::string type = c.value("type", "tmpc");
+    ControllerDraft d;
+    d.name = name;
+    d.pointer = p;
+    d.type = c.value("type", "tmpc");
+    if (d.type == "tmpc") {
+      if (c.contains("levels") || c.contains("secondary")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
+      d.levels.push_back(readLevel(c, p, name, true, true));
+      return d;
+    }
+    if (!c.contains("levels")) throw ConfigError(ptr(p, "levels"), "required key is missing");
+    const Json& L = c["levels"];
+    const std::string lp = ptr(p, "levels");
+    const size_t nl = L.size();
+    for (size_t i = 0; i < nl; ++i) {
+      validate(L[i], levelSchema(), ptr(lp, i));  // "role" must be a string before it is compared
+      const std::string want = i + 1 == nl ? "child" : "parent";
+      if (L[i].value("role", want) != want)
+        throw ConfigError(ptr(ptr(lp, i), "role"), "levels are listed from the top Parent down to the Child: expected \"" + want + "\"");
+    }
+    for (size_t idx = nl; idx-- > 0;) {  // Child first: tightening runs upwards
+      const bool isChild = idx + 1 == nl;
+      const int levelNo = static_cast<int>(nl - 1 - idx);
+      const std::string lname = name + "/" + (isChild ? std::string("child") : "parent " + std::to_string(levelNo));
+      d.levels.push_back(readLevel(L[idx], ptr(lp, idx), lname, isChild, idx == 0));
+    }
+    // secondary: a short tube MPC on the Child's model with a terminal set
+    const Json sec = c.value("secondary", Json::object());
+    const std::string secp = ptr(p, "secondary");
+    Json secLevel = L[nl - 1];
+    secLevel.erase("role");
+    secLevel.erase("update_every");
+    secLevel.erase("blocking");
+    const Json& props = levelSchema()["properties"];
+    for (auto it = sec.begin(); it != sec.end(); ++it) {
+      if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set")
+        throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set)");
+      validate(it.value(), props[it.key()], ptr(secp, it.key()));  // before "terminal" is looked into
+      secLevel[it.key()] = it.value();
+    }
+    if (!secLevel.contains("terminal") || !secLevel["terminal"].contains("set"))
+      secLevel["terminal"]["set"] = "max-invariant";
+    d.secondary = readLevel(secLevel, secp, name + "/secondary", true, true);
+    // start-up rules between consecutive levels
+    for (size_t l = 1; l < d.levels.size(); ++l) {
+      const auto& up = d.levels[l].spec;
+      const auto& low = d.levels[l - 1].spec;
+      const std::string upPtr = d.levels[l].pointer;
+      if (up.updateEvery >= up.horizon - low.horizon)
+        throw ConfigError(ptr(upPtr, "update_every"), "must be below N_parent - N_child = " + std::to_string(up.horizon) + " - " +
+                                                          std::to_string(low.horizon) + " = " + std::to_string(up.horizon - low.horizon) +
+                                                          " so the Parent's corridor covers the level below until its next solve");
+      if (up.updateEvery % low.updateEvery != 0)
+        throw ConfigError(ptr(upPtr, "update_every"), "update periods must nest: a multiple of the level below's (" +
+                                                          std::to_string(low.updateEvery) + ")");
+    }
+    d.trigger = c.value("resolve_trigger", std::string("tube-exit"));
+    const std::string tp = ptr(p, "resolve_trigger");
+    if (d.trigger == "paper") {
+      if (!d.levels.front().spec.linear) throw ConfigError(tp, "\"paper\" needs a linear Child (its reach is an LP); use \"tube-exit\"");
+    } else if (d.trigger != "tube-exit") {
+      throw ConfigError(tp, "unknown trigger '" + d.trigger + "' (\"tube-exit\" or \"paper\")");
+    }
+    return d;
+  }
+
+  // Phase 2 of a controller: the sets of every level (Child first), the secondary, the design
+  // checks, ray shooting along x0 and the controllable sets for plots.
+  ControllerSetup buildController(ControllerDraft& d) {
+    const std::string& name = d.name;
     ControllerSetup cs;
     cs.name = name;
-    Json report = {{"controller", name}, {"type", type}, {"levels", Json::array()}};
+    Json report = {{"controller", name}, {"type", d.type}, {"levels", Json::array()}};
     const Below sysBelow{s_.system.X, s_.system.U};
-    if (type == "tmpc") {
-      if (c.contains("levels") || c.contains("secondary")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
+    if (d.type == "tmpc") {
       Json lr;
-      hierarchy::LevelSpec spec = level(c, p, name, sysBelow, true, true, lr);
+      hierarchy::LevelSpec spec = buildLevel(d.levels.front(), sysBelow, lr);
       report["levels"].push_back(lr);
       if (spec.linear) {
         report["ray_distance"] = rayFrom(spec);
@@ -540,58 +738,23 @@ class Builder {
       }
       cs.controller = std::make_unique<hierarchy::StackController>(name, std::vector<hierarchy::LevelSpec>{std::move(spec)}, std::nullopt);
     } else {
-      if (!c.contains("levels")) throw ConfigError(ptr(p, "levels"), "required key is missing");
-      const Json& L = c["levels"];
-      const std::string lp = ptr(p, "levels");
-      const size_t nl = L.size();
-      for (size_t i = 0; i < nl; ++i) {
-        const std::string want = i + 1 == nl ? "child" : "parent";
-        if (L[i].value("role", want) != want)
-          throw ConfigError(ptr(ptr(lp, i), "role"), "levels are listed from the top Parent down to the Child: expected \"" + want + "\"");
-      }
       std::vector<hierarchy::LevelSpec> specs;
       std::vector<Json> reports;
       Below below = sysBelow;
-      for (size_t idx = nl; idx-- > 0;) {  // Child first: tightening runs upwards
-        const bool isChild = idx + 1 == nl;
-        const int levelNo = static_cast<int>(nl - 1 - idx);
+      for (LevelDraft& ld : d.levels) {  // Child first: tightening runs upwards
         Json lr;
-        const std::string lname = name + "/" + (isChild ? std::string("child") : "parent " + std::to_string(levelNo));
-        specs.push_back(level(L[idx], ptr(lp, idx), lname, below, isChild, idx == 0, lr));
+        specs.push_back(buildLevel(ld, below, lr));
         reports.push_back(lr);
         below = Below{specs.back().X, specs.back().V};
       }
-      // secondary: a short tube MPC on the Child's model with a terminal set
-      Json sec = c.value("secondary", Json::object());
-      const std::string secp = ptr(p, "secondary");
-      Json secLevel = L[nl - 1];
-      secLevel.erase("role");
-      secLevel.erase("update_every");
-      secLevel.erase("blocking");
-      for (auto it = sec.begin(); it != sec.end(); ++it) {
-        if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set")
-          throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set)");
-        secLevel[it.key()] = it.value();
-      }
-      if (!secLevel.contains("terminal") || !secLevel["terminal"].contains("set"))
-        secLevel["terminal"]["set"] = "max-invariant";
       Json sr;
-      hierarchy::LevelSpec secSpec = level(secLevel, secp, name + "/secondary", sysBelow, true, true, sr);
+      hierarchy::LevelSpec secSpec = buildLevel(*d.secondary, sysBelow, sr);
       // the Child as a top level uses the secondary's terminal set (for the design checks)
       specs.front().terminal = secSpec.terminal;
       // start-up checks
       for (size_t l = 1; l < specs.size(); ++l) {
         const auto& up = specs[l];
-        const auto& low = specs[l - 1];
-        const std::string upPtr = ptr(lp, nl - 1 - l);
-        if (up.updateEvery >= up.horizon - low.horizon)
-          throw ConfigError(ptr(upPtr, "update_every"), "must be below N_parent - N_child = " + std::to_string(up.horizon) + " - " +
-                                                            std::to_string(low.horizon) + " = " + std::to_string(up.horizon - low.horizon) +
-                                                            " so the Parent's corridor covers the level below until its next solve");
-        if (up.updateEvery % low.updateEvery != 0)
-          throw ConfigError(ptr(upPtr, "update_every"), "update periods must nest: a multiple of the level below's (" +
-                                                            std::to_string(low.updateEvery) + ")");
-        reports[l]["ep_stability"] = epStability(up, l == 1 ? secSpec : low);
+        reports[l]["ep_stability"] = epStability(up, l == 1 ? secSpec : specs[l - 1]);
         if (!reports[l]["ep_stability"].value("shown", false))
           s_.warnings.push_back(up.name + ": could not show E subset of the controllable set of the controller that takes over (paper eq. EP_stability): " +
                                 reports[l]["ep_stability"].value("reason", std::string()));
@@ -603,26 +766,33 @@ class Builder {
       if (specs.front().linear) report["child_controllable_set_vertices"] = controllableVertices(specs.front(), secSpec.terminal, false);
       for (auto it = reports.rbegin(); it != reports.rend(); ++it) report["levels"].push_back(*it);
       report["secondary"] = sr;
-      const std::string trig = c.value("resolve_trigger", std::string("tube-exit"));
-      const std::string tp = ptr(p, "resolve_trigger");
       std::function<bool(const VectorXd&)> reaches;
-      if (trig == "paper") {
+      if (d.trigger == "paper") {
         // paper section C-MPC: the Parent is re-solved when x_k is outside Z^C_N (+) E^C, the set of
         // states from which the Child alone (its horizon, sets and the secondary's terminal set)
         // reaches the terminal region: one feasibility LP per step (linear Childs)
-        if (!specs.front().linear) throw ConfigError(tp, "\"paper\" needs a linear Child (its reach is an LP); use \"tube-exit\"");
         sets::LinearMpcSpec reach = mpcSpec(specs.front(), true);
         reach.terminalSet = secSpec.terminal;
         reaches = [reach](const VectorXd& x) { return sets::rayShoot(reach, x, VectorXd::Zero(x.size()), 1.0).feasible; };
-      } else if (trig != "tube-exit") {
-        throw ConfigError(tp, "unknown trigger '" + trig + "' (\"tube-exit\" or \"paper\")");
       }
-      report["resolve_trigger"] = trig;
+      report["resolve_trigger"] = d.trigger;
       cs.controller = std::make_unique<hierarchy::StackController>(name, std::move(specs), std::move(secSpec));
       if (reaches) cs.controller->setPaperTrigger(std::move(reaches));
     }
     cs.sets = report;
-    s_.controllers.push_back(std::move(cs));
+    return cs;
+  }
+
+  // Phase 1 of every controller (or of those named in `only`): every error of the file that needs
+  // no design comes before the first gain, tube or set is computed.
+  std::vector<ControllerDraft> readControllers(const Json& cfg, const std::vector<std::string>& only) {
+    std::vector<ControllerDraft> drafts;
+    for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
+      if (!only.empty() && std::find(only.begin(), only.end(), it.key()) == only.end()) continue;
+      drafts.push_back(readController(it.key(), it.value(), ptr("/controllers", it.key())));
+    }
+    if (drafts.empty()) throw ConfigError("/controllers", "no controller to run");
+    return drafts;
   }
 
   // Vertices of the set of initial states from which the level's problem (as a top level, with its
@@ -695,11 +865,10 @@ class Builder {
   Setup& s_;
 };
 
-}  // namespace
-
-Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only) {
+// The plugins' registry, the system, the cost, the simulation settings and the output folder
+// (phase 1 of both loadSetup and checkHierarchy).
+void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
   validate(cfg, hierarchySchema(), "");
-  Setup s;
   s.baseDirectory = baseDirectory;
   std::vector<std::string> paths;
   for (const auto& pth : cfg.value("plugin_paths", Json::array())) {
@@ -711,7 +880,7 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
   const Json& sys = cfg["system"];
   const std::string plugin = sys["model"].at("plugin").get<std::string>();
   s.system.model = std::make_shared<model::CheckedModel>(
-      s.registry->create<model::Model>(plugin, sys["model"].value("options", Json::object()), "/system/model/options"),
+      createPlugin<model::Model>(*s.registry, sys["model"], "plugin", "/system/model"),
       "model plugin '" + plugin + "' (/system/model)");
   const Index n = s.system.model->nx(), m = s.system.model->nu();
   s.system.X = readBox(sys["state_bounds"], "/system/state_bounds", n, true);
@@ -746,14 +915,29 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
     throw ConfigError("/simulation/disturbance/file", "required when kind is \"file\"");
   if (!s.system.X.contains(s.simulation.x0)) throw ConfigError("/simulation/x0", "the initial state violates the state bounds");
   s.outputDirectory = cfg.value("output", Json::object()).value("directory", "");
+}
+
+}  // namespace
+
+Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only) {
+  Setup s;
+  readSystem(cfg, baseDirectory, s);
   Builder b(s);
-  for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
-    if (!only.empty() && std::find(only.begin(), only.end(), it.key()) == only.end()) continue;
-    b.addController(it.key(), it.value(), ptr("/controllers", it.key()));
-  }
-  if (s.controllers.empty()) throw ConfigError("/controllers", "no controller to run");
+  std::vector<ControllerDraft> drafts = b.readControllers(cfg, only);  // checkHierarchy's errors, first
+  for (ControllerDraft& d : drafts) s.controllers.push_back(b.buildController(d));
   for (const auto& w : s.warnings) spdlog::warn("{}", w);
   return s;
+}
+
+CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only) {
+  Setup s;
+  readSystem(cfg, baseDirectory, s);
+  Builder b(s);
+  CheckResult r;
+  r.nx = s.system.model->nx();
+  r.nu = s.system.model->nu();
+  for (const ControllerDraft& d : b.readControllers(cfg, only)) r.controllers.push_back(d.name);
+  return r;
 }
 
 std::vector<std::string> checkInitialState(const Setup& s) {

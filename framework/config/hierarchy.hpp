@@ -47,8 +47,31 @@ struct Setup {
 const Json& hierarchySchema();
 
 /// Validates and builds everything (loads plugins, designs tubes, tightens sets, checks the
-/// design conditions). `only` restricts to the named controllers (empty: all).
+/// design conditions). `only` restricts to the named controllers (empty: all). Every check of
+/// checkHierarchy runs first, for every controller, before the first set is computed.
 Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {});
+
+/// What checkHierarchy checked.
+struct CheckResult {
+  Eigen::Index nx = 0, nu = 0;           ///< the system model's sizes
+  std::vector<std::string> controllers;  ///< the controllers checked, in the order loadSetup builds them (by name)
+};
+
+/// Checks a hierarchy file completely except for the set computations, much faster than
+/// loadSetup (no tube is designed, no set tightened, no LP or QP solved): the schema, every typed
+/// read (matrix shapes and vector sizes against the model's nx and nu, finite numbers, bounds
+/// lower <= upper, half widths >= 0, horizons, blocking, update periods and their nesting, names
+/// and units, level roles, the secondary's keys, the re-solve trigger), the model plugins
+/// (created: their options are checked), the target's steady state, the ancillary and terminal
+/// gains (a matrix K: its shape, and A + B K must be Schur; an LQR design: the shapes of Q and R, R
+/// positive definite), and the solver and tube designer plugins' options against their schemas.
+/// loadSetup runs exactly these checks before it designs or builds anything, so an error found
+/// here is the error loadSetup reports for the same file.
+/// Not checked (the designs): the LQR gains (a Riccati equation each), the tube design (and
+/// designer options whose size depends on the model, e.g. box half widths), its certificate, the
+/// tightened, terminal and input sets, the compensation check (samples the model over the state
+/// set), EP_stability, x0's feasibility.
+CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {});
 
 /// Throws pcmpc::Error when x0 lies outside the feasible region of every controller whose region
 /// is known (linear top levels: ray shooting from the origin along x0's direction); the message

@@ -145,7 +145,7 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
   os << toString(f) << " plugin '" << name << "' not found; searched:";
   for (const auto& t : tried) os << "\n  " << t;
   if (tried.empty()) os << " (empty search path: set PCMPC_PLUGIN_PATH or plugin_paths)";
-  throw PluginError(os.str());
+  throw PluginNotFound(os.str());
 }
 
 std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems) const {

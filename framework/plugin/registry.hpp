@@ -16,6 +16,12 @@ class PluginError : public Error {
   using Error::Error;
 };
 
+/// No library on the search path provides the plugin (the message lists every path tried).
+class PluginNotFound : public PluginError {
+ public:
+  using PluginError::PluginError;
+};
+
 struct PluginDescription {
   std::string path, name, version, description;
   Family family;

@@ -210,7 +210,8 @@ TEST(ConfigErrors, LqrDesignsThatFailNameTheirPointer) {
 }
 
 TEST(ConfigErrors, MistypedValuesWhereTheLoaderLooksInsideAreErrorsNotCrashes) {
-  // found by fuzzing (tests/fuzz/regressions/): each one threw a JSON library exception
+  // each one threw a JSON library exception (found reading the loader for fuzz_validate; the inputs
+  // are in tests/fuzz/regressions/)
   Json role = base();
   role["controllers"]["parent-child"]["levels"][0]["role"] = 5;
   expectError(role, "/controllers/parent-child/levels/0/role", "expected one of");

@@ -1,6 +1,6 @@
 // Unit: the pcmpc command line (framework/cli/main.cpp), through the real command -- help and
 // version, the options each command takes, exit codes (0 done, 1 bad input, 2 bad command line,
-// never 3 "internal error" or a crash for bad input), validate --strict.
+// never 3 "internal error" or a crash for bad input), validate --strict and --no-sets.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -122,6 +122,8 @@ TEST(Cli, CommandLineMistakesExitTwoWithAMessage) {
   expectUsageError("montecarlo a.json --shard 3/2", "--shard 3/2: need 1 <= K <= N");
   expectUsageError("bench a.json --repeat 1.5", "--repeat: expected a whole number >= 1, got '1.5'");
   expectUsageError("horizon a.json", "horizon: name one controller with --controller NAME");
+  expectUsageError("validate a.json --strict --no-sets", "--strict and --no-sets exclude each other");
+  expectUsageError("run a.json --no-sets", "run does not take --no-sets");
   expectUsageError("check-model linear --options '{a'", "--options:1:2: not valid JSON");
   expectUsageError("check-model linear --box '[1,'", "--box:1:4: not valid JSON");
 }
@@ -197,4 +199,24 @@ TEST(Cli, StrictValidateTurnsEveryStartUpWarningIntoAnError) {
   // a warning of the set-up itself (Setup::warnings): EP_stability not shown for a nonlinear Child
   expectUserError(runCli("validate --strict " + e2e::example("cs2-nonlinear.json")),
                   {"start-up warning(s), errors with --strict:", "\n  parent-child/parent 1: could not show E subset", "EP_stability"});
+}
+
+TEST(Cli, ValidateWithoutSetsChecksTheFileButBuildsNoSet) {
+  const std::string cs1 = e2e::example("cs1-linear.json");
+  const Cli ok = runCli("validate --no-sets " + cs1, kStdout);
+  EXPECT_EQ(ok.rc, 0) << ok.out;
+  EXPECT_EQ(ok.out, cs1 + ": valid except for the sets (not built: --no-sets); 2 controller(s): parent-child tmpc\n");
+  // the same message as the full validate, file and pointer included
+  Json q = caseStudy1();
+  q["cost"]["Q"][1][1] = "nan";
+  const std::string qf = e2e::writeConfig(e2e::scratch("no-sets-nan"), q);
+  const Cli fast = runCli("validate --no-sets " + qf), full = runCli("validate " + qf);
+  expectUserError(fast, {qf + ": /cost/Q/1/1: expected a finite number, got the string \"nan\""});
+  EXPECT_EQ(fast.out, full.out);
+  // a tube too large for the state set is a set error: --no-sets does not see it
+  Json t = caseStudy1();
+  t["controllers"]["parent-child"]["levels"][1]["tube"] = {{"designer", "box"}, {"options", {{"half_widths", {6000, 1}}}}};
+  const std::string tf = e2e::writeConfig(e2e::scratch("no-sets-tube"), t);
+  EXPECT_EQ(runCli("validate --no-sets " + tf).rc, 0);
+  expectUserError(runCli("validate " + tf), {"tightened state set X (-) E is empty"});
 }

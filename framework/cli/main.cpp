@@ -90,20 +90,23 @@ const std::vector<Command>& commands() {
        "exit: 1 when the file is invalid or a controller's run failed (the steps before are saved);\n"
        "130 on SIGINT/SIGTERM (finished steps saved, summaries marked \"complete\": false).\n",
        {"-o", "--controller"}},
-      {"validate", "validate CONFIG [--controller NAME]... [--strict]",
+      {"validate", "validate CONFIG [--controller NAME]... [--strict | --no-sets]",
        "check a hierarchy file (and build every controller)",
        "Checks the hierarchy file CONFIG and builds every controller (plugins, tubes, tightened and\n"
        "terminal sets, the design conditions), checks that x0 can start, and prints \"valid\" and\n"
-       "the start-up warnings.\n"
+       "the start-up warnings. With --no-sets it checks everything but the sets, in milliseconds.\n"
        "\n"
        "arguments:\n"
        "  CONFIG               hierarchy file (docs/json-reference.md)\n"
        "options:\n"
        "  --controller NAME    build only this controller (repeat for several)\n"
        "  --strict             every start-up warning is an error: exit 1, listing the warnings\n"
+       "  --no-sets            check the schema, every value, shape and size, the gains and the\n"
+       "                       plugins' options, but design no tube and compute no set (their checks\n"
+       "                       and the start-up warnings are left out)\n"
        "writes: nothing.\n"
        "exit: 1 when the file is invalid (the message names the file and the JSON pointer).\n",
-       {"--controller", "--strict"}},
+       {"--controller", "--strict", "--no-sets"}},
       {"sets", "sets CONFIG [-o DIR] [--controller NAME]...",
        "tubes, tightened sets, terminal sets, ray-shooting distances (JSON)",
        "Builds the controllers of CONFIG and prints their sets report as JSON: per controller and\n"
@@ -247,7 +250,7 @@ std::string commandHelp(const Command& c) {
 struct Args {
   std::string command, config, out;
   std::vector<std::string> controllers, extra;  ///< extra: further positional arguments (merge, help)
-  bool progress = true, strict = false, help = false, version = false;
+  bool progress = true, strict = false, noSets = false, help = false, version = false;
   int runs = 200, jobs = 1, replay = -1;
   std::uint64_t seed = 0;
   std::string shard = "1/1";
@@ -289,6 +292,9 @@ Args parse(const std::vector<std::string>& a) {
     } else if (s == "--strict") {
       given.push_back(s);
       r.strict = true;
+    } else if (s == "--no-sets") {
+      given.push_back(s);
+      r.noSets = true;
     } else if (s == "-o" || s == "--output") {
       r.out = value("a folder");
     } else if (s == "--repeat") {
@@ -330,6 +336,7 @@ Args parse(const std::vector<std::string>& a) {
     const std::string what = r.command == "check-model" ? "the model plugin's NAME" : (r.command == "plot" || r.command == "merge") ? "a DIR" : "a CONFIG file";
     throw UsageError(r.command + ": " + what + " is required (usage: pcmpc " + c->synopsis + ")");
   }
+  if (r.strict && r.noSets) throw UsageError("validate: --strict and --no-sets exclude each other (the start-up warnings come from the sets)");
   if (r.command == "horizon" && r.controllers.size() != 1)
     throw UsageError("horizon: name one controller with --controller NAME");
   return r;
@@ -759,6 +766,15 @@ int cmdMerge(const Args& a) {
 }
 
 int cmdValidate(const Args& a) {
+  if (a.noSets) {
+    const config::Json cfg = config::readFile(a.config);
+    const std::string base = fs::path(a.config).parent_path().string();
+    const config::CheckResult r = inFile(a.config, [&] { return config::checkHierarchy(cfg, base, a.controllers); });
+    std::printf("%s: valid except for the sets (not built: --no-sets); %zu controller(s):", a.config.c_str(), r.controllers.size());
+    for (const auto& c : r.controllers) std::printf(" %s", c.c_str());
+    std::printf("\n");
+    return 0;
+  }
   config::Setup s = load(a);
   for (const auto& w : inFile(a.config, [&] { return config::checkInitialState(s); })) s.warnings.push_back(w);
   if (a.strict && !s.warnings.empty()) {

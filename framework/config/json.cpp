@@ -93,7 +93,9 @@ void validate(const Json& value, const Json& schema, const std::string& pointer)
       for (size_t i = 0; i < value.size(); ++i) validate(value[i], schema["items"], ptr(pointer, i));
   }
   if (value.is_object()) {
-    const Json props = schema.value("properties", Json::object());
+    static const Json kNoProperties = Json::object();
+    const auto pit = schema.find("properties");  // by reference, not a copy per object
+    const Json& props = pit != schema.end() ? *pit : kNoProperties;
     if (schema.contains("required"))
       for (const auto& r : schema["required"])
         if (!value.contains(r.get<std::string>()))

@@ -2,8 +2,11 @@
 
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/dll/shared_library.hpp>
+#include <algorithm>
 #include <boost/filesystem.hpp>
 #include <cstdlib>
+#include <map>
+#include <mutex>
 #include <sstream>
 
 #include "config/json.hpp"
@@ -56,13 +59,16 @@ Registry::Registry(std::vector<std::string> extraPaths) : path_(std::move(extraP
       if (!item.empty()) path_.push_back(item);
   }
   // The build tree's plugin folder when this library is the one in the build tree; otherwise the
-  // plugin folder of the prefix this library is installed in (<prefix>/lib/pcmpc/plugins).
-  boost::system::error_code ec;
-  const fs::path self = fs::weakly_canonical(boost::dll::this_line_location(ec).parent_path(), ec);
-  if (!ec && fs::equivalent(self, fs::path(PCMPC_BUILD_LIB_DIR), ec) && std::string(PCMPC_BUILD_PLUGIN_DIR).size())
-    path_.emplace_back(PCMPC_BUILD_PLUGIN_DIR);
-  else if (!self.empty())
-    path_.push_back((self / "pcmpc" / "plugins").string());
+  // plugin folder of the prefix this library is installed in (<prefix>/lib/pcmpc/plugins). Where
+  // this library lies does not change while it is loaded: found once per process.
+  static const std::string own = [] {
+    boost::system::error_code ec;
+    const fs::path self = fs::weakly_canonical(boost::dll::this_line_location(ec).parent_path(), ec);
+    if (!ec && fs::equivalent(self, fs::path(PCMPC_BUILD_LIB_DIR), ec) && std::string(PCMPC_BUILD_PLUGIN_DIR).size())
+      return std::string(PCMPC_BUILD_PLUGIN_DIR);
+    return self.empty() ? std::string() : (self / "pcmpc" / "plugins").string();
+  }();
+  if (!own.empty()) path_.push_back(own);
   if (std::string(PCMPC_INSTALL_PLUGIN_DIR).size() && std::find(path_.begin(), path_.end(), PCMPC_INSTALL_PLUGIN_DIR) == path_.end())
     path_.emplace_back(PCMPC_INSTALL_PLUGIN_DIR);
 }
@@ -92,6 +98,18 @@ Loaded loadLibrary(const fs::path& file) {
                       std::to_string(kAbiVersion) + "; rebuild the plugin against this pcmpc");
   return l;
 }
+
+// A plugin's options schema, parsed once per process (a registry is made for every file loaded;
+// the text is the key: libraries at the same path may differ between loads).
+const nlohmann::json& optionsSchema(const char* text) {
+  static std::mutex m;
+  static std::map<std::string, nlohmann::json> parsed;  // never erased: references stay valid
+  const std::string key = text ? text : "{}";
+  const std::lock_guard<std::mutex> lock(m);
+  auto it = parsed.find(key);
+  if (it == parsed.end()) it = parsed.emplace(key, nlohmann::json::parse(key)).first;
+  return it->second;
+}
 }  // namespace
 
 std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std::string& name, const nlohmann::json& options,
@@ -100,22 +118,28 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
   std::vector<std::string> tried;
   for (const auto& dir : path_) {
     const fs::path candidate = fs::path(dir) / file;
-    if (!fs::exists(candidate)) {
-      tried.push_back(candidate.string() + ": not found");
-      continue;
-    }
     Loaded l;
-    try {
-      l = loadLibrary(candidate);
-    } catch (const PluginError& e) {
-      tried.push_back(candidate.string() + ": " + e.what());
-      continue;
+    const auto known = std::find_if(loaded_.begin(), loaded_.end(), [&](const auto& e) { return e.first == candidate.string(); });
+    if (known != loaded_.end()) {  // this registry loaded it before (another level): no look-up, no dlopen
+      l.lib = std::static_pointer_cast<boost::dll::shared_library>(known->second);
+      l.info = l.lib->get_alias<InfoFn>("pcmpc_plugin_info")();
+    } else {
+      if (!fs::exists(candidate)) {
+        tried.push_back(candidate.string() + ": not found");
+        continue;
+      }
+      try {
+        l = loadLibrary(candidate);
+      } catch (const PluginError& e) {
+        tried.push_back(candidate.string() + ": " + e.what());
+        continue;
+      }
     }
     if (l.info->family != f || name != l.info->name) {
       tried.push_back(candidate.string() + ": declares " + toString(l.info->family) + " plugin '" + l.info->name + "'");
       continue;
     }
-    const nlohmann::json schema = nlohmann::json::parse(l.info->optionsSchema ? l.info->optionsSchema : "{}");
+    const nlohmann::json& schema = optionsSchema(l.info->optionsSchema);
     const nlohmann::json opts = options.is_null() ? nlohmann::json::object() : options;
     config::validate(opts, schema, pointer);  // ConfigError names the bad key
     const nlohmann::json filled = config::applyDefaults(opts, schema);
@@ -137,7 +161,7 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
       throw PluginError(who + " threw an unknown exception while creating its object from the options at " +
                         (pointer.empty() ? "/" : pointer));
     }
-    loaded_.emplace_back(candidate.string(), std::static_pointer_cast<void>(l.lib));
+    if (known == loaded_.end()) loaded_.emplace_back(candidate.string(), std::static_pointer_cast<void>(l.lib));
     if (!obj) throw PluginError(who + ": factory returned null");
     return {obj, std::static_pointer_cast<void>(l.lib)};
   }

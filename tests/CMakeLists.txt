@@ -49,11 +49,14 @@ add_test(NAME OutOfTree.PluginBuiltAgainstTheInstalledPackage
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} "${PCMPC_TEST_CXX_FLAGS}" ${CMAKE_CXX_COMPILER})
 set_tests_properties(OutOfTree.PluginBuiltAgainstTheInstalledPackage PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")
 
-# libFuzzer target (clang, -DPCMPC_FUZZ=ON): the config loader and validator.
+# libFuzzer targets (clang, -DPCMPC_FUZZ=ON): fuzz_validate, the checks without the sets
+# (config::checkHierarchy, fast); fuzz_config, the whole loader with its sets (slow).
 if(PCMPC_FUZZ)
-  add_executable(fuzz_config fuzz/fuzz_config.cpp)
-  target_link_libraries(fuzz_config PRIVATE pcmpc_framework)
-  target_link_options(fuzz_config PRIVATE -fsanitize=fuzzer)
-  add_dependencies(fuzz_config pcmpc-qp-dense-active-set pcmpc-model-linear pcmpc-model-double-integrator
-                   pcmpc-model-cs2-sine pcmpc-nlp-sqp pcmpc-tube-mrpi-outer pcmpc-tube-max-invariant pcmpc-tube-box)
+  get_property(PCMPC_FUZZ_PLUGINS GLOBAL PROPERTY PCMPC_PLUGIN_TARGETS)  # every plugin an input may name
+  foreach(target fuzz_validate fuzz_config)
+    add_executable(${target} fuzz/${target}.cpp)
+    target_link_libraries(${target} PRIVATE pcmpc_framework)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+    add_dependencies(${target} ${PCMPC_FUZZ_PLUGINS})
+  endforeach()
 endif()

@@ -24,7 +24,9 @@ if(PCMPC_FUZZ)
     message(FATAL_ERROR "PCMPC_FUZZ needs clang (configure with CC=clang CXX=clang++)")
   endif()
   # coverage for the code under test only: plugins are dlopen'ed and unloaded again, and libFuzzer
-  # cannot follow an instrumented module that is unloaded
+  # cannot follow an instrumented module that is unloaded; and none for header-only libraries
+  set(PCMPC_FUZZ_COVERAGE_IGNORELIST ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/coverage-ignore.txt)
+  set(PCMPC_FUZZ_COVERAGE_FLAGS -fsanitize-coverage-ignorelist=${PCMPC_FUZZ_COVERAGE_IGNORELIST})
 endif()
 
 find_package(PkgConfig REQUIRED)

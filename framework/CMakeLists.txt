@@ -23,7 +23,9 @@ add_library(pcmpc_framework SHARED
 )
 add_library(pcmpc::framework ALIAS pcmpc_framework)
 if(PCMPC_FUZZ)
-  target_compile_options(pcmpc_framework PRIVATE -fsanitize=fuzzer-no-link)
+  target_compile_options(pcmpc_framework PRIVATE -fsanitize=fuzzer-no-link ${PCMPC_FUZZ_COVERAGE_FLAGS})
+  get_target_property(pcmpc_framework_sources pcmpc_framework SOURCES)
+  set_source_files_properties(${pcmpc_framework_sources} PROPERTIES OBJECT_DEPENDS ${PCMPC_FUZZ_COVERAGE_IGNORELIST})
 endif()
 target_include_directories(pcmpc_framework PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>

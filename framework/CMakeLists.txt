@@ -17,6 +17,7 @@ add_library(pcmpc_framework SHARED
   model/checked_model.cpp
   model/continuous.cpp
   solver/qp.cpp
+  solver/ocp_qp.cpp
   hierarchy/level.cpp
   hierarchy/stack.cpp
   config/hierarchy.cpp

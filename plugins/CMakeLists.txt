@@ -1,4 +1,5 @@
 add_subdirectory(qp-dense-active-set)
+add_subdirectory(qp-sparse-ipm)
 add_subdirectory(ipopt)
 pcmpc_add_plugin(NAME mrpi-outer FAMILY tube SOURCES tube-mrpi-outer/plugin.cpp)
 pcmpc_add_plugin(NAME max-invariant FAMILY tube SOURCES tube-max-invariant/plugin.cpp)

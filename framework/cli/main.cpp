@@ -62,7 +62,7 @@ struct Command {
 
 const char* kGlobalOptions =
     "global options (any command):\n"
-    "  -v, --verbose    solver and phase logs on stderr\n"
+    "  -v, --verbose    solver and phase logs on stderr (-vv: also each solver iteration)\n"
     "  --no-progress    no progress bar (run, montecarlo)\n"
     "  -h, --help       this help; with a command: that command's help\n"
     "  --version        print the version\n";
@@ -285,6 +285,8 @@ Args parse(const std::vector<std::string>& a) {
     };
     if (s == "--verbose" || s == "-v") {
       spdlog::set_level(spdlog::level::debug);
+    } else if (s == "-vv") {
+      spdlog::set_level(spdlog::level::trace);
     } else if (s == "--no-progress") {
       r.progress = false;
     } else if (s == "--help" || s == "-h") {

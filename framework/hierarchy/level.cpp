@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "control/condensing.hpp"
+#include "solver/ocp_qp.hpp"
 #include "model/checked_model.hpp"
 #include "util/error.hpp"
 
@@ -364,6 +365,107 @@ class LevelNlp final : public solver::NlpProblem {
 
 }  // namespace
 
+namespace {
+// The linear level's problem in stage form for a structure-exploiting solver (no condensing):
+// stage i holds z_i and, inside a block, a hold state h_i = w_blk(i); the block's first stage has
+// the input u_i = w_blk(i). Applied input a_i = u_i or h_i; v_i = Kp z_i + a_i + o_i and
+// z_{i+1} = (A + B Kp) z_i + B a_i + B o_i (paper eq. input_increment under a parent).
+solver::OcpQp stageQp(const Level::Structure& st, const LevelSpec& s, const Plan& warm, solver::OcpWarmStart& ws) {
+  const int N = st.N;
+  const Index n = st.n, m = st.m;
+  std::vector<char> hasU(static_cast<size_t>(N + 1), 0), hasH(static_cast<size_t>(N + 1), 0);
+  for (int i = 0; i < N; ++i) {
+    const size_t si = static_cast<size_t>(i);
+    hasU[si] = i == 0 || st.blk[si] != st.blk[si - 1];
+    hasH[si] = !hasU[si];
+  }
+  auto nx = [&](int i) { return n + (hasH[static_cast<size_t>(i)] ? m : 0); };
+  const MatrixXd Ac = s.A + s.B * st.Kp;
+  // paper eq. (cost_fun): |z_i - r|_Q^2 + |v_i - v_ss|_R^2 over (z_i, a_i), times 2 (1/2 y'Hy)
+  const MatrixXd Qzz = 2 * (s.Q + st.Kp.transpose() * s.R * st.Kp), Qaz = 2 * s.R * st.Kp, Qaa = 2 * s.R;
+  solver::OcpQp p;
+  p.stages.resize(static_cast<size_t>(N + 1));
+  ws.x.resize(static_cast<size_t>(N + 1));
+  ws.u.resize(static_cast<size_t>(N + 1));
+  for (int i = 0; i <= N; ++i) {
+    solver::OcpStage& g = p.stages[static_cast<size_t>(i)];
+    const Index nxi = nx(i), nui = hasU[static_cast<size_t>(i)] ? m : 0;
+    const int b = i < N ? st.blk[static_cast<size_t>(i)] : -1;
+    VectorXd wb;
+    if (i < N) wb = warm.v.col(i) - st.Kp * warm.z.col(i) - st.o.col(i);
+    ws.x[static_cast<size_t>(i)].resize(nxi);
+    ws.x[static_cast<size_t>(i)].head(n) = warm.z.col(i);
+    if (nxi > n) ws.x[static_cast<size_t>(i)].tail(m) = wb;
+    ws.u[static_cast<size_t>(i)] = nui ? wb : VectorXd();
+    if (i == N) {  // paper eq. (cost_fun): terminal |z_N - r|_P^2
+      g.Q = 2 * s.P;
+      g.q = -2 * s.P * s.target;
+      g.R.resize(0, 0);
+      g.S.resize(0, n);
+      g.r.resize(0);
+    } else {
+      const VectorXd dv = st.o.col(i) - s.vss;
+      const VectorXd qz = 2 * (-s.Q * s.target + st.Kp.transpose() * s.R * dv), qa = 2 * s.R * dv;
+      g.Q = MatrixXd::Zero(nxi, nxi);
+      g.Q.topLeftCorner(n, n) = Qzz;
+      g.q.resize(nxi);
+      g.q.head(n) = qz;
+      if (nui) {
+        g.R = Qaa;
+        g.S = Qaz;
+        g.r = qa;
+      } else {
+        g.Q.bottomLeftCorner(m, n) = Qaz;
+        g.Q.topRightCorner(n, m) = Qaz.transpose();
+        g.Q.bottomRightCorner(m, m) = Qaa;
+        g.q.tail(m) = qa;
+        g.R.resize(0, 0);
+        g.S.resize(0, nxi);
+        g.r.resize(0);
+      }
+      // z_{i+1} = Ac z_i + B a_i + B o_i; h_{i+1} = a_i inside a block
+      const Index nx1 = nx(i + 1);
+      g.A = MatrixXd::Zero(nx1, nxi);
+      g.B = MatrixXd::Zero(nx1, nui);
+      g.A.topLeftCorner(n, n) = Ac;
+      if (nui)
+        g.B.topRows(n) = s.B;
+      else
+        g.A.block(0, n, n, m) = s.B;
+      if (nx1 > n) {
+        if (nui)
+          g.B.bottomRows(m).setIdentity();
+        else
+          g.A.block(n, n, m, m).setIdentity();
+      }
+      g.b = VectorXd::Zero(nx1);
+      g.b.head(n) = s.B * st.o.col(i);
+    }
+    // rows of this stage: on z_i, and on w_b at its block's first stage
+    Index nc = 0;
+    for (const auto& r : st.rows)
+      if (r.zi == i || (nui && r.wb == b)) nc += r.A.rows();
+    g.C = MatrixXd::Zero(nc, nxi);
+    g.D = MatrixXd::Zero(nc, nui);
+    g.d.resize(nc);
+    Index k = 0;
+    for (const auto& r : st.rows) {
+      const Index kr = r.A.rows();
+      if (r.zi == i) {
+        g.C.block(k, 0, kr, n) = r.A;
+      } else if (nui && r.wb == b) {
+        g.D.middleRows(k, kr) = r.A;
+      } else {
+        continue;
+      }
+      g.d.segment(k, kr) = r.b;
+      k += kr;
+    }
+  }
+  return p;
+}
+}  // namespace
+
 LevelResult Level::solve(const LevelRequest& req) {
   const auto t0 = std::chrono::steady_clock::now();
   LevelResult res;
@@ -372,7 +474,27 @@ LevelResult Level::solve(const LevelRequest& req) {
   res.warmStartViolation = rowsViolation(st, res.warmStart);  // Theorem 2: <= 0 under a parent
   const Index n = st.n, m = st.m;
   VectorXd y;
-  if (spec_.linear) {
+  solver::StagedQpSolver* const staged = spec_.linear ? spec_.qp->staged() : nullptr;
+  if (staged) {
+    // uncondensed: one stage per predicted step, the corridor facets as stage rows
+    solver::OcpWarmStart ws;
+    const solver::OcpQp ocp = stageQp(st, spec_, res.warmStart, ws);
+    const auto tq = std::chrono::steady_clock::now();
+    const solver::OcpQpSolution sol = staged->solve(ocp, &ws);
+    spdlog::debug("{}: k={} stage QP, {} stages, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name, req.k,
+                  st.N + 1, sol.iterations, msSince(tq), std::chrono::duration<double, std::milli>(tq - t0).count(),
+                  solver::toString(sol.status));
+    res.status = solver::toString(sol.status);
+    res.iterations = sol.iterations;
+    res.infeasible = sol.status == solver::QpStatus::Infeasible;
+    if (sol.ok()) {
+      res.solved = true;
+      y.resize(st.ny);
+      for (int i = 0; i <= st.N; ++i) y.segment(st.zCol(i), n) = sol.x[static_cast<size_t>(i)].head(n);
+      for (int i = 0; i < st.N; ++i)
+        if (sol.u[static_cast<size_t>(i)].size()) y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) = sol.u[static_cast<size_t>(i)];
+    }
+  } else if (spec_.linear) {
     // Condense: z_i = Phi_i z_0 + Gamma_i w + psi_i with z_{i+1} = (A + B Kp) z_i + B w_blk(i) + B o_i,
     // decision vector yc = [z_0; w]; rows and cost are mapped stage by stage.
     const MatrixXd Ac = spec_.A + spec_.B * st.Kp;

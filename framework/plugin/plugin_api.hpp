@@ -14,7 +14,7 @@
 namespace pcmpc::plugin {
 
 /// Bumped whenever an interface class or PluginInfo changes layout.
-inline constexpr int kAbiVersion = 1;
+inline constexpr int kAbiVersion = 2;
 
 struct PluginInfo {
   int abiVersion;

@@ -36,12 +36,17 @@ struct QpWarmStart {
   std::vector<int> activeSet;  ///< inequalities to try first (e.g. the previous solve's)
 };
 
+class StagedQpSolver;  // solver/ocp_qp.hpp
+
 class QpSolver {
  public:
   static constexpr plugin::Family kPluginFamily = plugin::Family::QpSolver;
   virtual ~QpSolver() = default;
   virtual std::string name() const = 0;
   virtual QpSolution solve(const QpProblem& p, const QpWarmStart* warm = nullptr) = 0;
+  /// The solver's stage-structured interface (solver/ocp_qp.hpp) when it exploits the stages of a
+  /// level's problem directly; nullptr (the default) when it takes condensed dense QPs only.
+  virtual StagedQpSolver* staged() { return nullptr; }
 };
 
 /// Largest violation of the KKT conditions (stationarity, primal and dual feasibility,

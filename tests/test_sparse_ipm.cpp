@@ -182,6 +182,7 @@ TEST(SparseIpm, LongHorizonsAndRichCorridorsMeetTheKktConditions) {
                                      {1000, 4, 2, 4, false, false},  {400, 6, 2, 94, true, false},
                                      {1000, 3, 1, 20, false, true}};
   for (const Shape& sh : shapes) {
+    spdlog::set_level(std::getenv("TRACE_TRIAL") && std::atoi(std::getenv("TRACE_TRIAL")) == sh.N * 1000 + sh.facets ? spdlog::level::trace : spdlog::level::warn);
     const OcpQp p = randomOcp(rng, sh);
     const auto a = sparse->staged()->solve(p);
     if (sh.infeasible) {
@@ -226,6 +227,23 @@ TEST(SparseIpm, WarmStartFromTheSolutionAndIterationCap) {
   const auto warm = sparse->staged()->solve(p, &ws);
   ASSERT_TRUE(warm.ok());
   EXPECT_LT((solver::stack(p, warm) - solver::stack(p, cold)).lpNorm<Eigen::Infinity>(), 1e-6);
+  // the working set (screening) ends at the same point: the rows it leaves out all hold
+  auto screened = load("sparse-ipm", {{"screening", true}});
+  const OcpQp rich = randomOcp(rng, {60, 3, 1, 60, true, false});
+  const auto full = sparse->staged()->solve(rich);
+  ASSERT_TRUE(full.ok());
+  const solver::OcpWarmStart near{full.x, full.u};
+  const auto ws1 = screened->staged()->solve(rich, &near);
+  ASSERT_TRUE(ws1.ok());
+  EXPECT_LT((solver::stack(rich, ws1) - solver::stack(rich, full)).lpNorm<Eigen::Infinity>() /
+                (1.0 + solver::stack(rich, full).lpNorm<Eigen::Infinity>()), 1e-6);
+  EXPECT_LT(stageKkt(rich, ws1), 1e-7);
+  solver::OcpWarmStart far = near;  // a poor predictor: the working set must grow
+  for (auto& x : far.x) x.setZero();
+  for (auto& u : far.u) u.setZero();
+  const auto ws2 = screened->staged()->solve(rich, &far);
+  ASSERT_TRUE(ws2.ok());
+  EXPECT_LT(stageKkt(rich, ws2), 1e-7);
   auto capped = load("sparse-ipm", {{"max_iterations", 2}});
   EXPECT_EQ(capped->staged()->solve(p).status, QpStatus::IterationLimit);
 }

@@ -643,8 +643,20 @@ class Builder {
     if (needTerminal && d.terminalKind == "none") throw ConfigError(ptr(tp, "set"), "this level is a top level and needs a terminal set");
     if (term.contains("cost")) d.terminalCost = readMatrix(term["cost"], ptr(tp, "cost"), n, n);
     // solver: created (its options checked)
-    const Json sj = j.value("solver", Json{{"plugin", s.linear ? "dense-active-set" : "ipopt"}});
+    Json sj = j.value("solver", Json{{"plugin", s.linear ? "auto" : "ipopt"}});
     const std::string sp = ptr(p, "solver");
+    if (sj.is_object() && sj.value("plugin", "") == "auto") {
+      // "auto": the condensed dense solver for small problems, the stage-structured one for long
+      // horizons and rich corridors (hierarchy::kSparseAbove*; docs/json-reference.md)
+      if (!s.linear) throw ConfigError(ptr(sp, "plugin"), "\"auto\" chooses between QP solvers; a nonlinear level needs an nlp_solver plugin (e.g. \"ipopt\" or \"sqp\")");
+      if (sj.contains("options")) throw ConfigError(ptr(sp, "options"), "\"auto\" takes no options; name the plugin (\"dense-active-set\" or \"sparse-ipm\") to set its options");
+      const Json large{{"plugin", "sparse-ipm"}};
+      s.qpLarge = createPlugin<solver::QpSolver>(*s_.registry, large, "plugin", sp);
+      const auto registry = s_.registry;
+      const std::string op = ptr(sp, "options");
+      s.makeQpLarge = [registry, op] { return registry->create<solver::QpSolver>("sparse-ipm", Json::object(), op); };
+      sj = Json{{"plugin", "dense-active-set"}};
+    }
     if (s.linear)
       s.qp = createPlugin<solver::QpSolver>(*s_.registry, sj, "plugin", sp);
     else

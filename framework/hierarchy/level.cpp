@@ -67,6 +67,10 @@ Level Level::replica() const {
     if (!spec_.makeQp) throw Error(spec_.name + ": its QP solver cannot be replicated for another thread (no factory)");
     copy.spec_.qp = spec_.makeQp();
   }
+  if (spec_.qpLarge) {
+    if (!spec_.makeQpLarge) throw Error(spec_.name + ": its QP solver cannot be replicated for another thread (no factory)");
+    copy.spec_.qpLarge = spec_.makeQpLarge();
+  }
   if (spec_.nlp) {
     if (!spec_.makeNlp) throw Error(spec_.name + ": its NLP solver cannot be replicated for another thread (no factory)");
     copy.spec_.nlp = spec_.makeNlp();
@@ -474,7 +478,9 @@ LevelResult Level::solve(const LevelRequest& req) {
   res.warmStartViolation = rowsViolation(st, res.warmStart);  // Theorem 2: <= 0 under a parent
   const Index n = st.n, m = st.m;
   VectorXd y;
-  solver::StagedQpSolver* const staged = spec_.linear ? spec_.qp->staged() : nullptr;
+  solver::QpSolver* const qpSolver =
+      spec_.linear && spec_.qpLarge && useLargeSolver(n + m * st.nb, st.numRows()) ? spec_.qpLarge.get() : spec_.qp.get();
+  solver::StagedQpSolver* const staged = spec_.linear ? qpSolver->staged() : nullptr;
   if (staged) {
     // uncondensed: one stage per predicted step, the corridor facets as stage rows
     solver::OcpWarmStart ws;

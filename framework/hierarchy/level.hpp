@@ -61,12 +61,16 @@ struct LevelSpec {
   std::optional<sets::Polytope> terminal;  ///< Z^f, used when the level is the top
   Eigen::MatrixXd Q, R, P;
   std::shared_ptr<solver::QpSolver> qp;
+  /// Solver "auto": the stage-structured solver taken instead of `qp` when the condensed problem
+  /// would be large (useLargeSolver); empty otherwise.
+  std::shared_ptr<solver::QpSolver> qpLarge;
   std::shared_ptr<solver::NlpSolver> nlp;
   /// New, independent instances of the same solver plugin with the same options (Level::replica:
   /// a solver keeps per-solve memory, so each thread needs its own). Empty: the level cannot be
   /// replicated.
   std::function<std::shared_ptr<solver::QpSolver>()> makeQp;
   std::function<std::shared_ptr<solver::NlpSolver>()> makeNlp;
+  std::function<std::shared_ptr<solver::QpSolver>()> makeQpLarge;
   // derived by Level's constructor (used to drop QP rows that cannot be active)
   Eigen::VectorXd tubeHalfWidths, vLower, vUpper;
 };
@@ -95,6 +99,14 @@ struct LevelResult {
   double kktResidual = std::numeric_limits<double>::quiet_NaN();  ///< NLP levels: the solver's dual residual
   Plan warmStart;
 };
+
+/// Solver "auto" takes the stage-structured solver when the condensed QP would have more than
+/// kSparseAboveVariables variables or kSparseAboveRows rows (measured: docs/results.md, "QP solvers").
+inline constexpr long kSparseAboveVariables = 48;
+inline constexpr long kSparseAboveRows = 4000;
+inline bool useLargeSolver(long condensedVariables, long rows) {
+  return condensedVariables > kSparseAboveVariables || rows > kSparseAboveRows;
+}
 
 /// A returned plan counts as inaccurate when LevelResult::residual exceeds
 /// kResidualTolerance * (1 + |z|_inf) (e.g. a real-time SQP iteration far from convergence).

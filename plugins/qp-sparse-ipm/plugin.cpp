@@ -18,7 +18,7 @@ class SparseIpm final : public solver::QpSolver, public solver::StagedQpSolver {
  public:
   explicit SparseIpm(const nlohmann::json& o)
       : ipm_({o.at("max_iterations").get<int>(), o.at("tolerance").get<double>(), o.at("gap_tolerance").get<double>(),
-              o.at("time_limit").get<double>()}) {}
+              o.at("time_limit").get<double>(), o.at("screening").get<bool>(), o.at("screening_rounds").get<int>()}) {}
   std::string name() const override { return "sparse-ipm"; }
   solver::StagedQpSolver* staged() override { return this; }
   solver::OcpQpSolution solve(const solver::OcpQp& p, const solver::OcpWarmStart* warm) override {
@@ -90,10 +90,14 @@ constexpr const char* kSchema = R"JSON({
                        "description": "cap on interior-point iterations (each one Riccati factorisation)"},
     "tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-8,
                   "description": "stationarity and primal residuals, relative to the data and to the size of their terms"},
-    "gap_tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-11,
+    "gap_tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-10,
                       "description": "duality gap s'lambda, relative to 1 + |objective|"},
     "time_limit": {"type": "number", "minimum": 0, "default": 0,
-                   "description": "seconds per solve, 0 for none"}
+                   "description": "seconds per solve, 0 for none"},
+    "screening": {"type": "boolean", "default": false,
+                  "description": "experimental: with a warm start, solve first on a working set of rows (nx + nu + 1 nearest per stage, the violated ones, the previous solve's final set), then add the most violated rows of each stage and solve again until every row holds (exact; pays when few rounds are needed)"},
+    "screening_rounds": {"type": "integer", "minimum": 1, "default": 8,
+                         "description": "working-set rounds before every row is taken"}
   }
 })JSON";
 

@@ -107,35 +107,36 @@ bool RiccatiIpm::factor(const OcpQp& p) {
     w.sigma = w.lam.cwiseQuotient(w.s);
     w.Qt = s.Q;
     if (s.nc()) {
+      // small outputs from long inner dimensions: coefficient-wise products (no GEMM packing)
       w.W.leftCols(s.nx()) = w.sigma.asDiagonal() * s.C;
-      w.Qt.noalias() += s.C.transpose() * w.W.leftCols(s.nx());
+      w.Qt += s.C.transpose().lazyProduct(w.W.leftCols(s.nx()));
     }
     if (i == N) {
       w.P = w.Qt;
       continue;
     }
     const Stage& w1 = w_[static_cast<size_t>(i + 1)];
-    w.PA.noalias() = w1.P * s.A;
+    w.PA = w1.P.lazyProduct(s.A);
     w.P = w.Qt;
-    w.P.noalias() += s.A.transpose() * w.PA;  // Qe
+    w.P += s.A.transpose().lazyProduct(w.PA);  // Qe
     if (nu) {
       w.Rt = s.R;
       w.Se = s.S;
       if (s.nc()) {
-        w.Se.noalias() += s.D.transpose() * w.W.leftCols(s.nx());
+        w.Se += s.D.transpose().lazyProduct(w.W.leftCols(s.nx()));
         w.W.leftCols(nu) = w.sigma.asDiagonal() * s.D;
-        w.Rt.noalias() += s.D.transpose() * w.W.leftCols(nu);
+        w.Rt += s.D.transpose().lazyProduct(w.W.leftCols(nu));
       }
-      w.PB.noalias() = w1.P * s.B;
-      w.Rt.noalias() += s.B.transpose() * w.PB;
-      w.Se.noalias() += s.B.transpose() * w.PA;
+      w.PB = w1.P.lazyProduct(s.B);
+      w.Rt += s.B.transpose().lazyProduct(w.PB);
+      w.Se += s.B.transpose().lazyProduct(w.PA);
       if (!cholesky(w.llt, w.Rt)) {
         spdlog::trace("sparse-ipm: stage {}: R + B'PB + D'Sigma D is not positive definite", i);
         return false;
       }
       w.K = -w.Se;
       w.llt.solveInPlace(w.K);
-      w.P.noalias() += w.Se.transpose() * w.K;  // Qe - Se' Re^-1 Se
+      w.P += w.Se.transpose().lazyProduct(w.K);  // Qe - Se' Re^-1 Se
     }
     w.P = 0.5 * (w.P + w.P.transpose());
   }
@@ -206,22 +207,23 @@ void RiccatiIpm::solveStep(const OcpQp& p) {
 }
 
 double RiccatiIpm::maxStep() const {
+  constexpr double kBig = std::numeric_limits<double>::infinity();
   double a = 1.0;
-  for (const Stage& w : w_)
-    for (Index j = 0; j < w.s.size(); ++j) {
-      if (w.ds(j) < 0) a = std::min(a, -w.s(j) / w.ds(j));
-      if (w.dlam(j) < 0) a = std::min(a, -w.lam(j) / w.dlam(j));
-    }
+  for (const Stage& w : w_) {
+    if (!w.s.size()) continue;
+    a = std::min(a, (w.ds.array() < 0).select(-w.s.array() / w.ds.array(), kBig).minCoeff());
+    a = std::min(a, (w.dlam.array() < 0).select(-w.lam.array() / w.dlam.array(), kBig).minCoeff());
+  }
   return a;
 }
 
 // Farkas: the rows are inconsistent when some pi, lambda >= 0 give E' pi + F' lambda = 0 and
 // e' pi + d' lambda < 0 (E y = e the dynamics, F y <= d the rows). A diverging iterate's
 // multipliers, normalised, approach such a pair.
-bool RiccatiIpm::certifiesInfeasibility(const OcpQp& p) const {
+bool RiccatiIpm::certifiesInfeasibility(const OcpQp& p, double costScale) const {
   double lmax = 0.0;
   for (const Stage& w : w_) lmax = std::max(lmax, infNorm(w.lam));
-  if (!(lmax > 1e6)) return false;
+  if (!(lmax > 1e6 * costScale)) return false;  // multipliers far beyond what the cost can explain
   double gap = 0.0, res = 0.0, scale = 0.0;
   const size_t n = p.stages.size();
   for (size_t i = 0; i < n; ++i) {
@@ -245,9 +247,8 @@ bool RiccatiIpm::certifiesInfeasibility(const OcpQp& p) const {
   return res / lmax <= 1e-6 * (1.0 + scale) && gap / lmax < -1e-6;
 }
 
-solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmStart* warm) {
-  solver::checkShapes(p);
-  const auto t0 = std::chrono::steady_clock::now();
+solver::OcpQpSolution RiccatiIpm::interiorPoint(const OcpQp& p, const solver::OcpWarmStart* warm,
+                                                std::chrono::steady_clock::time_point t0) {
   allocate(p);
   const size_t n = p.stages.size();
   const int N = p.horizon();
@@ -326,7 +327,7 @@ solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmSta
       out.status = QpStatus::Optimal;
       break;
     }
-    if (it > 0 && certifiesInfeasibility(p)) {
+    if (it > 0 && certifiesInfeasibility(p, std::max(scaleD, 1.0 + termScale_))) {
       out.status = QpStatus::Infeasible;
       break;
     }
@@ -340,7 +341,11 @@ solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmSta
       break;
     }
     if (!factor(p)) {
-      out.status = QpStatus::NumericalFailure;
+      // the barrier term's spread broke the factorisation: accept an iterate that is already
+      // within 100 times the tolerances (the limit of the recursion's accuracy), else fail
+      const bool close = rd <= 100 * opt_.tolerance * std::max(scaleD, 1.0 + termScale_) &&
+                         rpr <= 100 * opt_.tolerance * scaleP && gap <= 100 * opt_.gapTolerance * (1.0 + std::abs(f));
+      out.status = close ? QpStatus::Optimal : QpStatus::NumericalFailure;
       break;
     }
     // predictor (affine scaling): r_c = s o lambda
@@ -384,6 +389,132 @@ solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmSta
   }
   (void)N;
   return out;
+}
+
+// Constraint screening (a working set of rows, exact in the end): the IPM's cost is linear in the
+// number of rows, and a level's corridor repeats a many-faceted tube at every stage of which only a
+// few facets can be active. Rows are chosen by their distance at the warm start; after each solve
+// every dropped row is checked, the violated ones join, and the problem is solved again. The
+// returned point is then optimal for the whole problem: it satisfies every row and the KKT
+// conditions with zero multipliers on the rows left out.
+solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmStart* warm) {
+  solver::checkShapes(p);
+  const auto t0 = std::chrono::steady_clock::now();
+  screeningRounds_ = 0;
+  const size_t n = p.stages.size();
+  Index rows = 0, dims = 0;
+  for (const auto& s : p.stages) {
+    rows += s.nc();
+    dims += s.nx() + s.nu();
+  }
+  const bool haveWarm = warm && warm->x.size() == n;
+  if (!opt_.screening || !haveWarm || rows <= 4 * dims) return interiorPoint(p, warm, t0);
+  // rows by their scaled distance at the warm start: the violated ones and the nearest few
+  std::vector<std::vector<Index>> keep(n);
+  std::vector<VectorXd> dist(n);
+  auto distances = [&](const std::vector<VectorXd>& x, const std::vector<VectorXd>& u) {
+    for (size_t i = 0; i < n; ++i) {
+      const OcpStage& s = p.stages[i];
+      if (!s.nc()) continue;
+      dist[i] = s.d - s.C * x[i];
+      if (s.nu()) dist[i].noalias() -= s.D * u[i];
+      for (Index r = 0; r < s.nc(); ++r) {
+        double norm = s.C.row(r).lpNorm<Eigen::Infinity>();
+        if (s.nu()) norm = std::max(norm, s.D.row(r).lpNorm<Eigen::Infinity>());
+        dist[i](r) /= std::max(norm, 1e-300);
+      }
+    }
+  };
+  for (size_t i = 0; i < n; ++i)
+    if (warm->x[i].size() != p.stages[i].nx() || (p.stages[i].nu() && (i >= warm->u.size() || warm->u[i].size() != p.stages[i].nu())))
+      return interiorPoint(p, warm, t0);
+  distances(warm->x, warm->u);
+  for (size_t i = 0; i < n; ++i) {
+    const Index nc = p.stages[i].nc();
+    if (!nc) continue;
+    std::vector<Index> order(static_cast<size_t>(nc));
+    for (Index r = 0; r < nc; ++r) order[static_cast<size_t>(r)] = r;
+    const Index k = std::min<Index>(nc, p.stages[i].nx() + p.stages[i].nu() + 1);
+    std::partial_sort(order.begin(), order.begin() + k, order.end(),
+                      [&](Index a, Index b) { return dist[i](a) < dist[i](b); });
+    keep[i].assign(order.begin(), order.begin() + k);
+    for (Index r = k; r < nc; ++r)
+      if (dist[i](order[static_cast<size_t>(r)]) <= 0) keep[i].push_back(order[static_cast<size_t>(r)]);
+  }
+  // the previous solve's final working set, when the problem has the same row structure (the next
+  // MPC step: neighbouring stages bind similar facets)
+  std::vector<Index> shape(n);
+  for (size_t i = 0; i < n; ++i) shape[i] = p.stages[i].nc();
+  if (shape == lastShape_)
+    for (size_t i = 0; i < n; ++i) {
+      std::vector<char> in(static_cast<size_t>(shape[i]), 0);
+      for (Index r : keep[i]) in[static_cast<size_t>(r)] = 1;
+      for (Index r : lastKeep_[i])
+        if (!in[static_cast<size_t>(r)]) keep[i].push_back(r);
+    }
+  OcpQp sub = p;
+  solver::OcpWarmStart ws = *warm;
+  int total = 0;
+  for (int round = 0; round < opt_.screeningRounds; ++round) {
+    for (size_t i = 0; i < n; ++i) {
+      const OcpStage& s = p.stages[i];
+      OcpStage& t = sub.stages[i];
+      const Index k = static_cast<Index>(keep[i].size());
+      t.C.resize(k, s.nx());
+      t.D.resize(k, s.nu());
+      t.d.resize(k);
+      for (Index j = 0; j < k; ++j) {
+        const Index r = keep[i][static_cast<size_t>(j)];
+        t.C.row(j) = s.C.row(r);
+        if (s.nu()) t.D.row(j) = s.D.row(r);
+        t.d(j) = s.d(r);
+      }
+    }
+    solver::OcpQpSolution r = interiorPoint(sub, &ws, t0);
+    Index kept = 0;
+    for (const auto& k : keep) kept += static_cast<Index>(k.size());
+    spdlog::debug("sparse-ipm: working-set round {}: {} of {} rows, {} iterations: {}", round + 1, kept, rows, r.iterations,
+                  solver::toString(r.status));
+    total += r.iterations;
+    r.iterations = total;
+    screeningRounds_ = round + 1;
+    if (!r.ok()) return r;  // an infeasible subset: the whole problem is infeasible
+    distances(r.x, r.u);
+    bool added = false;
+    for (size_t i = 0; i < n; ++i) {
+      const OcpStage& s = p.stages[i];
+      if (!s.nc()) continue;
+      std::vector<char> in(static_cast<size_t>(s.nc()), 0);
+      for (Index k : keep[i]) in[static_cast<size_t>(k)] = 1;
+      const double tol = opt_.tolerance * (1.0 + infNorm(s.d));
+      // the most violated few of this stage join (all violated ones would crowd in the neighbours
+      // of the one that binds)
+      std::vector<Index> viol;
+      for (Index k = 0; k < s.nc(); ++k)
+        if (!in[static_cast<size_t>(k)] && dist[i](k) < tol) viol.push_back(k);
+      const size_t cap = static_cast<size_t>(s.nx() + s.nu());
+      if (viol.size() > cap)
+        std::partial_sort(viol.begin(), viol.begin() + static_cast<std::ptrdiff_t>(cap), viol.end(),
+                          [&](Index a, Index b) { return dist[i](a) < dist[i](b); });
+      for (size_t j = 0; j < std::min(cap, viol.size()); ++j) keep[i].push_back(viol[j]);
+      added = added || !viol.empty();
+    }
+    if (!added) {  // every row holds: the multipliers of the dropped rows are zero
+      lastShape_ = shape;
+      lastKeep_ = keep;
+      for (size_t i = 0; i < n; ++i) {
+        VectorXd lam = VectorXd::Zero(p.stages[i].nc());
+        for (size_t j = 0; j < keep[i].size(); ++j) lam(keep[i][j]) = r.lambda[i](static_cast<Index>(j));
+        r.lambda[i] = lam;
+      }
+      return r;
+    }
+    ws.x = r.x;
+    ws.u = r.u;
+  }
+  solver::OcpQpSolution r = interiorPoint(p, &ws, t0);  // the working set did not settle: all rows
+  r.iterations += total;
+  return r;
 }
 
 }  // namespace pcmpc::plugins

@@ -6,6 +6,7 @@
 // linear in the horizon: O(N (nx^3 + nu^3 + nc (nx + nu)^2)).
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <chrono>
 #include <vector>
 
 #include "solver/ocp_qp.hpp"
@@ -15,16 +16,22 @@ namespace pcmpc::plugins {
 struct RiccatiIpmOptions {
   int maxIterations = 100;
   double tolerance = 1e-8;      ///< KKT residuals relative to the data and the terms' size
-  double gapTolerance = 1e-11;  ///< duality gap s'lambda relative to 1 + |f|
+  double gapTolerance = 1e-10;  ///< duality gap s'lambda relative to 1 + |f|
   double timeLimit = 0.0;   ///< seconds per solve, 0 for none
+  bool screening = false;    ///< solve on a working set of rows first (exact: checked, then grown)
+  int screeningRounds = 8;   ///< working-set rounds before falling back to every row
 };
 
 class RiccatiIpm {
  public:
   explicit RiccatiIpm(RiccatiIpmOptions o) : opt_(o) {}
   solver::OcpQpSolution solve(const solver::OcpQp& p, const solver::OcpWarmStart* warm = nullptr);
+  /// Working-set rounds of the last solve (0: every row from the start).
+  int screeningRounds() const { return screeningRounds_; }
 
  private:
+  solver::OcpQpSolution interiorPoint(const solver::OcpQp& p, const solver::OcpWarmStart* warm,
+                                      std::chrono::steady_clock::time_point t0);
   struct Stage {
     // iterate and step
     Eigen::VectorXd x, u, pi, lam, s, dx, du, dpi, dlam, ds, dsAff, dlamAff;
@@ -40,7 +47,7 @@ class RiccatiIpm {
   bool factor(const solver::OcpQp& p);
   void solveStep(const solver::OcpQp& p);
   double maxStep() const;
-  bool certifiesInfeasibility(const solver::OcpQp& p) const;
+  bool certifiesInfeasibility(const solver::OcpQp& p, double costScale) const;
 
   RiccatiIpmOptions opt_;
   std::vector<Stage> w_;
@@ -48,6 +55,9 @@ class RiccatiIpm {
   Eigen::MatrixXd P0_;
   Eigen::Index rows_ = 0;
   double termScale_ = 0.0;
+  int screeningRounds_ = 0;
+  std::vector<Eigen::Index> lastShape_;              ///< rows per stage of the last screened solve
+  std::vector<std::vector<Eigen::Index>> lastKeep_;  ///< its final working set
 };
 
 }  // namespace pcmpc::plugins

@@ -96,7 +96,7 @@ const std::vector<Command>& commands() {
        "check a hierarchy file (and build every controller)",
        "Checks the hierarchy file CONFIG and builds every controller (plugins, tubes, tightened and\n"
        "terminal sets, the design conditions), checks that x0 can start, and prints \"valid\" and\n"
-       "the start-up warnings. With --no-sets it checks everything but the sets, in milliseconds.\n"
+       "the start-up warnings. With --no-sets it checks everything but the designs, in milliseconds.\n"
        "\n"
        "arguments:\n"
        "  CONFIG               hierarchy file (docs/json-reference.md)\n"
@@ -104,8 +104,8 @@ const std::vector<Command>& commands() {
        "  --controller NAME    build only this controller (repeat for several)\n"
        "  --strict             every start-up warning is an error: exit 1, listing the warnings\n"
        "  --no-sets            check the schema, every value, shape and size, the gains and the\n"
-       "                       plugins' options, but design no tube and compute no set (their checks\n"
-       "                       and the start-up warnings are left out)\n"
+       "                       plugins' options, but design nothing: no LQR gain, tube or set (their\n"
+       "                       checks and the start-up warnings are left out)\n"
        "writes: nothing.\n"
        "exit: 1 when the file is invalid (the message names the file and the JSON pointer).\n",
        {"--controller", "--strict", "--no-sets"}},

@@ -310,3 +310,54 @@ TEST(ExamplesE2E, ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes) {
   ASSERT_EQ(v.rc, 0) << v.out;
   EXPECT_NE(v.out.find("holds for the linearisation at the target only"), std::string::npos) << v.out;
 }
+
+// Every linear level of the examples on the dense solver and on sparse-ipm: the same closed loops
+// (costs to 1e-6, every count equal). Writes both variants of each file and runs the command.
+TEST(ExamplesE2E, SparseAndDenseQpSolversGiveTheSameClosedLoops) {
+  for (const std::string name : {"cs1-linear", "three-level", "triple-integrator", "point-mass-2d", "quadrotor-planar"}) {
+    Json base = config::readFile(example(name + ".json"));
+    std::map<std::string, fs::path> outs;
+    for (const std::string plugin : {"dense-active-set", "sparse-ipm"}) {
+      Json j = base;
+      int linearLevels = 0;
+      auto set = [&](Json& level) {
+        const bool nonlinear = level.contains("model") || (level.contains("solver") && level["solver"].value("plugin", "") == "ipopt") ||
+                               (level.contains("solver") && level["solver"].value("plugin", "") == "sqp");
+        if (nonlinear) return;
+        level["solver"] = Json{{"plugin", plugin}};
+        ++linearLevels;
+      };
+      for (auto& [cname, c] : j["controllers"].items()) {
+        if (c.value("type", "") == "stack") {
+          for (auto& l : c["levels"]) set(l);
+          if (c.contains("secondary")) set(c["secondary"]);
+        } else {
+          set(c);
+        }
+      }
+      ASSERT_GT(linearLevels, 0) << name;
+      const fs::path dir = tmp("solvers-" + name + "-" + plugin);
+      fs::create_directories(dir);
+      const fs::path file = dir / (name + ".json");
+      std::ofstream(file) << j.dump(1);
+      const Cli r = runCli("run " + file.string() + " -o " + (dir / "out").string());
+      ASSERT_EQ(r.rc, 0) << name << " " << plugin << "\n" << r.out;
+      outs[plugin] = dir / "out";
+    }
+    for (auto& [cname, c] : base["controllers"].items()) {
+      const Json a = summary(outs["dense-active-set"], cname), b = summary(outs["sparse-ipm"], cname);
+      const double ca = a.at("total_cost").get<double>(), cb = b.at("total_cost").get<double>();
+      EXPECT_LT(std::abs(ca - cb) / std::abs(ca), 1e-6) << name << " " << cname << ": " << ca << " vs " << cb;
+      int counts = 0;
+      for (auto& [key, value] : a.items())
+        if (value.is_number_integer()) {
+          EXPECT_EQ(value, b.at(key)) << name << " " << cname << " " << key;
+          ++counts;
+        }
+      EXPECT_GT(counts, 5) << name << " " << cname;
+      // round-off apart (the counts above use the documented tolerance)
+      EXPECT_NEAR(a.at("max_constraint_violation").get<double>(), b.at("max_constraint_violation").get<double>(), 1e-9)
+          << name << " " << cname;
+    }
+  }
+}

@@ -365,3 +365,12 @@ TEST(ConfigErrors, ASteadyInputOutsideTheTightenedInputSetIsNamed) {
   EXPECT_EQ(fastErrorOf(c), "<no error>");
   expectError(c, "/controllers/pc/levels/0/terminal", "the steady input at the target, [0], lies outside the level's tightened input set");
 }
+
+TEST(ConfigErrors, TheAutoQpSolverTakesNoOptions) {
+  Json c = base();
+  c["controllers"]["tmpc"]["solver"] = Json{{"plugin", "auto"}, {"options", {{"tolerance", 1e-9}}}};
+  expectError(c, "/controllers/tmpc/solver/options", "\"auto\" takes no options");
+  Json d = base();
+  d["controllers"]["tmpc"]["solver"] = Json{{"plugin", "sparse-ipm"}, {"options", {{"gap_tolerance", -1}}}};
+  expectError(d, "/controllers/tmpc/solver/options/gap_tolerance", "must be > 0");
+}

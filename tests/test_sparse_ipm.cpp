@@ -207,6 +207,17 @@ TEST(SparseIpm, DenseQpsWithEqualitiesAgreeWithTheActiveSetSolver) {
     EXPECT_LT((a.x - b.x).lpNorm<Eigen::Infinity>() / (1.0 + b.x.lpNorm<Eigen::Infinity>()), 1e-6);
     EXPECT_LT(solver::kktResidual(dp, a), 1e-7);
   }
+  // equalities that fix every variable: nothing is left for the interior point
+  solver::QpProblem fixed;
+  fixed.H = MatrixXd::Identity(2, 2);
+  fixed.g = VectorXd::Zero(2);
+  fixed.Aeq = MatrixXd::Identity(2, 2);
+  fixed.beq = (VectorXd(2) << 1, 2).finished();
+  fixed.Ain = (MatrixXd(1, 2) << 1, 1).finished();
+  fixed.bin = VectorXd::Constant(1, 5.0);
+  const auto sf = sparse->solve(fixed);
+  ASSERT_TRUE(sf.ok()) << solver::toString(sf.status);
+  EXPECT_LT((sf.x - fixed.beq).norm(), 1e-12);
   // unconstrained: min |x|^2 - 2 x_1 + 4 x_2 at (1, -2)
   solver::QpProblem u;
   u.H = 2 * MatrixXd::Identity(2, 2);

@@ -486,7 +486,24 @@ LevelResult Level::solve(const LevelRequest& req) {
     solver::OcpWarmStart ws;
     const solver::OcpQp ocp = stageQp(st, spec_, res.warmStart, ws);
     const auto tq = std::chrono::steady_clock::now();
-    const solver::OcpQpSolution sol = staged->solve(ocp, &ws);
+    solver::OcpQpSolution sol = staged->solve(ocp, &ws);
+    if (qpSolver == spec_.qpLarge.get() && sol.status != solver::QpStatus::Optimal && sol.status != solver::QpStatus::Infeasible &&
+        !spec_.qp->staged()) {
+      // "auto": an interior-point run that did not converge (iteration cap, round-off of the
+      // barrier) is solved again, condensed, by the dense solver
+      const solver::QpProblem dense = solver::toDense(ocp);
+      const solver::QpSolution d = spec_.qp->solve(dense);
+      spdlog::debug("{}: k={} stage QP {}; the dense solver: {}", spec_.name, req.k, solver::toString(sol.status), solver::toString(d.status));
+      if (d.ok()) {
+        sol.status = solver::QpStatus::Optimal;
+        Index off = 0;
+        for (size_t i = 0; i < ocp.stages.size(); ++i) {
+          sol.x[i] = d.x.segment(off, ocp.stages[i].nx());
+          sol.u[i] = d.x.segment(off + ocp.stages[i].nx(), ocp.stages[i].nu());
+          off += ocp.stages[i].nx() + ocp.stages[i].nu();
+        }
+      }
+    }
     spdlog::debug("{}: k={} stage QP, {} stages, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name, req.k,
                   st.N + 1, sol.iterations, msSince(tq), std::chrono::duration<double, std::milli>(tq - t0).count(),
                   solver::toString(sol.status));

@@ -40,8 +40,9 @@ struct OcpQpSolution {
   bool ok() const { return status == QpStatus::Optimal; }
 };
 
-/// Primal warm start (a previous plan, shifted): an interior-point method moves the rows' slacks
-/// inside, so the point need not be feasible.
+/// Primal warm start (a previous plan, shifted); it need not be feasible. sparse-ipm's Mehrotra
+/// start makes its first full step land on the same point whatever the primal guess, so there it
+/// only chooses the working set of rows when `screening` is on.
 struct OcpWarmStart {
   std::vector<Eigen::VectorXd> x, u;
 };

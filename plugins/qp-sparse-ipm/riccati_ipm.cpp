@@ -141,6 +141,7 @@ bool RiccatiIpm::factor(const OcpQp& p) {
     w.P = 0.5 * (w.P + w.P.transpose());
   }
   P0_ = w_[0].P;
+  if (P0_.rows() == 0) return true;  // no initial state (a dense QP whose equalities fix every variable)
   if (!cholesky(llt0_, P0_)) {
     spdlog::trace("sparse-ipm: the cost-to-go of x_0 is not positive definite (x_0 unbounded?)");
     return false;
@@ -181,7 +182,7 @@ void RiccatiIpm::solveStep(const OcpQp& p) {
   }
   // x_0 is free: its multiplier is zero, P_0 dx_0 + p_0 = 0
   w_[0].dx = -w_[0].p;
-  llt0_.solveInPlace(w_[0].dx);
+  if (w_[0].dx.size()) llt0_.solveInPlace(w_[0].dx);
   for (int i = 0; i <= N; ++i) {
     const OcpStage& s = p.stages[static_cast<size_t>(i)];
     Stage& w = w_[static_cast<size_t>(i)];
@@ -224,7 +225,7 @@ bool RiccatiIpm::certifiesInfeasibility(const OcpQp& p, double costScale) const 
   double lmax = 0.0;
   for (const Stage& w : w_) lmax = std::max(lmax, infNorm(w.lam));
   if (!(lmax > 1e6 * costScale)) return false;  // multipliers far beyond what the cost can explain
-  double gap = 0.0, res = 0.0, scale = 0.0;
+  double gap = 0.0, res = 0.0, res1 = 0.0, scale = 0.0, ynorm = 0.0;
   const size_t n = p.stages.size();
   for (size_t i = 0; i < n; ++i) {
     const OcpStage& s = p.stages[i];
@@ -234,7 +235,8 @@ bool RiccatiIpm::certifiesInfeasibility(const OcpQp& p, double costScale) const 
       ex.noalias() += s.C.transpose() * w.lam;
       if (s.nu()) eu.noalias() += s.D.transpose() * w.lam;
       gap += s.d.dot(w.lam);
-      scale = std::max(scale, s.C.cwiseAbs().maxCoeff());
+      if (s.C.size()) scale = std::max(scale, s.C.cwiseAbs().maxCoeff());
+      if (s.D.size()) scale = std::max(scale, s.D.cwiseAbs().maxCoeff());
     }
     if (i > 0) ex -= w.pi;
     if (i + 1 < n) {
@@ -243,8 +245,14 @@ bool RiccatiIpm::certifiesInfeasibility(const OcpQp& p, double costScale) const 
       gap -= s.b.dot(w_[i + 1].pi);
     }
     res = std::max({res, infNorm(ex), infNorm(eu)});
+    res1 += ex.lpNorm<1>() + (eu.size() ? eu.lpNorm<1>() : 0.0);
+    ynorm = std::max({ynorm, infNorm(w.x), infNorm(w.u)});
   }
-  return res / lmax <= 1e-6 * (1.0 + scale) && gap / lmax < -1e-6;
+  // For a feasible problem, with y* any feasible point, d'lam + e'pi >= y*'(E'pi + F'lam)
+  // >= -|y*|_inf |E'pi + F'lam|_1: the gap must beat that bound (the iterate's size standing in
+  // for |y*|), not only be negative.
+  const double rho = res / lmax, g = gap / lmax;
+  return rho <= 1e-6 * (1.0 + scale) && g < -1e-6 && g < -(1.0 + ynorm) * res1 / lmax;
 }
 
 solver::OcpQpSolution RiccatiIpm::interiorPoint(const OcpQp& p, const solver::OcpWarmStart* warm,
@@ -327,7 +335,8 @@ solver::OcpQpSolution RiccatiIpm::interiorPoint(const OcpQp& p, const solver::Oc
       out.status = QpStatus::Optimal;
       break;
     }
-    if (it > 0 && certifiesInfeasibility(p, std::max(scaleD, 1.0 + termScale_))) {
+    // infeasible: the rows stay violated while the multipliers diverge along a Farkas certificate
+    if (it > 0 && rpr > opt_.tolerance * scaleP && certifiesInfeasibility(p, std::max(scaleD, 1.0 + termScale_))) {
       out.status = QpStatus::Infeasible;
       break;
     }
@@ -364,7 +373,25 @@ solver::OcpQpSolution RiccatiIpm::interiorPoint(const OcpQp& p, const solver::Oc
       for (Stage& w : w_) w.rc = w.s.cwiseProduct(w.lam) + w.dsAff.cwiseProduct(w.dlamAff) - VectorXd::Constant(w.s.size(), sigma * mu);
       solveStep(p);
       alpha = std::min(1.0, 0.995 * maxStep());
+      // Safeguard: once only complementarity is left, a step must shrink the gap. Mehrotra's
+      // second-order term can make the iterates cycle (gap up, down, up: case study 1's TMPC, whose
+      // loose state rows have slacks of 1e4); then take a centring step instead, shortened until
+      // the gap falls.
+      auto gapAt = [&](double a) {
+        double g = 0.0;
+        for (const Stage& w : w_) g += (w.s + a * w.ds).dot(w.lam + a * w.dlam);
+        return g;
+      };
+      const bool feasible = rd <= opt_.tolerance * std::max(scaleD, 1.0 + termScale_) && rpr <= opt_.tolerance * scaleP;
+      if (feasible && gapAt(alpha) > (1.0 - 0.01 * alpha) * gap) {
+        const double centre = std::max(sigma, 0.3);
+        for (Stage& w : w_) w.rc = w.s.cwiseProduct(w.lam) - VectorXd::Constant(w.s.size(), centre * mu);
+        solveStep(p);
+        alpha = std::min(1.0, 0.995 * maxStep());
+        for (int h = 0; h < 30 && gapAt(alpha) > (1.0 - 0.01 * alpha) * gap; ++h) alpha *= 0.5;
+      }
     }
+    spdlog::trace("sparse-ipm it {}: sigma {:.3e} alpha {:.3e}", it, sigma, alpha);
     for (size_t i = 0; i < n; ++i) {
       Stage& w = w_[i];
       w.x += alpha * w.dx;
@@ -478,7 +505,16 @@ solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmSta
     total += r.iterations;
     r.iterations = total;
     screeningRounds_ = round + 1;
-    if (!r.ok()) return r;  // an infeasible subset: the whole problem is infeasible
+    if (r.status == QpStatus::Infeasible || r.status == QpStatus::TimeLimit) {
+      // an infeasible subset: the whole problem is infeasible (multipliers on the subset's rows)
+      for (size_t i = 0; i < n; ++i) {
+        VectorXd lam = VectorXd::Zero(p.stages[i].nc());
+        for (size_t j = 0; j < keep[i].size(); ++j) lam(keep[i][j]) = r.lambda[i](static_cast<Index>(j));
+        r.lambda[i] = lam;
+      }
+      return r;
+    }
+    if (!r.ok()) break;  // not converged on the subset: every row below
     distances(r.x, r.u);
     bool added = false;
     for (size_t i = 0; i < n; ++i) {
@@ -492,12 +528,14 @@ solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmSta
       std::vector<Index> viol;
       for (Index k = 0; k < s.nc(); ++k)
         if (!in[static_cast<size_t>(k)] && dist[i](k) < tol) viol.push_back(k);
-      const size_t cap = static_cast<size_t>(s.nx() + s.nu());
+      const size_t cap = static_cast<size_t>(std::max<Index>(1, s.nx() + s.nu()));
       if (viol.size() > cap)
         std::partial_sort(viol.begin(), viol.begin() + static_cast<std::ptrdiff_t>(cap), viol.end(),
                           [&](Index a, Index b) { return dist[i](a) < dist[i](b); });
-      for (size_t j = 0; j < std::min(cap, viol.size()); ++j) keep[i].push_back(viol[j]);
-      added = added || !viol.empty();
+      for (size_t j = 0; j < std::min(cap, viol.size()); ++j) {
+        keep[i].push_back(viol[j]);
+        added = true;
+      }
     }
     if (!added) {  // every row holds: the multipliers of the dropped rows are zero
       lastShape_ = shape;

@@ -314,7 +314,9 @@ TEST(ExamplesE2E, ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes) {
 // Every linear level of the examples on the dense solver and on sparse-ipm: the same closed loops
 // (costs to 1e-6, every count equal). Writes both variants of each file and runs the command.
 TEST(ExamplesE2E, SparseAndDenseQpSolversGiveTheSameClosedLoops) {
-  for (const std::string name : {"cs1-linear", "three-level", "triple-integrator", "point-mass-2d", "quadrotor-planar"}) {
+  std::vector<std::string> names = {"cs1-linear", "three-level", "triple-integrator", "point-mass-2d", "quadrotor-planar"};
+  if (pcmpcTestCount(10) < 10) names.resize(2);  // the sanitizer run: the two paper-scale linear examples
+  for (const std::string& name : names) {
     Json base = config::readFile(example(name + ".json"));
     std::map<std::string, fs::path> outs;
     for (const std::string plugin : {"dense-active-set", "sparse-ipm"}) {

@@ -61,14 +61,15 @@ OcpQp randomOcp(std::mt19937& rng, const Shape& sh) {
     s.C = randn(nc, sh.nx);
     s.D = randn(nc, nu);
     s.d.resize(nc);
-    for (Index r = 0; r < sh.facets; ++r) s.d(r) = s.C.row(r).dot(x) + s.D.row(r).dot(u) + (ud(rng) < 0.3 ? 0.0 : ud(rng));
+    // D u row by row (rows of an nc x 0 matrix are not formed: no input at this stage)
+    const VectorXd Du = nu ? VectorXd(s.D * u) : VectorXd::Zero(nc);
+    for (Index r = 0; r < sh.facets; ++r) s.d(r) = s.C.row(r).dot(x) + Du(r) + (ud(rng) < 0.3 ? 0.0 : ud(rng));
     Index r = sh.facets;
     if (i == 0)
       for (Index j = 0; j < sh.nx; ++j, r += 2) {
         s.C.row(r).setZero();
         s.C.row(r + 1).setZero();
-        s.D.row(r).setZero();
-        s.D.row(r + 1).setZero();
+        if (nu) s.D.middleRows(r, 2).setZero();
         s.C(r, j) = 1;
         s.C(r + 1, j) = -1;
         s.d(r) = x(j) + 1;
@@ -76,8 +77,8 @@ OcpQp randomOcp(std::mt19937& rng, const Shape& sh) {
       }
     if (r < nc) {  // a'y <= b and a'y >= b + 1
       s.C.row(r + 1) = -s.C.row(r);
-      s.D.row(r + 1) = -s.D.row(r);
-      s.d(r) = s.C.row(r).dot(x) + s.D.row(r).dot(u);
+      if (nu) s.D.row(r + 1) = -s.D.row(r);
+      s.d(r) = s.C.row(r).dot(x) + Du(r);
       s.d(r + 1) = -s.d(r) - 1.0;
     }
     if (i == sh.N) break;

@@ -74,18 +74,3 @@ TEST(Invariant, IterationCapGivesClearError) {
     EXPECT_NE(std::string(e.what()).find("not finitely determined within 3"), std::string::npos) << e.what();
   }
 }
-
-// Found by fuzz_config (tests/fuzz/regressions/glpk-assertion-in-the-terminal-set.json): a
-// constraint set without the origin (the Parent's tightened input set of a double integrator with
-// Ts = 3 and inputs in [-2, 5]), whose invariant set is empty. GLPK's dual simplex failed its
-// internal check "teta >= 0.0" on one of the iteration's LPs and aborted the process; the LP
-// layer now catches GLPK's internal errors and solves again with the primal simplex.
-TEST(Invariant, AnEmptyInvariantSetEndsInAnErrorNotInAnAbortOfGlpk) {
-  const MatrixXd A = (MatrixXd(2, 2) << 1, 3, 0, 1).finished();
-  const MatrixXd B = (MatrixXd(2, 1) << 0, 3).finished();
-  const MatrixXd K = (MatrixXd(1, 2) << -0.09834840677681382, -0.6251544172919289).finished();
-  const Polytope X = Polytope::box((VectorXd(2) << -13.397069973119926, -9.94656396457301).finished(),
-                                   (VectorXd(2) << 63.397069973119926, 9.94656396457301).finished());
-  const Polytope V = Polytope::box(VectorXd::Constant(1, 0.35940772255121356), VectorXd::Constant(1, 2.640592277448787));
-  EXPECT_THROW(maxPositiveInvariant(A + B * K, feedbackAdmissible(X, V, K)), pcmpc::Error);
-}

@@ -10,6 +10,7 @@
 #include "config/json.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
+#include "solver/qp.hpp"
 #include "test_config.hpp"
 
 using namespace pcmpc;
@@ -226,4 +227,16 @@ TEST_F(RegistryTest, ListingFindsBuiltInAndTestPlugins) {
   EXPECT_TRUE(has("dense-active-set", plugin::Family::QpSolver));
   EXPECT_TRUE(has("ipopt", plugin::Family::NlpSolver));
   EXPECT_EQ(problems.size(), 2u);  // oldabi and nofactory are reported, not listed
+}
+
+TEST(PluginRegistry, ANameTooLongForAPathIsNotFoundNotACrash) {
+  // found by fuzz_validate: a plugin name of thousands of characters made the look-up throw
+  // boost::filesystem::filesystem_error ("File name too long") past every handler
+  const std::string name(5000, 'x');
+  try {
+    pcmpc::plugin::Registry().create<pcmpc::solver::QpSolver>(name, nlohmann::json::object());
+    FAIL() << "no error";
+  } catch (const pcmpc::plugin::PluginError& e) {
+    EXPECT_NE(std::string(e.what()).find("File name too long"), std::string::npos) << std::string(e.what()).substr(0, 300);
+  }
 }

@@ -124,8 +124,10 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
       l.lib = std::static_pointer_cast<boost::dll::shared_library>(known->second);
       l.info = l.lib->get_alias<InfoFn>("pcmpc_plugin_info")();
     } else {
-      if (!fs::exists(candidate)) {
-        tried.push_back(candidate.string() + ": not found");
+      boost::system::error_code ec;  // the non-throwing query: a name too long for a path is "not found"
+      if (!fs::exists(candidate, ec)) {
+        const bool odd = ec && ec != boost::system::errc::no_such_file_or_directory;
+        tried.push_back(candidate.string() + (odd ? ": " + ec.message() : std::string(": not found")));
         continue;
       }
       try {
@@ -176,7 +178,8 @@ std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems
   std::vector<PluginDescription> out;
   std::vector<std::string> seen;
   for (const auto& dir : path_) {
-    if (!fs::is_directory(dir)) continue;
+    boost::system::error_code ec;
+    if (!fs::is_directory(dir, ec)) continue;
     std::vector<fs::path> files;
     for (const auto& e : fs::directory_iterator(dir)) {
       const std::string fn = e.path().filename().string();

@@ -259,7 +259,6 @@ solver::OcpQpSolution RiccatiIpm::interiorPoint(const OcpQp& p, const solver::Oc
                                                 std::chrono::steady_clock::time_point t0) {
   allocate(p);
   const size_t n = p.stages.size();
-  const int N = p.horizon();
   double scaleD = 1.0, scaleP = 1.0;
   for (size_t i = 0; i < n; ++i) {
     const OcpStage& s = p.stages[i];
@@ -414,7 +413,6 @@ solver::OcpQpSolution RiccatiIpm::interiorPoint(const OcpQp& p, const solver::Oc
     out.pi[i] = i > 0 ? w_[i].pi : VectorXd::Zero(w_[i].x.size());
     out.lambda[i] = w_[i].lam;
   }
-  (void)N;
   return out;
 }
 
@@ -427,7 +425,6 @@ solver::OcpQpSolution RiccatiIpm::interiorPoint(const OcpQp& p, const solver::Oc
 solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmStart* warm) {
   solver::checkShapes(p);
   const auto t0 = std::chrono::steady_clock::now();
-  screeningRounds_ = 0;
   const size_t n = p.stages.size();
   Index rows = 0, dims = 0;
   for (const auto& s : p.stages) {
@@ -504,7 +501,6 @@ solver::OcpQpSolution RiccatiIpm::solve(const OcpQp& p, const solver::OcpWarmSta
                   solver::toString(r.status));
     total += r.iterations;
     r.iterations = total;
-    screeningRounds_ = round + 1;
     if (r.status == QpStatus::Infeasible || r.status == QpStatus::TimeLimit) {
       // an infeasible subset: the whole problem is infeasible (multipliers on the subset's rows)
       for (size_t i = 0; i < n; ++i) {

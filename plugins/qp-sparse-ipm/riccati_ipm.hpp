@@ -26,8 +26,6 @@ class RiccatiIpm {
  public:
   explicit RiccatiIpm(RiccatiIpmOptions o) : opt_(o) {}
   solver::OcpQpSolution solve(const solver::OcpQp& p, const solver::OcpWarmStart* warm = nullptr);
-  /// Working-set rounds of the last solve (0: every row from the start).
-  int screeningRounds() const { return screeningRounds_; }
 
  private:
   solver::OcpQpSolution interiorPoint(const solver::OcpQp& p, const solver::OcpWarmStart* warm,
@@ -55,7 +53,6 @@ class RiccatiIpm {
   Eigen::MatrixXd P0_;
   Eigen::Index rows_ = 0;
   double termScale_ = 0.0;
-  int screeningRounds_ = 0;
   std::vector<Eigen::Index> lastShape_;              ///< rows per stage of the last screened solve
   std::vector<std::vector<Eigen::Index>> lastKeep_;  ///< its final working set
 };

@@ -366,3 +366,11 @@ TEST(ConfigErrors, TheAutoQpSolverTakesNoOptions) {
   d["controllers"]["tmpc"]["solver"] = Json{{"plugin", "sparse-ipm"}, {"options", {{"gap_tolerance", -1}}}};
   expectError(d, "/controllers/tmpc/solver/options/gap_tolerance", "must be > 0");
 }
+
+TEST(ConfigErrors, ASteadyInputOutsideTheTightenedInputSetIsNamed) {
+  // found by fuzz_config: inputs in [-2, 5] leave the Parent's tightened input set [0.36, 2.64]
+  // without v_ss = 0; its max-invariant terminal set is empty (GLPK aborted on the way, before)
+  const Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/tests/fuzz/regressions/glpk-assertion-in-the-terminal-set.json");
+  EXPECT_EQ(fastErrorOf(c), "<no error>");
+  expectError(c, "/controllers/pc/levels/0/terminal", "the steady input at the target, [0], lies outside the level's tightened input set");
+}

@@ -783,6 +783,14 @@ class Builder {
       }
     }
     if (d.terminalKind == "max-invariant") {
+      // the set is invariant under z+ = r + A_K (z - r): it holds r with v_ss, or it is empty
+      if (!s.X.contains(s.target, 1e-9))
+        throw ConfigError(tp, "the target " + vectorString(s.target) + " lies outside the level's tightened state set (box " + boxString(s.X) +
+                                  "): a max-invariant terminal set around it is empty");
+      if (!s.V.contains(s.vss, 1e-9))
+        throw ConfigError(tp, "the steady input at the target, " + vectorString(s.vss) + ", lies outside the level's tightened input set (box " +
+                                  boxString(s.V) + "; the input bounds minus K E of every tube below and of this one): a "
+                                  "max-invariant terminal set around the target is empty");
       Polytope Xr = s.X.translate(-s.target);
       if (d.terminalSymmetric) {
         const auto bb = Xr.boundingBox();

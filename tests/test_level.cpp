@@ -90,3 +90,52 @@ TEST(Level, CompensatedAncillaryLawMakesTheChildErrorDynamicsLinear) {
   EXPECT_GE(margin, 2 * std::sin(0.1));
   EXPECT_LE(margin, 1.1 * 2 * std::sin(0.1));
 }
+
+TEST(Level, RowScreeningGivesTheOptimumOfEveryRow) {
+  // the three-level intermediate level: 121 steps x 94 corridor facets, about 12 000 rows; solved
+  // by constraint generation (a working set, grown by the violated rows) and with every row
+  config::Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/three-level.json");
+  c["controllers"]["three-level"]["levels"][1]["solver"] = {{"plugin", "dense-active-set"}};
+  auto s = config::loadSetup(c, "", {"three-level"});
+  auto& stack = *s.controllers[0].controller;
+  hierarchy::Level top = stack.level(2);
+  hierarchy::Level screened = stack.level(1);
+  ASSERT_TRUE(screened.spec().rowScreening);
+  hierarchy::LevelSpec everyRow = screened.spec();
+  everyRow.rowScreening = false;
+  hierarchy::Level full(everyRow);
+  hierarchy::LevelRequest tr;
+  tr.k = 0;
+  tr.anchor = s.simulation.x0;
+  const auto rp = top.solve(tr);
+  ASSERT_TRUE(rp.solved) << rp.status;
+  const Eigen::MatrixXd E = top.spec().tube.polytope.vertices();
+  const hierarchy::LevelSpec& sp = screened.spec();
+  auto cost = [&](const hierarchy::Plan& p) {  // paper eq. (cost_fun)
+    double f = 0;
+    for (int i = 0; i < p.v.cols(); ++i) {
+      const VectorXd e = p.z.col(i) - sp.target, u = p.v.col(i) - sp.vss;
+      f += e.dot(sp.Q * e) + u.dot(sp.R * u);
+    }
+    const VectorXd e = p.z.col(p.v.cols()) - sp.target;
+    return f + e.dot(sp.P * e);
+  };
+  // a sequence of solves along the parent plan (the working set of one solve seeds the next), the
+  // anchor off the plan inside the parent's tube
+  for (long k = 0; k <= 12; k += 3) {
+    hierarchy::LevelRequest r;
+    r.k = k;
+    r.warmStartState = rp.plan.state(k) + 0.5 * E.col(k % E.cols());
+    r.anchor = r.warmStartState;
+    r.parent = &rp.plan;
+    r.parentSpec = &top.spec();
+    const auto a = screened.solve(r), b = full.solve(r);
+    const double scale = 1.0 + b.plan.z.lpNorm<Eigen::Infinity>();
+    EXPECT_LT((a.plan.z - b.plan.z).lpNorm<Eigen::Infinity>(), 1e-7 * scale) << "k=" << k;
+    // the problem is badly scaled (cost ~3e10, z ~1e4, v ~1): dense-active-set with every row and
+    // sparse-ipm at tolerance 1e-11 differ by up to 4e-5 in v and 3e-9 relative in the cost here
+    EXPECT_LT((a.plan.v - b.plan.v).lpNorm<Eigen::Infinity>(), 1e-4 * (1.0 + b.plan.v.lpNorm<Eigen::Infinity>())) << "k=" << k;
+    EXPECT_NEAR(cost(a.plan), cost(b.plan), 1e-8 * cost(b.plan)) << "k=" << k;
+    EXPECT_LE(screened.violation(r, a.plan), 1e-7 * scale) << "k=" << k;  // every row, not only the working set's
+  }
+}

@@ -102,6 +102,7 @@ const Json& levelSchema() {
                                 "max_iterations": {"type": "integer", "minimum": 1}}},
     "solver": {"type": "object", "additionalProperties": false, "required": ["plugin"],
                "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
+    "row_screening": {"type": "boolean"},
     "input_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
                   "properties": {"half_widths": {"type": "array"}}},
     "state_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
@@ -643,6 +644,7 @@ class Builder {
     if (needTerminal && d.terminalKind == "none") throw ConfigError(ptr(tp, "set"), "this level is a top level and needs a terminal set");
     if (term.contains("cost")) d.terminalCost = readMatrix(term["cost"], ptr(tp, "cost"), n, n);
     // solver: created (its options checked)
+    s.rowScreening = j.value("row_screening", true);
     Json sj = j.value("solver", Json{{"plugin", s.linear ? "auto" : "ipopt"}});
     const std::string sp = ptr(p, "solver");
     if (sj.is_object() && sj.value("plugin", "") == "auto") {

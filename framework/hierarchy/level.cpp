@@ -468,6 +468,119 @@ solver::OcpQp stageQp(const Level::Structure& st, const LevelSpec& s, const Plan
   }
   return p;
 }
+// Constraint generation on the condensed QP (exact): the dense solver sees a working set of rows,
+// every row is then checked on the predicted trajectory block by block (k x n per block instead of
+// k x nc), and the most violated row of each block joins, until no row is violated. An optimum of
+// the relaxation that satisfies every row is the optimum of the whole problem; an infeasible
+// relaxation makes the whole problem infeasible. A level's corridor repeats a many-faceted tube
+// at each predicted step, of which only a few facets bind.
+solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, const VectorXd& psi, const Plan& warm,
+                                 solver::QpSolver& qpSolver, solver::QpProblem& qp, std::vector<Index>& lastActive,
+                                 Index& kept) {
+  constexpr int kMaxRounds = 50;
+  const Index n = st.n, m = st.m, nc = T.cols();
+  const Index total = st.numRows();
+  std::vector<Index> start(st.rows.size() + 1, 0), blockOf(static_cast<size_t>(total));
+  for (size_t j = 0; j < st.rows.size(); ++j) {
+    start[j + 1] = start[j] + st.rows[j].A.rows();
+    for (Index g = start[j]; g < start[j + 1]; ++g) blockOf[static_cast<size_t>(g)] = static_cast<Index>(j);
+  }
+  std::vector<char> in(static_cast<size_t>(total), 0);
+  std::vector<Index> work;  // all rows' numbering, in the order of qp's rows
+  auto add = [&](Index g) {
+    if (in[static_cast<size_t>(g)]) return;
+    in[static_cast<size_t>(g)] = 1;
+    work.push_back(g);
+  };
+  // the initial-state set and the input rows (few), then the previous solve's active rows
+  for (size_t j = 0; j < st.rows.size(); ++j)
+    if (st.rows[j].zi <= 0)
+      for (Index g = start[j]; g < start[j + 1]; ++g) add(g);
+  solver::QpWarmStart ws;
+  for (Index g : lastActive)
+    if (g < total) {
+      ws.activeSet.push_back(static_cast<int>(work.size()));
+      add(g);
+    }
+  // and the most violated row of each block at the warm start (the shifted previous plan)
+  const bool warmFits = warm.z.rows() == n && warm.z.cols() == st.N + 1;
+  VectorXd val;
+  auto mostViolated = [&](size_t j, const VectorXd& at) -> Index {
+    const auto& blk = st.rows[j];
+    val.noalias() = blk.A * at;
+    Index best = -1;
+    double worst = 0.0;
+    for (Index r = 0; r < blk.A.rows(); ++r) {
+      const double viol = val(r) - blk.b(r);
+      if (viol > 1e-9 * (1.0 + std::abs(blk.b(r))) && viol > worst && !in[static_cast<size_t>(start[j] + r)]) {
+        worst = viol;
+        best = start[j] + r;
+      }
+    }
+    return best;
+  };
+  if (warmFits)
+    for (size_t j = 0; j < st.rows.size(); ++j)
+      if (st.rows[j].zi > 0) {
+        const Index g = mostViolated(j, warm.z.col(st.rows[j].zi));
+        if (g >= 0) add(g);
+      }
+  Index built = 0;
+  int iterations = 0;
+  auto buildRows = [&]() {
+    const Index k = static_cast<Index>(work.size());
+    qp.Ain.conservativeResize(k, nc);
+    qp.bin.conservativeResize(k);
+    for (; built < k; ++built) {
+      const Index g = work[static_cast<size_t>(built)];
+      const auto& blk = st.rows[static_cast<size_t>(blockOf[static_cast<size_t>(g)])];
+      const Index r = g - start[static_cast<size_t>(blockOf[static_cast<size_t>(g)])];
+      if (blk.zi < 0) {
+        qp.Ain.row(built).setZero();
+        qp.Ain.row(built).segment(n + m * blk.wb, m) = blk.A.row(r);
+        qp.bin(built) = blk.b(r);
+      } else {
+        qp.Ain.row(built).noalias() = blk.A.row(r) * T.middleRows(n * blk.zi, n);
+        qp.bin(built) = blk.b(r) - blk.A.row(r).dot(psi.segment(n * blk.zi, n));
+      }
+    }
+  };
+  qp.Ain.resize(0, nc);
+  qp.bin.resize(0);
+  for (int round = 0; round <= kMaxRounds; ++round) {
+    if (round == kMaxRounds) {  // the working set did not settle: every row
+      for (Index g = 0; g < total; ++g) add(g);
+    }
+    buildRows();
+    solver::QpSolution sol = qpSolver.solve(qp, &ws);
+    iterations += sol.iterations;
+    sol.iterations = iterations;
+    kept = static_cast<Index>(work.size());
+    if (sol.status == solver::QpStatus::Infeasible) return sol;
+    if (!sol.ok()) {
+      if (static_cast<Index>(work.size()) == total) return sol;
+      round = kMaxRounds - 1;  // a failure on the working set: every row next
+      continue;
+    }
+    const VectorXd Z = T * sol.x + psi;
+    bool added = false;
+    for (size_t j = 0; j < st.rows.size(); ++j) {
+      const auto& blk = st.rows[j];
+      const Index g = blk.zi < 0 ? mostViolated(j, sol.x.segment(n + m * blk.wb, m)) : mostViolated(j, Z.segment(n * blk.zi, n));
+      if (g >= 0) {
+        add(g);
+        added = true;
+      }
+    }
+    if (!added) {
+      lastActive.clear();
+      for (int a : sol.activeSet) lastActive.push_back(work[static_cast<size_t>(a)]);
+      return sol;
+    }
+    ws.activeSet = sol.activeSet;
+  }
+  return {};  // not reached
+}
 }  // namespace
 
 LevelResult Level::solve(const LevelRequest& req) {
@@ -479,7 +592,7 @@ LevelResult Level::solve(const LevelRequest& req) {
   const Index n = st.n, m = st.m;
   VectorXd y;
   solver::QpSolver* const qpSolver =
-      spec_.linear && spec_.qpLarge && useLargeSolver(n + m * st.nb, st.numRows()) ? spec_.qpLarge.get() : spec_.qp.get();
+      spec_.linear && spec_.qpLarge && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening) ? spec_.qpLarge.get() : spec_.qp.get();
   solver::StagedQpSolver* const staged = spec_.linear ? qpSolver->staged() : nullptr;
   if (staged) {
     // uncondensed: one stage per predicted step, the corridor facets as stage rows
@@ -529,56 +642,7 @@ LevelResult Level::solve(const LevelRequest& req) {
     VectorXd psi = VectorXd::Zero(n * (st.N + 1));
     for (int i = 0; i < st.N; ++i)
       psi.segment(n * (i + 1), n) = Ac * psi.segment(n * i, n) + spec_.B * st.o.col(i);
-    // Rows that cannot be active are dropped (DESIGN section 6): an interval bound of A z_i over
-    // z_0 in anchor (-) E (E's bounding box) and each block's input range.
-    const VectorXd& eHalf = spec_.tubeHalfWidths;
-    const LevelSpec& vs = req.parent ? *req.parentSpec : spec_;
-    MatrixXd wLo(m, st.nb), wHi(m, st.nb);
-    wLo.setConstant(kInf);
-    wHi.setConstant(-kInf);
-    for (int i = 0; i < st.N; ++i) {
-      const int b = st.blk[static_cast<size_t>(i)];
-      const VectorXd shift = req.parent ? VectorXd(req.parent->input(req.k + i)) : VectorXd::Zero(m);
-      wLo.col(b) = wLo.col(b).cwiseMin(vs.vLower - shift);
-      wHi.col(b) = wHi.col(b).cwiseMax(vs.vUpper - shift);
-    }
-    const VectorXd wc = (0.5 * (wLo + wHi)).reshaped();
-    const VectorXd wh = (0.5 * (wHi - wLo)).reshaped();
-    const bool boundable = wc.allFinite() && wh.allFinite() && eHalf.allFinite();
     solver::QpProblem qp;
-    qp.Ain.resize(st.numRows(), nc);
-    qp.bin.resize(st.numRows());
-    Index kept = 0;
-    MatrixXd AT;
-    VectorXd hi;
-    for (const auto& blk : st.rows) {
-      const Index k = blk.A.rows();
-      if (blk.zi < 0) {
-        qp.Ain.middleRows(kept, k).setZero();
-        qp.Ain.block(kept, n + m * blk.wb, k, m) = blk.A;
-        qp.bin.segment(kept, k) = blk.b;
-        kept += k;
-        continue;
-      }
-      const auto Ti = T.middleRows(n * blk.zi, n);
-      AT.noalias() = blk.A * Ti;
-      const VectorXd off = blk.A * psi.segment(n * blk.zi, n);
-      if (boundable && blk.zi > 0) {
-        hi.noalias() = AT.leftCols(n) * req.anchor + AT.leftCols(n).cwiseAbs() * eHalf + AT.rightCols(m * st.nb) * wc +
-                       AT.rightCols(m * st.nb).cwiseAbs() * wh + off;
-        for (Index r = 0; r < k; ++r)
-          if (hi(r) >= blk.b(r) - 1e-9 * (1.0 + std::abs(blk.b(r)))) {
-            qp.Ain.row(kept) = AT.row(r);
-            qp.bin(kept++) = blk.b(r) - off(r);
-          }
-      } else {
-        qp.Ain.middleRows(kept, k) = AT;
-        qp.bin.segment(kept, k) = blk.b - off;
-        kept += k;
-      }
-    }
-    qp.Ain.conservativeResize(kept, nc);
-    qp.bin.conservativeResize(kept);
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
     qp.H = MatrixXd::Zero(nc, nc);
     qp.g = VectorXd::Zero(nc);
@@ -596,18 +660,73 @@ LevelResult Level::solve(const LevelRequest& req) {
       qp.g.noalias() += 2 * Sv.transpose() * spec_.R * sv;
     }
     qp.H = 0.5 * (qp.H + qp.H.transpose()).eval();
-    solver::QpWarmStart ws{lastActiveSet_};
+    const bool screen = spec_.rowScreening && st.numRows() > kScreenAboveRows;
+    solver::QpSolution sol;
+    Index kept = 0;
     const auto tq = std::chrono::steady_clock::now();
-    const solver::QpSolution sol = spec_.qp->solve(qp, &ws);
-    spdlog::debug("{}: k={} QP {} variables, {} of {} rows kept, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
-                  req.k, nc, kept, st.numRows(), sol.iterations, msSince(tq),
+    if (screen) {
+      sol = solveScreened(st, T, psi, res.warmStart, *spec_.qp, qp, lastActiveRows_, kept);
+    } else {
+      // Rows that cannot be active are dropped (DESIGN section 6): an interval bound of A z_i over
+      // z_0 in anchor (-) E (E's bounding box) and each block's input range.
+      const VectorXd& eHalf = spec_.tubeHalfWidths;
+      const LevelSpec& vs = req.parent ? *req.parentSpec : spec_;
+      MatrixXd wLo(m, st.nb), wHi(m, st.nb);
+      wLo.setConstant(kInf);
+      wHi.setConstant(-kInf);
+      for (int i = 0; i < st.N; ++i) {
+        const int b = st.blk[static_cast<size_t>(i)];
+        const VectorXd shift = req.parent ? VectorXd(req.parent->input(req.k + i)) : VectorXd::Zero(m);
+        wLo.col(b) = wLo.col(b).cwiseMin(vs.vLower - shift);
+        wHi.col(b) = wHi.col(b).cwiseMax(vs.vUpper - shift);
+      }
+      const VectorXd wc = (0.5 * (wLo + wHi)).reshaped();
+      const VectorXd wh = (0.5 * (wHi - wLo)).reshaped();
+      const bool boundable = wc.allFinite() && wh.allFinite() && eHalf.allFinite();
+      qp.Ain.resize(st.numRows(), nc);
+      qp.bin.resize(st.numRows());
+      MatrixXd AT;
+      VectorXd hi;
+      for (const auto& blk : st.rows) {
+        const Index k = blk.A.rows();
+        if (blk.zi < 0) {
+          qp.Ain.middleRows(kept, k).setZero();
+          qp.Ain.block(kept, n + m * blk.wb, k, m) = blk.A;
+          qp.bin.segment(kept, k) = blk.b;
+          kept += k;
+          continue;
+        }
+        const auto Ti = T.middleRows(n * blk.zi, n);
+        AT.noalias() = blk.A * Ti;
+        const VectorXd off = blk.A * psi.segment(n * blk.zi, n);
+        if (boundable && blk.zi > 0) {
+          hi.noalias() = AT.leftCols(n) * req.anchor + AT.leftCols(n).cwiseAbs() * eHalf + AT.rightCols(m * st.nb) * wc +
+                         AT.rightCols(m * st.nb).cwiseAbs() * wh + off;
+          for (Index r = 0; r < k; ++r)
+            if (hi(r) >= blk.b(r) - 1e-9 * (1.0 + std::abs(blk.b(r)))) {
+              qp.Ain.row(kept) = AT.row(r);
+              qp.bin(kept++) = blk.b(r) - off(r);
+            }
+        } else {
+          qp.Ain.middleRows(kept, k) = AT;
+          qp.bin.segment(kept, k) = blk.b - off;
+          kept += k;
+        }
+      }
+      qp.Ain.conservativeResize(kept, nc);
+      qp.bin.conservativeResize(kept);
+      solver::QpWarmStart ws{lastActiveSet_};
+      sol = spec_.qp->solve(qp, &ws);
+      if (sol.ok()) lastActiveSet_ = sol.activeSet;
+    }
+    spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
+                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : "kept", sol.iterations, msSince(tq),
                   std::chrono::duration<double, std::milli>(tq - t0).count(), solver::toString(sol.status));
     res.status = solver::toString(sol.status);
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
     if (sol.ok()) {
       res.solved = true;
-      lastActiveSet_ = sol.activeSet;
       y.resize(st.ny);
       const VectorXd Z = T * sol.x + psi;
       y.head(n * (st.N + 1)) = Z;

@@ -61,6 +61,8 @@ struct LevelSpec {
   std::optional<sets::Polytope> terminal;  ///< Z^f, used when the level is the top
   Eigen::MatrixXd Q, R, P;
   std::shared_ptr<solver::QpSolver> qp;
+  /// Condensed QPs above kScreenAboveRows rows are solved by constraint generation (exact).
+  bool rowScreening = true;
   /// Solver "auto": the stage-structured solver taken instead of `qp` when the condensed problem
   /// would be large (useLargeSolver); empty otherwise.
   std::shared_ptr<solver::QpSolver> qpLarge;
@@ -101,12 +103,16 @@ struct LevelResult {
 };
 
 /// Solver "auto" takes the stage-structured solver when the condensed QP would have more than
-/// kSparseAboveVariables variables or kSparseAboveRows rows (measured: docs/results.md, "QP solvers").
+/// kSparseAboveVariables variables, or more than kSparseAboveRows rows while the level does not
+/// screen its rows (measured: docs/results.md, "QP solvers").
 inline constexpr long kSparseAboveVariables = 48;
 inline constexpr long kSparseAboveRows = 4000;
-inline bool useLargeSolver(long condensedVariables, long rows) {
-  return condensedVariables > kSparseAboveVariables || rows > kSparseAboveRows;
+inline bool useLargeSolver(long condensedVariables, long rows, bool rowScreening) {
+  return condensedVariables > kSparseAboveVariables || (!rowScreening && rows > kSparseAboveRows);
 }
+/// A condensed QP with more rows than this is solved by constraint generation when the level's
+/// rowScreening is on: a working set of rows, grown by the violated ones until none is.
+inline constexpr long kScreenAboveRows = 2000;
 
 /// A returned plan counts as inaccurate when LevelResult::residual exceeds
 /// kResidualTolerance * (1 + |z|_inf) (e.g. a real-time SQP iteration far from convergence).
@@ -127,6 +133,7 @@ class Level {
   /// Forgets the solver warm-start state (active set, multipliers) of earlier solves.
   void reset() {
     lastActiveSet_.clear();
+    lastActiveRows_.clear();
     lastNlp_ = {};
   }
   /// Theorem 2 warm start: the level's own model from warmStartState under the parent's
@@ -141,6 +148,7 @@ class Level {
   Structure build(const LevelRequest& req, bool dense) const;
   LevelSpec spec_;
   std::vector<int> lastActiveSet_;
+  std::vector<Eigen::Index> lastActiveRows_;  ///< constraint generation: active rows (all rows' numbering)
   // Model workspaces (Crocoddyl's model/data split), created on first use and reused by every
   // later solve: for a CVODES model each one is an integrator that is re-initialised per call, not
   // re-created. A copied Level gets its own (empty) workspaces.

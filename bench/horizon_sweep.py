@@ -1,7 +1,7 @@
 #!/usr/bin/python3
-"""Parent solve time against the Parent horizon N^P, dense active-set vs sparse-ipm, on case study 1.
+"""Parent solve time against the Parent horizon N^P, dense active-set vs sparse-ipm vs "auto", on case study 1.
 
-Usage: bench/horizon_sweep.py PCMPC [--horizons 60,120,...] [-o results.json]
+Usage: bench/horizon_sweep.py PCMPC [--horizons 60,120,...] [-o results.json] [--plot sweep.png]
 Writes one variant of examples/cs1-linear.json per horizon and solver, runs `pcmpc bench` on its
 parent-child controller (one closed-loop run) and prints the Parent's median and p99 solve times
 and their ratios. Timings on a shared machine are noisy: compare the ratios of one run.
@@ -12,8 +12,9 @@ here = os.path.dirname(os.path.abspath(__file__))
 ap = argparse.ArgumentParser()
 ap.add_argument("pcmpc")
 ap.add_argument("--horizons", default="60,120,240,480,960")
-ap.add_argument("--solvers", default="dense-active-set,sparse-ipm")
+ap.add_argument("--solvers", default="dense-active-set,sparse-ipm,auto")
 ap.add_argument("-o", "--output")
+ap.add_argument("--plot", help="also draw median and p99 against N^P (log-log) into this PNG")
 a = ap.parse_args()
 base = json.load(open(os.path.join(here, "..", "examples", "cs1-linear.json")))
 rows = []
@@ -31,10 +32,10 @@ with tempfile.TemporaryDirectory() as tmp:
             out = subprocess.run([a.pcmpc, "bench", path, "--repeat", "1", "--no-progress"], capture_output=True, text=True)
             if out.returncode != 0:
                 sys.exit(f"pcmpc bench failed for N={n} {solver}:\n{out.stderr}")
-            m = re.search(r"parent-child/parent 1\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)", out.stdout)
-            row[solver] = {"median_ms": float(m.group(1)), "p99_ms": float(m.group(3))}
+            m = re.search(r"parent-child/parent 1\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+(\d+)\s+(\d+)", out.stdout)
+            row[solver] = {"median_ms": float(m.group(1)), "p99_ms": float(m.group(3)), "iterations_median": int(m.group(6))}
         rows.append(row)
-        print(f"N^P = {n:4d}  " + "  ".join(f"{s}: median {row[s]['median_ms']:8.3f} ms p99 {row[s]['p99_ms']:8.3f} ms"
+        print(f"N^P = {n:4d}  " + "  ".join(f"{s}: median {row[s]['median_ms']:8.3f} ms p99 {row[s]['p99_ms']:8.3f} ms it {row[s]['iterations_median']:4d}"
                                             for s in a.solvers.split(",")), flush=True)
 solvers = a.solvers.split(",")
 first = next(r for r in rows if r["horizon"] == 120) if any(r["horizon"] == 120 for r in rows) else rows[0]
@@ -43,3 +44,22 @@ for s in solvers:
           f"{rows[-1][s]['median_ms'] / first[s]['median_ms']:.1f}x")
 if a.output:
     json.dump(rows, open(a.output, "w"), indent=1)
+if a.plot:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    hs = [r["horizon"] for r in rows]
+    for s, c in zip(solvers, ["tab:blue", "tab:orange", "tab:green", "tab:red"]):
+        ax.loglog(hs, [r[s]["median_ms"] for r in rows], "o-", color=c, label=f"{s} median")
+        ax.loglog(hs, [r[s]["p99_ms"] for r in rows], "x:", color=c, label=f"{s} p99")
+    anchor = next((s for s in solvers if "sparse" in s), solvers[0])
+    ref = rows[0][anchor]["median_ms"]
+    ax.loglog(hs, [ref * h / hs[0] for h in hs], "k--", lw=0.8, label=f"linear in N^P (from {anchor})")
+    ax.set_xlabel("Parent horizon N^P (case study 1, blocking 4)")
+    ax.set_ylabel("Parent solve time [ms]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(a.plot, dpi=110)
+    print(f"plot: {a.plot}")

@@ -387,6 +387,16 @@ solver::OcpQp stageQp(const Level::Structure& st, const LevelSpec& s, const Plan
   const MatrixXd Ac = s.A + s.B * st.Kp;
   // paper eq. (cost_fun): |z_i - r|_Q^2 + |v_i - v_ss|_R^2 over (z_i, a_i), times 2 (1/2 y'Hy)
   const MatrixXd Qzz = 2 * (s.Q + st.Kp.transpose() * s.R * st.Kp), Qaz = 2 * s.R * st.Kp, Qaa = 2 * s.R;
+  // the row blocks of each stage, in st.rows' order (one pass: linear in the horizon)
+  std::vector<int> firstOfBlock(static_cast<size_t>(st.nb), -1);
+  for (int i = 0; i < N; ++i)
+    if (hasU[static_cast<size_t>(i)]) firstOfBlock[static_cast<size_t>(st.blk[static_cast<size_t>(i)])] = i;
+  std::vector<std::vector<int>> rowsOf(static_cast<size_t>(N + 1));
+  for (size_t j = 0; j < st.rows.size(); ++j) {
+    const auto& r = st.rows[j];
+    const int stage = r.zi >= 0 ? r.zi : (r.wb >= 0 && r.wb < st.nb ? firstOfBlock[static_cast<size_t>(r.wb)] : -1);
+    if (stage >= 0 && stage <= N) rowsOf[static_cast<size_t>(stage)].push_back(static_cast<int>(j));
+  }
   solver::OcpQp p;
   p.stages.resize(static_cast<size_t>(N + 1));
   ws.x.resize(static_cast<size_t>(N + 1));
@@ -394,7 +404,6 @@ solver::OcpQp stageQp(const Level::Structure& st, const LevelSpec& s, const Plan
   for (int i = 0; i <= N; ++i) {
     solver::OcpStage& g = p.stages[static_cast<size_t>(i)];
     const Index nxi = nx(i), nui = hasU[static_cast<size_t>(i)] ? m : 0;
-    const int b = i < N ? st.blk[static_cast<size_t>(i)] : -1;
     VectorXd wb;
     if (i < N) wb = warm.v.col(i) - st.Kp * warm.z.col(i) - st.o.col(i);
     ws.x[static_cast<size_t>(i)].resize(nxi);
@@ -446,22 +455,20 @@ solver::OcpQp stageQp(const Level::Structure& st, const LevelSpec& s, const Plan
       g.b.head(n) = s.B * st.o.col(i);
     }
     // rows of this stage: on z_i, and on w_b at its block's first stage
+    const std::vector<int>& mine = rowsOf[static_cast<size_t>(i)];
     Index nc = 0;
-    for (const auto& r : st.rows)
-      if (r.zi == i || (nui && r.wb == b)) nc += r.A.rows();
+    for (int j : mine) nc += st.rows[static_cast<size_t>(j)].A.rows();
     g.C = MatrixXd::Zero(nc, nxi);
     g.D = MatrixXd::Zero(nc, nui);
     g.d.resize(nc);
     Index k = 0;
-    for (const auto& r : st.rows) {
+    for (int j : mine) {
+      const auto& r = st.rows[static_cast<size_t>(j)];
       const Index kr = r.A.rows();
-      if (r.zi == i) {
+      if (r.zi == i)
         g.C.block(k, 0, kr, n) = r.A;
-      } else if (nui && r.wb == b) {
+      else
         g.D.middleRows(k, kr) = r.A;
-      } else {
-        continue;
-      }
       g.d.segment(k, kr) = r.b;
       k += kr;
     }

@@ -188,3 +188,53 @@ TEST(MonteCarlo, CaseStudy2TwoHundredRuns) {
   twoHundredRuns("cs2-nonlinear.json", {"parent-child", "tmpc-robust"}, {"parent-child/parent 1"});
 }
 TEST(MonteCarlo, ThreeLevelTwoHundredRuns) { twoHundredRuns("three-level.json", {"three-level"}); }
+
+namespace {
+// Deadline mode (DESIGN section 8): the same stack twice in one campaign, the second with a Child
+// deadline of 20 us, which cuts nearly every Child solve (the candidate, Theorem 2's warm start,
+// is applied). The guarantees do not depend on optimality: no constraint violation and no exit
+// from the Child's tube; the cost given up is printed.
+void deadlineCampaign(const std::string& example, const std::vector<std::string>& mayExit) {
+  const fs::path dir = e2e::scratch("mc-deadline-" + example);
+  Json cfg = config::readFile(e2e::example(example));
+  Json pc = cfg["controllers"]["parent-child"];
+  Json cut = pc;
+  cut["levels"].back()["deadline_ms"] = 0.02;
+  cfg["controllers"] = Json{{"parent-child", pc}, {"deadline", cut}};
+  const int runs = pcmpcTestCount(200, 20);
+  const int steps = cfg["simulation"]["steps"].get<int>();
+  const e2e::Cli r = runCli("montecarlo " + e2e::writeConfig(dir, cfg) + " --runs " + std::to_string(runs) +
+                            " --seed 2026 --jobs 2 --no-progress -o " + (dir / "c").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::cout << r.out;
+  const Json rep = report(dir / "c");
+  const Json& full = rep["controllers"]["parent-child"];
+  const Json& c = rep["controllers"]["deadline"];
+  EXPECT_EQ(c["failed_runs"], 0);
+  EXPECT_EQ(c["constraint_violation_steps"], 0);
+  EXPECT_EQ(c["input_violation_steps"], 0);
+  EXPECT_EQ(c["input_saturations"], 0);
+  EXPECT_EQ(c["tube_violations_per_level"]["deadline/child"], 0);
+  EXPECT_EQ(c["tube_violations_per_level"]["deadline/secondary"], 0);
+  for (const auto& [level, n] : c["tube_violations_per_level"].items()) {
+    const std::string same = "parent-child/" + level.substr(level.find('/') + 1);
+    if (std::find(mayExit.begin(), mayExit.end(), same) == mayExit.end()) {
+      EXPECT_EQ(n.get<int>(), 0) << level;
+    } else {  // a known exit (the model-error bound near x0): no more of them than without deadline
+      EXPECT_LE(n.get<int>(), full["tube_violations_per_level"][same].get<int>()) << level;
+    }
+  }
+  EXPECT_EQ(full["deadline_fallbacks"], 0);
+  EXPECT_GE(c["deadline_fallbacks"].get<int>(), runs * steps / 2) << "most Child solves are cut";
+  std::cout << example << ": deadline fallbacks " << c["deadline_fallbacks"] << " in " << runs * steps
+            << " steps; cost median " << c["cost"]["median"] << " against " << full["cost"]["median"] << " without deadline (+"
+            << 100.0 * (c["cost"]["median"].get<double>() / full["cost"]["median"].get<double>() - 1.0) << " %)\n";
+}
+}  // namespace
+
+TEST(MonteCarlo, CaseStudy1WithAChildDeadlineSoTightThatMostSolvesAreCutKeepsEveryConstraint) {
+  deadlineCampaign("cs1-linear.json", {});
+}
+TEST(MonteCarlo, CaseStudy2WithAChildDeadlineSoTightThatMostSolvesAreCutKeepsEveryConstraint) {
+  deadlineCampaign("cs2-nonlinear.json", {"parent-child/parent 1"});
+}

@@ -103,6 +103,7 @@ const Json& levelSchema() {
     "solver": {"type": "object", "additionalProperties": false, "required": ["plugin"],
                "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
     "row_screening": {"type": "boolean"},
+    "deadline_ms": {"type": "number", "exclusiveMinimum": 0},
     "input_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
                   "properties": {"half_widths": {"type": "array"}}},
     "state_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
@@ -645,6 +646,7 @@ class Builder {
     if (term.contains("cost")) d.terminalCost = readMatrix(term["cost"], ptr(tp, "cost"), n, n);
     // solver: created (its options checked)
     s.rowScreening = j.value("row_screening", true);
+    s.deadlineMs = j.value("deadline_ms", 0.0);
     Json sj = j.value("solver", Json{{"plugin", s.linear ? "auto" : "ipopt"}});
     const std::string sp = ptr(p, "solver");
     if (sj.is_object() && sj.value("plugin", "") == "auto") {
@@ -896,7 +898,7 @@ class Builder {
     secLevel.erase("blocking");
     const Json& props = levelSchema()["properties"];
     for (auto it = sec.begin(); it != sec.end(); ++it) {
-      if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set")
+      if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set" && it.key() != "deadline_ms")
         throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set)");
       validate(it.value(), props[it.key()], ptr(secp, it.key()));  // before "terminal" is looked into
       secLevel[it.key()] = it.value();

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <limits>
 
@@ -483,7 +484,7 @@ solver::OcpQp stageQp(const Level::Structure& st, const LevelSpec& s, const Plan
 // at each predicted step, of which only a few facets bind.
 solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, const VectorXd& psi, const Plan& warm,
                                  solver::QpSolver& qpSolver, solver::QpProblem& qp, std::vector<Index>& lastActive,
-                                 Index& kept) {
+                                 Index& kept, const std::function<double()>& budget) {
   constexpr int kMaxRounds = 50;
   const Index n = st.n, m = st.m, nc = T.cols();
   const Index total = st.numRows();
@@ -559,11 +560,21 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
       for (Index g = 0; g < total; ++g) add(g);
     }
     buildRows();
+    if (budget) {  // deadline mode: what is left of the level's budget
+      const double left = budget();
+      if (left <= 0) {
+        solver::QpSolution out;
+        out.status = solver::QpStatus::TimeLimit;
+        out.iterations = iterations;
+        return out;
+      }
+      qpSolver.setTimeLimit(left);
+    }
     solver::QpSolution sol = qpSolver.solve(qp, &ws);
     iterations += sol.iterations;
     sol.iterations = iterations;
     kept = static_cast<Index>(work.size());
-    if (sol.status == solver::QpStatus::Infeasible) return sol;
+    if (sol.status == solver::QpStatus::Infeasible || sol.status == solver::QpStatus::TimeLimit) return sol;
     if (!sol.ok()) {
       if (static_cast<Index>(work.size()) == total) return sol;
       round = kMaxRounds - 1;  // a failure on the working set: every row next
@@ -601,14 +612,38 @@ LevelResult Level::solve(const LevelRequest& req) {
   solver::QpSolver* const qpSolver =
       spec_.linear && spec_.qpLarge && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening) ? spec_.qpLarge.get() : spec_.qp.get();
   solver::StagedQpSolver* const staged = spec_.linear ? qpSolver->staged() : nullptr;
-  if (staged) {
+  // Deadline mode (DESIGN section 8): the candidate is the warm start computed above -- Theorem 2's
+  // under a parent, feasible by construction; for a top level the shifted previous plan with the
+  // terminal-gain tail, so a top level is timed only once it has a plan. The solver gets what is
+  // left of the budget; a solve that runs out of it applies the candidate (deadlineFallback).
+  const bool timed = spec_.deadlineMs > 0 && (req.parent || (req.previous && req.previous->valid()));
+  const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double, std::milli>(spec_.deadlineMs));
+  const std::function<double()> budget = timed ? std::function<double()>([deadline] {
+    return std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+  }) : std::function<double()>();
+  auto outOfTime = [&]() {  // before the solve: no budget left for it
+    if (!timed) {
+      if (spec_.linear) qpSolver->setTimeLimit(0.0);
+      else spec_.nlp->setTimeLimit(0.0);
+      return false;
+    }
+    const double left = budget();
+    if (left <= 0) return true;
+    if (spec_.linear) qpSolver->setTimeLimit(left);
+    else spec_.nlp->setTimeLimit(left);
+    return false;
+  };
+  if (outOfTime()) {
+    res.status = "deadline before the solve";
+    res.deadlineFallback = true;
+  } else if (staged) {
     // uncondensed: one stage per predicted step, the corridor facets as stage rows
     solver::OcpWarmStart ws;
     const solver::OcpQp ocp = stageQp(st, spec_, res.warmStart, ws);
     const auto tq = std::chrono::steady_clock::now();
     solver::OcpQpSolution sol = staged->solve(ocp, &ws);
     if (qpSolver == spec_.qpLarge.get() && sol.status != solver::QpStatus::Optimal && sol.status != solver::QpStatus::Infeasible &&
-        !spec_.qp->staged()) {
+        sol.status != solver::QpStatus::TimeLimit && !spec_.qp->staged()) {
       // "auto": an interior-point run that did not converge (iteration cap, round-off of the
       // barrier) is solved again, condensed, by the dense solver
       const solver::QpProblem dense = solver::toDense(ocp);
@@ -630,6 +665,7 @@ LevelResult Level::solve(const LevelRequest& req) {
     res.status = solver::toString(sol.status);
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
+    res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
     if (sol.ok()) {
       res.solved = true;
       y.resize(st.ny);
@@ -672,7 +708,7 @@ LevelResult Level::solve(const LevelRequest& req) {
     Index kept = 0;
     const auto tq = std::chrono::steady_clock::now();
     if (screen) {
-      sol = solveScreened(st, T, psi, res.warmStart, *spec_.qp, qp, lastActiveRows_, kept);
+      sol = solveScreened(st, T, psi, res.warmStart, *spec_.qp, qp, lastActiveRows_, kept, budget);
     } else {
       // Rows that cannot be active are dropped (DESIGN section 6): an interval bound of A z_i over
       // z_0 in anchor (-) E (E's bounding box) and each block's input range.
@@ -732,6 +768,7 @@ LevelResult Level::solve(const LevelRequest& req) {
     res.status = solver::toString(sol.status);
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
+    res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
     if (sol.ok()) {
       res.solved = true;
       y.resize(st.ny);
@@ -764,6 +801,7 @@ LevelResult Level::solve(const LevelRequest& req) {
     res.residual = std::isnan(r.primalResidual) ? 0.0 : r.primalResidual;
     res.kktResidual = r.dualResidual;
     res.infeasible = r.status == solver::NlpStatus::Infeasible;
+    res.deadlineFallback = timed && r.status == solver::NlpStatus::TimeLimit;
     if (r.ok()) {
       res.solved = true;
       y = r.x;

@@ -63,6 +63,8 @@ struct LevelSpec {
   std::shared_ptr<solver::QpSolver> qp;
   /// Condensed QPs above kScreenAboveRows rows are solved by constraint generation (exact).
   bool rowScreening = true;
+  /// Deadline mode: wall-clock budget of one solve in ms (build, candidate and solve), 0 for none.
+  double deadlineMs = 0.0;
   /// Solver "auto": the stage-structured solver taken instead of `qp` when the condensed problem
   /// would be large (useLargeSolver); empty otherwise.
   std::shared_ptr<solver::QpSolver> qpLarge;
@@ -100,6 +102,9 @@ struct LevelResult {
   double residual = 0.0;
   double kktResidual = std::numeric_limits<double>::quiet_NaN();  ///< NLP levels: the solver's dual residual
   Plan warmStart;
+  /// Deadline mode: the solve ran out of the level's deadline_ms and the candidate (the warm
+  /// start) was applied; not counted as a solver failure.
+  bool deadlineFallback = false;
 };
 
 /// Solver "auto" takes the stage-structured solver when the condensed QP would have more than

@@ -158,7 +158,10 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     st.iterations.push_back(r.iterations);
     countResidual(st, r);
     rec.levelMs.back() = r.solveMs;
-    if (!r.solved) {
+    if (!r.solved && r.deadlineFallback) {
+      ++st.deadlineFallbacks;
+      spdlog::debug("{}: k={} secondary solve cut by its deadline; applying the shifted plan", name_, k);
+    } else if (!r.solved) {
       st.infeasible += r.infeasible;
       ++st.fallbacks;
       spdlog::info("{}: k={} secondary solve {}; applying the shifted plan", name_, k, r.status);
@@ -218,16 +221,21 @@ StepRecord StackController::step(long k, const VectorXd& x) {
       mine = r.plan;
       continue;
     }
-    st.infeasible += r.infeasible;
-    ++st.fallbacks;
-    const int belowHorizon = l > 0 ? levels_[static_cast<size_t>(l - 1)].spec().horizon : 0;
-    if (l == top_ && l > 0 && mine.covers(k, belowHorizon)) {
-      spdlog::info("{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, r.status);
+    if (r.deadlineFallback) {
+      ++st.deadlineFallbacks;
     } else {
-      spdlog::info("{}: k={} {} solve {}; applying the warm start (Theorem 2)", name_, k, L.spec().name, r.status);
+      st.infeasible += r.infeasible;
+      ++st.fallbacks;
+    }
+    const int belowHorizon = l > 0 ? levels_[static_cast<size_t>(l - 1)].spec().horizon : 0;
+    const auto lvl = r.deadlineFallback ? spdlog::level::debug : spdlog::level::info;  // deadline cuts are routine
+    if (l == top_ && l > 0 && mine.covers(k, belowHorizon)) {
+      spdlog::log(lvl, "{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, r.status);
+    } else {
+      spdlog::log(lvl, "{}: k={} {} solve {}; applying the warm start (Theorem 2)", name_, k, L.spec().name, r.status);
       mine = r.plan;
     }
-    if (l == 0 && top_ > 0 && trigger_ == ResolveTrigger::TubeExit) {
+    if (l == 0 && top_ > 0 && trigger_ == ResolveTrigger::TubeExit && !r.deadlineFallback) {
       forceAll_ = true;  // the Child invokes the Parent
       ++triggered_;
     }

@@ -140,7 +140,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   violationSteps += finalViol > kViolationTolerance;
   json tube = json::object(), tubeMax = json::object(), times = json::object(), warm = json::object(),
        residuals = json::object();
-  int infeasible = 0, fallbacks = 0;
+  int infeasible = 0, fallbacks = 0, deadlineFallbacks = 0;
   std::vector<double> total;
   for (const auto& s : r.steps) total.push_back(s.totalMs);
   for (const auto& st : c.stats()) {
@@ -151,12 +151,14 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
     if (std::isfinite(st.maxWarmStartViolation)) warm[st.name] = st.maxWarmStartViolation;
     infeasible += st.infeasible;
     fallbacks += st.fallbacks;
+    deadlineFallbacks += st.deadlineFallbacks;
   }
   times["per_iteration"] = timeStats(total);
-  json infeasiblePer = json::object(), fallbackPer = json::object();
+  json infeasiblePer = json::object(), fallbackPer = json::object(), deadlinePer = json::object();
   for (const auto& st : c.stats()) {
     infeasiblePer[st.name] = st.infeasible;
     fallbackPer[st.name] = st.fallbacks;
+    deadlinePer[st.name] = st.deadlineFallbacks;
   }
   // which levels' tube guarantees hold (an LP certificate, for the error dynamics the level has)
   json guarantees = json::object(), uncertified = json::array();
@@ -200,6 +202,10 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
                {"infeasible_solves_per_level", infeasiblePer},
                {"fallbacks", fallbacks},
                {"fallbacks_per_level", fallbackPer},
+               {"deadline_fallbacks", deadlineFallbacks},
+               {"deadline_fallbacks_per_level", deadlinePer},
+               {"step_latency_ms", {{"p50", times["per_iteration"]["median"]}, {"p99", times["per_iteration"]["p99"]},
+                                    {"max", times["per_iteration"]["max"]}}},
                {"triggered_parent_resolves", c.triggeredResolves()},
                {"deferred_handovers", c.deferredHandovers()},
                {"phase_switch_steps", c.phaseSwitchSteps()},

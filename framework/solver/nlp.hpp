@@ -64,6 +64,11 @@ class NlpSolver {
   virtual ~NlpSolver() = default;
   virtual std::string name() const = 0;
   virtual NlpResult solve(const NlpProblem& p, const NlpWarmStart& warm) = 0;
+  /// Deadline mode, as QpSolver::setTimeLimit: the solve ends with NlpStatus::TimeLimit.
+  virtual bool setTimeLimit(double seconds) {
+    (void)seconds;
+    return false;
+  }
 };
 
 }  // namespace pcmpc::solver

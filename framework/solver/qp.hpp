@@ -47,7 +47,20 @@ class QpSolver {
   /// The solver's stage-structured interface (solver/ocp_qp.hpp) when it exploits the stages of a
   /// level's problem directly; nullptr (the default) when it takes condensed dense QPs only.
   virtual StagedQpSolver* staged() { return nullptr; }
+  /// Deadline mode: a wall-clock budget in seconds for the solves that follow (0: none), on top
+  /// of the plugin's own time_limit option (the smaller one holds); a solve that runs out of it
+  /// ends with QpStatus::TimeLimit. Returns false when the solver cannot honour a budget.
+  virtual bool setTimeLimit(double seconds) {
+    (void)seconds;
+    return false;
+  }
 };
+
+/// The time limit in force for a plugin option and a deadline budget (0 means none for both).
+inline double combinedTimeLimit(double option, double budget) {
+  if (option > 0 && budget > 0) return option < budget ? option : budget;
+  return option > budget ? option : budget;
+}
 
 /// Largest violation of the KKT conditions (stationarity, primal and dual feasibility,
 /// complementarity), each scaled to be comparable; used to check any solver's answer.

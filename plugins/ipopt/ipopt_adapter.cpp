@@ -222,7 +222,8 @@ struct IpoptRunner::Impl {
   bool initialized = false;
 };
 
-IpoptRunner::IpoptRunner(const IpoptOptions& opt) : opt_(opt), impl_(std::make_unique<Impl>()) {}
+IpoptRunner::IpoptRunner(const IpoptOptions& opt)
+    : opt_(opt), optionTimeLimit_(opt.wallTimeLimit), impl_(std::make_unique<Impl>()) {}
 IpoptRunner::~IpoptRunner() {
   std::lock_guard<std::mutex> lock(ipoptMutex());
   impl_.reset();

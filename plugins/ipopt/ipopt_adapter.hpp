@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "solver/nlp.hpp"
+#include "solver/qp.hpp"
 
 namespace pcmpc::plugins {
 
@@ -26,10 +27,13 @@ class IpoptRunner {
   IpoptRunner(const IpoptRunner&) = delete;
   IpoptRunner& operator=(const IpoptRunner&) = delete;
   solver::NlpResult solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm);
+  /// A deadline budget in seconds (0: none) on top of the options' time limit.
+  void setTimeLimit(double seconds) { opt_.wallTimeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
 
  private:
   struct Impl;
   IpoptOptions opt_;
+  double optionTimeLimit_ = 0.0;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -10,6 +10,10 @@ class IpoptNlp final : public pcmpc::solver::NlpSolver {
   pcmpc::solver::NlpResult solve(const pcmpc::solver::NlpProblem& p, const pcmpc::solver::NlpWarmStart& w) override {
     return runner_.solve(p, w);
   }
+  bool setTimeLimit(double seconds) override {
+    runner_.setTimeLimit(seconds);
+    return true;
+  }
 
  private:
   pcmpc::plugins::IpoptRunner runner_;

@@ -53,6 +53,10 @@ class IpoptQp final : public pcmpc::solver::QpSolver {
     return opt;
   }
   std::string name() const override { return "ipopt"; }
+  bool setTimeLimit(double seconds) override {
+    runner_.setTimeLimit(seconds);
+    return true;
+  }
   pcmpc::solver::QpSolution solve(const pcmpc::solver::QpProblem& p, const pcmpc::solver::QpWarmStart*) override {
     pcmpc::solver::checkShapes(p);
     const QpAsNlp nlp(p);

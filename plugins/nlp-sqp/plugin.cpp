@@ -12,6 +12,10 @@ class SqpNlp final : public pcmpc::solver::NlpSolver {
   pcmpc::solver::NlpResult solve(const pcmpc::solver::NlpProblem& p, const pcmpc::solver::NlpWarmStart& w) override {
     return sqp_.solve(p, w);
   }
+  bool setTimeLimit(double seconds) override {
+    sqp_.setTimeLimit(seconds);
+    return true;
+  }
 
  private:
   pcmpc::plugins::Sqp sqp_;

@@ -19,7 +19,9 @@ struct GoldfarbIdnaniOptions {
 
 class GoldfarbIdnani {
  public:
-  explicit GoldfarbIdnani(GoldfarbIdnaniOptions opt = {}) : opt_(opt) {}
+  explicit GoldfarbIdnani(GoldfarbIdnaniOptions opt = {}) : opt_(opt), optionTimeLimit_(opt.timeLimit) {}
+  /// A deadline budget in seconds (0: none) on top of the options' time limit.
+  void setTimeLimit(double seconds) { opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
   solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm);
 
  private:
@@ -29,6 +31,7 @@ class GoldfarbIdnani {
   void resize(Eigen::Index n, Eigen::Index m);
 
   GoldfarbIdnaniOptions opt_;
+  double optionTimeLimit_ = 0.0;
   // workspace, reused across solves of the same size
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::MatrixXd J_, R_, N_;  // N_: constraint normals in ">=" form, rows normalised (column per constraint)

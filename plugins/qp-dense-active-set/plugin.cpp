@@ -13,6 +13,10 @@ class DenseActiveSet final : public pcmpc::solver::QpSolver {
   pcmpc::solver::QpSolution solve(const pcmpc::solver::QpProblem& p, const pcmpc::solver::QpWarmStart* warm) override {
     return gi_.solve(p, warm);
   }
+  bool setTimeLimit(double seconds) override {
+    gi_.setTimeLimit(seconds);
+    return true;
+  }
 
  private:
   pcmpc::plugins::GoldfarbIdnani gi_;

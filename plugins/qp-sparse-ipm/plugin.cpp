@@ -21,6 +21,10 @@ class SparseIpm final : public solver::QpSolver, public solver::StagedQpSolver {
               o.at("time_limit").get<double>(), o.at("screening").get<bool>(), o.at("screening_rounds").get<int>()}) {}
   std::string name() const override { return "sparse-ipm"; }
   solver::StagedQpSolver* staged() override { return this; }
+  bool setTimeLimit(double seconds) override {
+    ipm_.setTimeLimit(seconds);
+    return true;
+  }
   solver::OcpQpSolution solve(const solver::OcpQp& p, const solver::OcpWarmStart* warm) override {
     return ipm_.solve(p, warm);
   }

@@ -24,7 +24,9 @@ struct RiccatiIpmOptions {
 
 class RiccatiIpm {
  public:
-  explicit RiccatiIpm(RiccatiIpmOptions o) : opt_(o) {}
+  explicit RiccatiIpm(RiccatiIpmOptions o) : opt_(o), optionTimeLimit_(o.timeLimit) {}
+  /// A deadline budget in seconds (0: none) on top of the options' time limit.
+  void setTimeLimit(double seconds) { opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
   solver::OcpQpSolution solve(const solver::OcpQp& p, const solver::OcpWarmStart* warm = nullptr);
 
  private:
@@ -48,6 +50,7 @@ class RiccatiIpm {
   bool certifiesInfeasibility(const solver::OcpQp& p, double costScale) const;
 
   RiccatiIpmOptions opt_;
+  double optionTimeLimit_ = 0.0;
   std::vector<Stage> w_;
   Eigen::LLT<Eigen::MatrixXd> llt0_;
   Eigen::MatrixXd P0_;

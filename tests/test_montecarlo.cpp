@@ -190,17 +190,20 @@ TEST(MonteCarlo, CaseStudy2TwoHundredRuns) {
 TEST(MonteCarlo, ThreeLevelTwoHundredRuns) { twoHundredRuns("three-level.json", {"three-level"}); }
 
 namespace {
-// Deadline mode (DESIGN section 8): the same stack twice in one campaign, the second with a Child
-// deadline of 20 us, which cuts nearly every Child solve (the candidate, Theorem 2's warm start,
-// is applied). The guarantees do not depend on optimality: no constraint violation and no exit
-// from the Child's tube; the cost given up is printed.
+// Deadline mode (DESIGN section 8): the same stack three times in one campaign: without deadline,
+// with a Child deadline of 5 us (shorter than building the Child's problem: every Child solve is
+// cut and the candidate, Theorem 2's warm start, is applied), and with 50 us (some solves cut; a
+// cut solver's last iterate replaces the candidate when it is feasible and cheaper). The
+// guarantees do not depend on optimality: no constraint violation and no exit from the Child's
+// tube in either; the cost given up is printed.
 void deadlineCampaign(const std::string& example, const std::vector<std::string>& mayExit) {
   const fs::path dir = e2e::scratch("mc-deadline-" + example);
   Json cfg = config::readFile(e2e::example(example));
   Json pc = cfg["controllers"]["parent-child"];
-  Json cut = pc;
-  cut["levels"].back()["deadline_ms"] = 0.02;
-  cfg["controllers"] = Json{{"parent-child", pc}, {"deadline", cut}};
+  Json cut = pc, some = pc;
+  cut["levels"].back()["deadline_ms"] = 0.005;
+  some["levels"].back()["deadline_ms"] = 0.05;
+  cfg["controllers"] = Json{{"parent-child", pc}, {"cut", cut}, {"some", some}};
   const int runs = pcmpcTestCount(200, 20);
   const int steps = cfg["simulation"]["steps"].get<int>();
   const e2e::Cli r = runCli("montecarlo " + e2e::writeConfig(dir, cfg) + " --runs " + std::to_string(runs) +
@@ -209,26 +212,29 @@ void deadlineCampaign(const std::string& example, const std::vector<std::string>
   std::cout << r.out;
   const Json rep = report(dir / "c");
   const Json& full = rep["controllers"]["parent-child"];
-  const Json& c = rep["controllers"]["deadline"];
-  EXPECT_EQ(c["failed_runs"], 0);
-  EXPECT_EQ(c["constraint_violation_steps"], 0);
-  EXPECT_EQ(c["input_violation_steps"], 0);
-  EXPECT_EQ(c["input_saturations"], 0);
-  EXPECT_EQ(c["tube_violations_per_level"]["deadline/child"], 0);
-  EXPECT_EQ(c["tube_violations_per_level"]["deadline/secondary"], 0);
-  for (const auto& [level, n] : c["tube_violations_per_level"].items()) {
-    const std::string same = "parent-child/" + level.substr(level.find('/') + 1);
-    if (std::find(mayExit.begin(), mayExit.end(), same) == mayExit.end()) {
-      EXPECT_EQ(n.get<int>(), 0) << level;
-    } else {  // a known exit (the model-error bound near x0): no more of them than without deadline
-      EXPECT_LE(n.get<int>(), full["tube_violations_per_level"][same].get<int>()) << level;
-    }
-  }
   EXPECT_EQ(full["deadline_fallbacks"], 0);
-  EXPECT_GE(c["deadline_fallbacks"].get<int>(), runs * steps / 2) << "most Child solves are cut";
-  std::cout << example << ": deadline fallbacks " << c["deadline_fallbacks"] << " in " << runs * steps
-            << " steps; cost median " << c["cost"]["median"] << " against " << full["cost"]["median"] << " without deadline (+"
-            << 100.0 * (c["cost"]["median"].get<double>() / full["cost"]["median"].get<double>() - 1.0) << " %)\n";
+  for (const std::string name : {"cut", "some"}) {
+    const Json& c = rep["controllers"][name];
+    EXPECT_EQ(c["failed_runs"], 0) << name;
+    EXPECT_EQ(c["constraint_violation_steps"], 0) << name;
+    EXPECT_EQ(c["input_violation_steps"], 0) << name;
+    EXPECT_EQ(c["input_saturations"], 0) << name;
+    EXPECT_EQ(c["tube_violations_per_level"][name + "/child"], 0) << name;
+    EXPECT_EQ(c["tube_violations_per_level"][name + "/secondary"], 0) << name;
+    for (const auto& [level, n] : c["tube_violations_per_level"].items()) {
+      const std::string same = "parent-child/" + level.substr(level.find('/') + 1);
+      if (std::find(mayExit.begin(), mayExit.end(), same) == mayExit.end()) {
+        EXPECT_EQ(n.get<int>(), 0) << level;
+      } else {  // a known exit (the model-error bound near x0): no more of them than without deadline
+        EXPECT_LE(n.get<int>(), full["tube_violations_per_level"][same].get<int>()) << level;
+      }
+    }
+    std::cout << example << " " << name << ": deadline fallbacks " << c["deadline_fallbacks"] << " in " << runs * steps
+              << " steps (last iterates applied " << c["deadline_iterates_applied"] << "); cost median " << c["cost"]["median"]
+              << " against " << full["cost"]["median"] << " without deadline ("
+              << 100.0 * (c["cost"]["median"].get<double>() / full["cost"]["median"].get<double>() - 1.0) << " %)\n";
+  }
+  EXPECT_GE(rep["controllers"]["cut"]["deadline_fallbacks"].get<int>(), runs * steps / 2) << "most Child solves are cut";
 }
 }  // namespace
 

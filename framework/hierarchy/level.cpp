@@ -241,6 +241,17 @@ double rowsViolation(const Level::Structure& st, const Plan& p) {
 
 double Level::violation(const LevelRequest& req, const Plan& plan) const { return rowsViolation(build(req, false), plan); }
 
+// paper eq. (cost_fun): sum_i |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
+double Level::planCost(const Plan& p) const {
+  double f = 0.0;
+  for (Index i = 0; i < p.v.cols(); ++i) {
+    const VectorXd e = p.z.col(i) - spec_.target, dv = p.v.col(i) - spec_.vss;
+    f += e.dot(spec_.Q * e) + dv.dot(spec_.R * dv);
+  }
+  const VectorXd e = p.z.col(p.z.cols() - 1) - spec_.target;
+  return f + e.dot(spec_.P * e);
+}
+
 namespace {
 
 // The nonlinear level's NLP over y: dynamics z_{i+1} = f(z_i, v_i) as equalities, then C y <= d.
@@ -666,8 +677,9 @@ LevelResult Level::solve(const LevelRequest& req) {
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
     res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
-    if (sol.ok()) {
-      res.solved = true;
+    const bool iterate = res.deadlineFallback && sol.x.size() == ocp.stages.size() && sol.u.size() == ocp.stages.size();
+    if (sol.ok() || iterate) {  // a cut solve's last iterate is looked at below
+      res.solved = sol.ok();
       y.resize(st.ny);
       for (int i = 0; i <= st.N; ++i) y.segment(st.zCol(i), n) = sol.x[static_cast<size_t>(i)].head(n);
       for (int i = 0; i < st.N; ++i)
@@ -769,8 +781,8 @@ LevelResult Level::solve(const LevelRequest& req) {
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
     res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
-    if (sol.ok()) {
-      res.solved = true;
+    if (sol.ok() || (res.deadlineFallback && sol.x.size() == nc)) {  // a cut solve's last iterate: below
+      res.solved = sol.ok();
       y.resize(st.ny);
       const VectorXd Z = T * sol.x + psi;
       y.head(n * (st.N + 1)) = Z;
@@ -810,6 +822,7 @@ LevelResult Level::solve(const LevelRequest& req) {
       lastNlp_.zu = r.zu;
     } else {
       lastNlp_ = {};
+      if (res.deadlineFallback && r.x.size() == st.ny) y = r.x;  // a cut solve's last iterate: below
     }
   }
   if (res.solved) {
@@ -828,6 +841,35 @@ LevelResult Level::solve(const LevelRequest& req) {
   } else {
     res.plan = res.warmStart;  // the documented fallback (feasible by Theorem 2 under a parent)
     res.residual = 0.0;        // simulated with the level's own model
+    if (res.deadlineFallback && y.size() == st.ny) {
+      // Deadline mode: the solver's last iterate replaces the candidate when it is feasible and
+      // cheaper. Its inputs (v_i = Kp z_i + w_blk(i) + o_i) are rolled out through the level's model
+      // from its z_0, so the plan is a trajectory of the model whatever the iterate's residual.
+      Plan it;
+      it.k0 = req.k;
+      it.z.resize(n, st.N + 1);
+      it.v.resize(m, st.N);
+      it.z.col(0) = y.segment(st.zCol(0), n);
+      model::ModelData& data = warm_.get(*spec_.model);
+      bool finite = it.z.col(0).allFinite();
+      for (int i = 0; i < st.N && finite; ++i) {
+        it.v.col(i) = st.Kp * it.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
+        try {
+          spec_.model->calc(data, it.z.col(i), it.v.col(i));
+        } catch (const model::ModelFault&) {
+          finite = false;
+          break;
+        }
+        it.z.col(i + 1) = data.xnext;
+        finite = it.z.col(i + 1).allFinite();
+      }
+      const double tol = 1e-9 * (1.0 + (finite ? it.z.lpNorm<Eigen::Infinity>() : 0.0));
+      if (finite && rowsViolation(st, it) <= tol && planCost(it) < planCost(res.warmStart)) {
+        res.plan = it;
+        res.status += "; its last iterate (feasible, cheaper than the candidate) applied";
+        res.deadlineIterate = true;
+      }
+    }
   }
   res.solveMs = msSince(t0);
   return res;

@@ -105,6 +105,7 @@ struct LevelResult {
   /// Deadline mode: the solve ran out of the level's deadline_ms and the candidate (the warm
   /// start) was applied; not counted as a solver failure.
   bool deadlineFallback = false;
+  bool deadlineIterate = false;  ///< ... and the solver's last iterate replaced the candidate (feasible, cheaper)
 };
 
 /// Solver "auto" takes the stage-structured solver when the condensed QP would have more than
@@ -146,6 +147,8 @@ class Level {
   Plan warmStart(const LevelRequest& req) const;
   /// Largest violation of the level's constraints by a plan (<= 0 when feasible).
   double violation(const LevelRequest& req, const Plan& plan) const;
+  /// The level's cost of a plan (paper eq. cost_fun, with the terminal cost P).
+  double planCost(const Plan& plan) const;
 
   struct Structure;  // the problem's affine structure for one request (defined in level.cpp)
 

@@ -160,6 +160,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     rec.levelMs.back() = r.solveMs;
     if (!r.solved && r.deadlineFallback) {
       ++st.deadlineFallbacks;
+      st.deadlineIterates += r.deadlineIterate;
       spdlog::debug("{}: k={} secondary solve cut by its deadline; applying the shifted plan", name_, k);
     } else if (!r.solved) {
       st.infeasible += r.infeasible;
@@ -223,6 +224,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     }
     if (r.deadlineFallback) {
       ++st.deadlineFallbacks;
+      st.deadlineIterates += r.deadlineIterate;
     } else {
       st.infeasible += r.infeasible;
       ++st.fallbacks;

@@ -32,6 +32,7 @@ struct LevelStats {
   /// Deadline mode: solves cut by the level's deadline_ms, whose candidate was applied (not in
   /// fallbacks, and a Child's does not invoke the Parent: the candidate is feasible).
   int deadlineFallbacks = 0;
+  int deadlineIterates = 0;  ///< of these, the solver's last iterate applied (feasible, cheaper than the candidate)
   /// Level 0 (Child, secondary): steps with x_k outside z_{k|k-1} (+) E_0 (Theorem 2's premise).
   /// Level l >= 1: new plans of level l-1 with some step j outside z^l_j (+) E_l (Theorem 1).
   int tubeViolations = 0;

@@ -140,7 +140,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   violationSteps += finalViol > kViolationTolerance;
   json tube = json::object(), tubeMax = json::object(), times = json::object(), warm = json::object(),
        residuals = json::object();
-  int infeasible = 0, fallbacks = 0, deadlineFallbacks = 0;
+  int infeasible = 0, fallbacks = 0, deadlineFallbacks = 0, deadlineIterates = 0;
   std::vector<double> total;
   for (const auto& s : r.steps) total.push_back(s.totalMs);
   for (const auto& st : c.stats()) {
@@ -152,6 +152,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
     infeasible += st.infeasible;
     fallbacks += st.fallbacks;
     deadlineFallbacks += st.deadlineFallbacks;
+    deadlineIterates += st.deadlineIterates;
   }
   times["per_iteration"] = timeStats(total);
   json infeasiblePer = json::object(), fallbackPer = json::object(), deadlinePer = json::object();
@@ -204,6 +205,7 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
                {"fallbacks_per_level", fallbackPer},
                {"deadline_fallbacks", deadlineFallbacks},
                {"deadline_fallbacks_per_level", deadlinePer},
+               {"deadline_iterates_applied", deadlineIterates},
                {"step_latency_ms", {{"p50", times["per_iteration"]["median"]}, {"p99", times["per_iteration"]["p99"]},
                                     {"max", times["per_iteration"]["max"]}}},
                {"triggered_parent_resolves", c.triggeredResolves()},

@@ -60,6 +60,7 @@ json recordFromSummary(json rec, const json& s) {
   rec["infeasible_solves"] = s["infeasible_solves"];
   rec["fallbacks"] = s["fallbacks"];
   rec["deadline_fallbacks"] = s["deadline_fallbacks"];
+  rec["deadline_iterates_applied"] = s["deadline_iterates_applied"];
   rec["input_saturations"] = s["input_saturations"];
   rec["converged"] = s["converged"];
   rec["ms_per_iteration_mean"] = s["solve_time_ms"]["per_iteration"]["mean"];
@@ -291,7 +292,7 @@ json campaignReport(const json& identity, std::vector<json> records) {
     auto summarise = [&](const std::string& kind) {
       int n = 0, complete = 0, errors = 0, cvRuns = 0, cvSteps = 0, tube = 0, tubeRuns = 0, infeasible = 0, infRuns = 0,
           fallbacks = 0, fbRuns = 0, converged = 0, saturations = 0, stateSteps = 0, inputSteps = 0, deferred = 0,
-          deadlineFallbacks = 0;
+          deadlineFallbacks = 0, deadlineIterates = 0;
       double maxViol = 0;
       std::vector<double> costs;
       json perLevel = json::object();
@@ -322,6 +323,7 @@ json campaignReport(const json& identity, std::vector<json> records) {
         inputSteps += r.value("input_violation_steps", 0);
         deferred += r.value("deferred_handovers", 0);
         deadlineFallbacks += r.value("deadline_fallbacks", 0);
+        deadlineIterates += r.value("deadline_iterates_applied", 0);
         converged += r["converged"].get<bool>();
         costs.push_back(r["total_cost"].get<double>());
       }
@@ -341,6 +343,7 @@ json campaignReport(const json& identity, std::vector<json> records) {
                 {"fallbacks", fallbacks},
                 {"runs_with_fallbacks", fbRuns},
                 {"deadline_fallbacks", deadlineFallbacks},
+                {"deadline_iterates_applied", deadlineIterates},
                 {"input_saturations", saturations},
                 {"deferred_handovers", deferred},
                 {"convergence_rate", complete ? static_cast<double>(converged) / complete : 0.0}};

@@ -53,6 +53,13 @@ struct Level::Structure {
 };
 
 Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
+  // Every row of the level's problems in distance units (unit-norm facets): the solvers'
+  // feasibility tolerances then mean what the tube and constraint checks measure (a facet with a
+  // small normal would let a solver's accepted residual exceed the check's tolerance).
+  spec_.tube.polytope = spec_.tube.polytope.normalized();
+  spec_.X = spec_.X.normalized();
+  spec_.V = spec_.V.normalized();
+  if (spec_.terminal) spec_.terminal = spec_.terminal->normalized();
   const auto eb = spec_.tube.polytope.boundingBox();
   spec_.tubeHalfWidths = eb.first.cwiseAbs().cwiseMax(eb.second.cwiseAbs());
   const auto vb = spec_.V.boundingBox();

@@ -12,7 +12,7 @@ namespace pcmpc::plugins {
 
 struct GoldfarbIdnaniOptions {
   int maxIterations = 2000;
-  double tolerance = 1e-9;      ///< primal feasibility, relative to each row's scale
+  double tolerance = 1e-11;     ///< primal feasibility, relative to 1 + |b_i| + |x|_inf
   double timeLimit = 0.0;       ///< seconds, 0 = none
   double kktTolerance = 1e-6;   ///< the returned point's KKT residual must be below this
 };

@@ -29,8 +29,8 @@ constexpr const char* kSchema = R"JSON({
   "properties": {
     "max_iterations": {"type": "integer", "minimum": 1, "default": 2000,
                        "description": "cap on add/drop steps"},
-    "tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-9,
-                  "description": "primal feasibility tolerance, relative to each row"},
+    "tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-11,
+                  "description": "primal feasibility tolerance, relative to 1 + |b_i| + |x|_inf (below the tube checks: 1e-7 + 1e-8 |z|_inf)"},
     "time_limit": {"type": "number", "minimum": 0, "default": 0,
                    "description": "seconds per solve, 0 for none"},
     "kkt_tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-6,

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <cmath>
@@ -513,9 +514,11 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
   }
   std::vector<char> in(static_cast<size_t>(total), 0);
   std::vector<Index> work;  // all rows' numbering, in the order of qp's rows
+  std::vector<int> position(static_cast<size_t>(total), -1);  // a row's index in the working set
   auto add = [&](Index g) {
     if (in[static_cast<size_t>(g)]) return;
     in[static_cast<size_t>(g)] = 1;
+    position[static_cast<size_t>(g)] = static_cast<int>(work.size());
     work.push_back(g);
   };
   // the initial-state set and the input rows (few), then the previous solve's active rows
@@ -525,8 +528,8 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
   solver::QpWarmStart ws;
   for (Index g : lastActive)
     if (g < total) {
-      ws.activeSet.push_back(static_cast<int>(work.size()));
-      add(g);
+      add(g);  // (an initial-state or input row is in already: its own position)
+      ws.activeSet.push_back(position[static_cast<size_t>(g)]);
     }
   // and the most violated row of each block at the warm start (the shifted previous plan)
   const bool warmFits = warm.z.rows() == n && warm.z.cols() == st.N + 1;
@@ -634,7 +637,10 @@ LevelResult Level::solve(const LevelRequest& req) {
   // under a parent, feasible by construction; for a top level the shifted previous plan with the
   // terminal-gain tail, so a top level is timed only once it has a plan. The solver gets what is
   // left of the budget; a solve that runs out of it applies the candidate (deadlineFallback).
-  const bool timed = spec_.deadlineMs > 0 && (req.parent || (req.previous && req.previous->valid()));
+  // A candidate that violates a row (after a tube exit, or a new top whose previous plan was made
+  // under a parent) is no fallback: such a solve runs untimed.
+  const bool timed = spec_.deadlineMs > 0 && (req.parent || (req.previous && req.previous->valid())) &&
+                     res.warmStartViolation <= 1e-9 * (1.0 + res.warmStart.z.lpNorm<Eigen::Infinity>());
   const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double, std::milli>(spec_.deadlineMs));
   const std::function<double()> budget = timed ? std::function<double()>([deadline] {
     return std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
@@ -665,8 +671,10 @@ LevelResult Level::solve(const LevelRequest& req) {
       // "auto": an interior-point run that did not converge (iteration cap, round-off of the
       // barrier) is solved again, condensed, by the dense solver
       const solver::QpProblem dense = solver::toDense(ocp);
+      spec_.qp->setTimeLimit(timed ? std::max(budget(), 1e-9) : 0.0);  // deadline mode: what is left
       const solver::QpSolution d = spec_.qp->solve(dense);
       spdlog::debug("{}: k={} stage QP {}; the dense solver: {}", spec_.name, req.k, solver::toString(sol.status), solver::toString(d.status));
+      if (!d.ok() && d.status == solver::QpStatus::TimeLimit) sol.status = solver::QpStatus::TimeLimit;
       if (d.ok()) {
         sol.status = solver::QpStatus::Optimal;
         Index off = 0;

@@ -222,16 +222,17 @@ StepRecord StackController::step(long k, const VectorXd& x) {
       mine = r.plan;
       continue;
     }
+    const int belowHorizon = l > 0 ? levels_[static_cast<size_t>(l - 1)].spec().horizon : 0;
+    const bool keep = l == top_ && l > 0 && mine.covers(k, belowHorizon);
     if (r.deadlineFallback) {
       ++st.deadlineFallbacks;
-      st.deadlineIterates += r.deadlineIterate;
+      st.deadlineIterates += r.deadlineIterate && !keep;  // counted when applied
     } else {
       st.infeasible += r.infeasible;
       ++st.fallbacks;
     }
-    const int belowHorizon = l > 0 ? levels_[static_cast<size_t>(l - 1)].spec().horizon : 0;
     const auto lvl = r.deadlineFallback ? spdlog::level::debug : spdlog::level::info;  // deadline cuts are routine
-    if (l == top_ && l > 0 && mine.covers(k, belowHorizon)) {
+    if (keep) {
       spdlog::log(lvl, "{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, r.status);
     } else {
       spdlog::log(lvl, "{}: k={} {} solve {}; applying the warm start (Theorem 2)", name_, k, L.spec().name, r.status);

@@ -65,6 +65,7 @@ endfunction()
 add_subdirectory(framework)
 add_subdirectory(plugins)
 add_subdirectory(models)
+add_subdirectory(examples/embed)
 
 # What running pcmpc needs, without tests and benchmarks: the command and every plugin
 # (scripts/main-job.sh builds this target: cmake --build build --target pcmpc-runtime).

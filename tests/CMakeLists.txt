@@ -18,7 +18,7 @@ function(pcmpc_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE pcmpc_framework GTest::gtest_main ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
-  add_dependencies(${name} pcmpc-runtime pcmpc-model-faulty)  # the command, every plugin, the test plugin
+  add_dependencies(${name} pcmpc-runtime pcmpc-model-faulty pcmpc-embed-example)  # the command, every plugin, the test plugin, the embedding example
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")
 endfunction()
 

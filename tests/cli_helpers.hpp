@@ -21,16 +21,19 @@ struct Cli {
   std::string out;  ///< stdout and stderr together (stdout only with runCliStdout)
 };
 
-/// Runs `pcmpc ARGS` through the shell and returns its exit status and output. `stream`: what of
-/// the command's output is captured ("2>&1": both; "2>/dev/null": stdout; "2>&1 >/dev/null": stderr).
-inline Cli runCli(const std::string& args, const std::string& stream = "2>&1") {
-  const std::string cmd = std::string(PCMPC_CLI) + " " + args + " " + stream;
+/// Runs a shell command line and returns its exit status and output (runCli's worker).
+inline Cli runCommand(const std::string& cmd) {
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
   while (p && fgets(buf, sizeof buf, p)) out += buf;
   const int rc = p ? pclose(p) : -1;
   return {WEXITSTATUS(rc), out};
+}
+/// Runs `pcmpc ARGS` through the shell and returns its exit status and output. `stream`: what of
+/// the command's output is captured ("2>&1": both; "2>/dev/null": stdout; "2>&1 >/dev/null": stderr).
+inline Cli runCli(const std::string& args, const std::string& stream = "2>&1") {
+  return runCommand(std::string(PCMPC_CLI) + " " + args + " " + stream);
 }
 
 /// Starts `pcmpc ARGS` in the background and sends `signal` once the file `ready` exists and is

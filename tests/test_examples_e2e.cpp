@@ -363,3 +363,14 @@ TEST(ExamplesE2E, SparseAndDenseQpSolversGiveTheSameClosedLoops) {
     }
   }
 }
+
+TEST(ExamplesE2E, TheEmbeddingExampleRunsCaseStudy1InItsOwnLoop) {
+  // examples/embed/embed_stack.cpp: the C++ API of one step (measure, step, apply) in a user's loop
+  const e2e::Cli r = e2e::runCommand(std::string(PCMPC_EMBED_EXAMPLE) + " " + e2e::example("cs1-linear.json") + " parent-child 2>&1");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(e2e::contains(r.out, "60 steps: largest distance outside X 0, outside U 0; tube exits 0, fallbacks 0")) << r.out;
+  EXPECT_TRUE(e2e::contains(r.out, "phase P1")) << r.out;
+  const e2e::Cli bad = e2e::runCommand(std::string(PCMPC_EMBED_EXAMPLE) + " " + e2e::example("cs1-linear.json") + " no-such 2>&1");
+  EXPECT_EQ(bad.rc, 1) << bad.out;
+  EXPECT_TRUE(e2e::contains(bad.out, "no-such")) << bad.out;
+}

@@ -997,6 +997,12 @@ class Builder {
   // no design comes before the first gain, tube or set is computed.
   std::vector<ControllerDraft> readControllers(const Json& cfg, const std::vector<std::string>& only) {
     std::vector<ControllerDraft> drafts;
+    for (const auto& name : only)
+      if (!cfg["controllers"].contains(name)) {
+        std::string have;
+        for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) have += (have.empty() ? "" : ", ") + it.key();
+        throw ConfigError("/controllers", "no controller named '" + name + "'; this file has: " + (have.empty() ? "none" : have));
+      }
     for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
       if (!only.empty() && std::find(only.begin(), only.end(), it.key()) == only.end()) continue;
       drafts.push_back(readController(it.key(), it.value(), ptr("/controllers", it.key())));

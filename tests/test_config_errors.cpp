@@ -182,6 +182,39 @@ TEST(ConfigErrors, UnknownResolveTrigger) {
   expectError(c, "/controllers/parent-child/resolve_trigger", "");
 }
 
+// an asynchronous Parent (DESIGN section 8): where it is allowed, and what it needs
+TEST(ConfigErrors, AsynchronousParentsAreRefusedWhereTheArgumentDoesNotHold) {
+  const std::string pp = "/controllers/parent-child/levels/0";
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 7}};  // update_every is 6
+  expectError(c, pp + "/async/delay", "at most update_every = 6");
+  c = base();
+  c["controllers"]["parent-child"]["levels"][1]["async"] = {{"delay", 1}};
+  expectError(c, "/controllers/parent-child/levels/1/async", "only a Parent");
+  c = base();
+  c["controllers"]["tmpc"]["async"] = {{"delay", 1}};
+  expectError(c, "/controllers/tmpc/async", "only a Parent");
+  c = base();
+  c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 2}};
+  c["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "sparse-ipm"}};
+  expectError(c, pp + "/solver", "condensed QP");
+  c = base();
+  c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 2}};
+  c["controllers"]["parent-child"]["resolve_trigger"] = "paper";
+  expectError(c, "/controllers/parent-child/resolve_trigger", "tube-exit");
+  c = base();
+  c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 0}};
+  expectError(c, pp + "/async/delay", "");
+  c = base();
+  c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 2}, {"wait", false}, {"budget_ms", 5}};
+  EXPECT_EQ(errorOf(c), "<no error>");
+  Json t = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/three-level.json");
+  t["controllers"]["three-level"]["levels"][0]["async"] = {{"delay", 1}};
+  const std::string e = fastErrorOf(t);
+  EXPECT_EQ(e.substr(0, e.find(" | ")), "/controllers/three-level/levels/0/async") << e;
+  EXPECT_NE(e.find("bi-level"), std::string::npos) << e;
+}
+
 // tube "model_error": the combinations whose bound would not hold are refused at their pointer
 TEST(ConfigErrors, ModelErrorTubesRefuseWhatTheirBoundDoesNotCover) {
   const Json cs2 = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json");

@@ -38,6 +38,44 @@ TEST(Level, ParentPlanAgreesWithIpoptQp) {
   EXPECT_NEAR(ra.plan.v(0, 5), ra.plan.v(0, 8), 1e-12);  // times 8..11
 }
 
+// Asynchronous Parent (DESIGN section 8): z_0 fixed to the Parent's own earlier prediction. Checked
+// against Ipopt on the same request, against the free problem (fixing z_0 can only cost more), and
+// the plan starts exactly there.
+TEST(Level, AFixedInitialStateIsAnEqualityThatIpoptAgreesWith) {
+  config::Json a = cs1(), b = cs1();
+  b["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}}}};
+  auto sa = config::loadSetup(a, "", {"parent-child"});
+  auto sb = config::loadSetup(b, "", {"parent-child"});
+  hierarchy::Level pa = sa.controllers[0].controller->level(1);
+  hierarchy::Level pb = sb.controllers[0].controller->level(1);
+  hierarchy::LevelRequest first;
+  first.anchor = sa.simulation.x0;
+  const auto r0 = pa.solve(first);
+  ASSERT_TRUE(r0.solved) << r0.status;
+  hierarchy::LevelRequest req;  // the plan for k = 6 (launched at k = 3 with a delay of 3)
+  req.k = 6;
+  req.anchor = r0.plan.state(req.k);
+  req.warmStartState = req.anchor;
+  req.previous = &r0.plan;
+  req.fixInitialState = true;
+  hierarchy::LevelRequest freeReq = req;
+  freeReq.fixInitialState = false;  // anchor in {z_0} (+) E: z_0 free within the tube
+  const auto ra = pa.solve(req), rb = pb.solve(req), rf = pa.solve(freeReq);
+  ASSERT_TRUE(ra.solved) << ra.status;
+  ASSERT_TRUE(rb.solved) << rb.status;
+  ASSERT_TRUE(rf.solved) << rf.status;
+  EXPECT_LT((ra.plan.state(req.k) - req.anchor).lpNorm<Eigen::Infinity>(), 1e-9 * (1 + req.anchor.lpNorm<Eigen::Infinity>()));
+  EXPECT_LT((rb.plan.state(req.k) - req.anchor).lpNorm<Eigen::Infinity>(), 1e-6 * (1 + req.anchor.lpNorm<Eigen::Infinity>()));
+  EXPECT_LT((ra.plan.z - rb.plan.z).lpNorm<Eigen::Infinity>(), 1e-3 * (1 + req.anchor.lpNorm<Eigen::Infinity>()));
+  EXPECT_LT((ra.plan.v - rb.plan.v).lpNorm<Eigen::Infinity>(), 1e-3);
+  EXPECT_LE(pa.violation(req, ra.plan), 1e-7);
+  EXPECT_GE(pa.planCost(ra.plan), pa.planCost(rf.plan) * (1 - 1e-9));
+  // the free problem's optimum moves z_0 (else the equality would not be tested)
+  EXPECT_GT((rf.plan.state(req.k) - req.anchor).lpNorm<Eigen::Infinity>(), 1e-6);
+  // the equality is a row of the check: a plan that starts elsewhere violates it
+  EXPECT_GT(pa.violation(req, rf.plan), 1e-6);
+}
+
 TEST(Level, Theorem2WarmStartOfTheChildIsFeasible) {
   auto s = config::loadSetup(cs1(), "", {"parent-child"});
   auto& stack = *s.controllers[0].controller;

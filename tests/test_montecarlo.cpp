@@ -26,7 +26,10 @@ Json report(const fs::path& dir) { return config::readFile((dir / "report.json")
 // run records without the timing field, sorted by (run, controller)
 std::vector<Json> records(const fs::path& dir) {
   std::vector<Json> r = sim::readRecords(dir.string());
-  for (auto& j : r) j.erase("ms_per_iteration_mean");
+  for (auto& j : r) {  // timing (not reproducible)
+    j.erase("ms_per_iteration_mean");
+    j.erase("ms_step_latency_max");
+  }
   sim::sortRecords(r);
   return r;
 }
@@ -237,6 +240,65 @@ void deadlineCampaign(const std::string& example, const std::vector<std::string>
   EXPECT_GE(rep["controllers"]["cut"]["deadline_fallbacks"].get<int>(), runs * steps / 2) << "most Child solves are cut";
 }
 }  // namespace
+
+namespace {
+// Asynchronous Parent (DESIGN section 8): the stack synchronous, with the Parent's delay d = M (its
+// solve overlaps every Child step of its period) and d = 1, in one campaign on the same
+// disturbances. Guarantees: no constraint violation, no tube exit at any level beyond the known
+// ones (no more than the synchronous stack), and every periodic plan adopted. The cost difference
+// to the synchronous stack is printed (fixing z^P_0 gives up the Parent's re-anchoring freedom).
+void asyncCampaign(const std::string& example, const std::vector<std::string>& mayExit, int steps) {
+  const fs::path dir = e2e::scratch("mc-async-" + example);
+  Json cfg = config::readFile(e2e::example(example));
+  Json pc = cfg["controllers"]["parent-child"];
+  Json full = pc, one = pc;
+  const int M = pc["levels"][0].value("update_every", 1);
+  full["levels"][0]["async"] = {{"delay", M}};
+  one["levels"][0]["async"] = {{"delay", 1}};
+  cfg["controllers"] = Json{{"parent-child", pc}, {"async", full}, {"async1", one}};
+  cfg["simulation"]["steps"] = steps;
+  const int runs = pcmpcTestCount(200, 20);
+  const e2e::Cli r = runCli("montecarlo " + e2e::writeConfig(dir, cfg) + " --runs " + std::to_string(runs) +
+                            " --seed 2026 --jobs 2 --no-progress -o " + (dir / "c").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::cout << r.out;
+  const Json rep = report(dir / "c");
+  const Json& sync = rep["controllers"]["parent-child"];
+  EXPECT_EQ(sync["async_plans_adopted"], 0);
+  for (const std::string name : {"async", "async1"}) {
+    const Json& c = rep["controllers"][name];
+    EXPECT_EQ(c["failed_runs"], 0) << name;
+    EXPECT_EQ(c["constraint_violation_steps"], 0) << name;
+    EXPECT_EQ(c["input_violation_steps"], 0) << name;
+    EXPECT_EQ(c["input_saturations"], 0) << name;
+    // cs2's first corridor problems near x0 are infeasible in the synchronous stack too (docs/results.md)
+    EXPECT_LE(c["fallbacks"].get<int>(), sync["fallbacks"].get<int>()) << name;
+    EXPECT_EQ(c["async_plans_late"], 0) << name;
+    EXPECT_GE(c["async_plans_adopted"].get<int>(), runs) << name << ": the Parent's periodic plans come from the worker";
+    EXPECT_DOUBLE_EQ(c["convergence_rate"].get<double>(), 1.0) << name;
+    for (const auto& [level, n] : c["tube_violations_per_level"].items()) {
+      const std::string same = "parent-child/" + level.substr(level.find('/') + 1);
+      if (std::find(mayExit.begin(), mayExit.end(), same) == mayExit.end()) {
+        EXPECT_EQ(n.get<int>(), 0) << level;
+      } else {
+        EXPECT_LE(n.get<int>(), sync["tube_violations_per_level"][same].get<int>()) << level;
+      }
+    }
+    std::cout << example << " " << name << ": plans adopted " << c["async_plans_adopted"] << ", late " << c["async_plans_late"]
+              << "; cost median " << c["cost"]["median"] << " against " << sync["cost"]["median"] << " synchronous ("
+              << 100.0 * (c["cost"]["median"].get<double>() / sync["cost"]["median"].get<double>() - 1.0)
+              << " %); max step latency " << rep["timing_ms_per_iteration"][name]["max_step_latency"] << " ms against "
+              << rep["timing_ms_per_iteration"]["parent-child"]["max_step_latency"] << " ms\n";
+  }
+}
+}  // namespace
+
+// cs1 runs 80 steps instead of 60: without re-anchoring, the Parent reaches the target's
+// neighbourhood later (the hand-over at step 63 instead of 53 on the example's disturbance).
+TEST(MonteCarlo, CaseStudy1WithAnAsynchronousParentKeepsEveryConstraintAndTube) { asyncCampaign("cs1-linear.json", {}, 80); }
+TEST(MonteCarlo, CaseStudy2WithAnAsynchronousParentKeepsEveryConstraintAndTube) {
+  asyncCampaign("cs2-nonlinear.json", {"parent-child/parent 1"}, 40);
+}
 
 TEST(MonteCarlo, CaseStudy1WithAChildDeadlineSoTightThatMostSolvesAreCutKeepsEveryConstraint) {
   deadlineCampaign("cs1-linear.json", {});

@@ -104,6 +104,9 @@ const Json& levelSchema() {
                "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
     "row_screening": {"type": "boolean"},
     "deadline_ms": {"type": "number", "exclusiveMinimum": 0},
+    "async": {"type": "object", "additionalProperties": false, "required": ["delay"],
+              "properties": {"delay": {"type": "integer", "minimum": 1}, "budget_ms": {"type": "number", "exclusiveMinimum": 0},
+                             "wait": {"type": "boolean"}}},
     "input_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
                   "properties": {"half_widths": {"type": "array"}}},
     "state_set": {"type": "object", "additionalProperties": false, "required": ["half_widths"],
@@ -647,6 +650,12 @@ class Builder {
     // solver: created (its options checked)
     s.rowScreening = j.value("row_screening", true);
     s.deadlineMs = j.value("deadline_ms", 0.0);
+    if (j.contains("async")) {
+      const Json& a = j["async"];
+      s.asyncDelay = a["delay"].get<int>();
+      s.asyncBudgetMs = a.value("budget_ms", 0.0);
+      s.asyncWait = a.value("wait", true);
+    }
     Json sj = j.value("solver", Json{{"plugin", s.linear ? "auto" : "ipopt"}});
     const std::string sp = ptr(p, "solver");
     if (sj.is_object() && sj.value("plugin", "") == "auto") {
@@ -871,6 +880,7 @@ class Builder {
     if (d.type == "tmpc") {
       if (c.contains("levels") || c.contains("secondary")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
       d.levels.push_back(readLevel(c, p, name, true, true));
+      if (d.levels.front().spec.asyncDelay > 0) throw ConfigError(ptr(p, "async"), "only a Parent of a stack can be asynchronous");
       return d;
     }
     if (!c.contains("levels")) throw ConfigError(ptr(p, "levels"), "required key is missing");
@@ -915,6 +925,20 @@ class Builder {
         throw ConfigError(ptr(upPtr, "update_every"), "must be below N_parent - N_child = " + std::to_string(up.horizon) + " - " +
                                                           std::to_string(low.horizon) + " = " + std::to_string(up.horizon - low.horizon) +
                                                           " so the Parent's corridor covers the level below until its next solve");
+      if (up.asyncDelay > 0) {  // DESIGN section 8: 1 <= d <= M, top Parent of a bi-level stack
+        const std::string ap = ptr(upPtr, "async");
+        if (d.levels.size() != 2)
+          throw ConfigError(ap, "an asynchronous Parent is supported on the top Parent of a bi-level stack (this stack has " +
+                                    std::to_string(d.levels.size()) + " levels)");
+        if (up.asyncDelay > up.updateEvery)
+          throw ConfigError(ptr(ap, "delay"), "must be at most update_every = " + std::to_string(up.updateEvery) +
+                                                  " (one plan in flight at a time)");
+        if (!up.linear) throw ConfigError(ap, "an asynchronous Parent must be a linear level");
+        if (up.qp && up.qp->staged())
+          throw ConfigError(ptr(upPtr, "solver"), "an asynchronous Parent's fixed initial state is an equality of the condensed QP: use "
+                                                  "\"dense-active-set\", \"ipopt\" or \"auto\", not '" + up.qp->name() + "'");
+      }
+      if (low.asyncDelay > 0) throw ConfigError(ptr(d.levels[l - 1].pointer, "async"), "only a Parent can be asynchronous");
       if (up.updateEvery % low.updateEvery != 0)
         throw ConfigError(ptr(upPtr, "update_every"), "update periods must nest: a multiple of the level below's (" +
                                                           std::to_string(low.updateEvery) + ")");
@@ -922,6 +946,8 @@ class Builder {
     d.trigger = c.value("resolve_trigger", std::string("tube-exit"));
     const std::string tp = ptr(p, "resolve_trigger");
     if (d.trigger == "paper") {
+      if (d.levels.back().spec.asyncDelay > 0)
+        throw ConfigError(tp, "\"paper\" re-solves the Parent whenever x_k leaves the Child's reach; with an asynchronous Parent use \"tube-exit\"");
       if (!d.levels.front().spec.linear) throw ConfigError(tp, "\"paper\" needs a linear Child (its reach is an LP); use \"tube-exit\"");
     } else if (d.trigger != "tube-exit") {
       throw ConfigError(tp, "unknown trigger '" + d.trigger + "' (\"tube-exit\" or \"paper\")");

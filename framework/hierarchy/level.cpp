@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <functional>
 #include <cmath>
@@ -33,17 +34,25 @@ struct Level::Structure {
   Index n = 0, m = 0, ny = 0;
   std::vector<int> blk;
   MatrixXd Kp, o;
-  // Each block of rows touches one z_i (zi >= 0) or one input block (wb >= 0): A (.) <= b.
+  VectorXd fixedZ0;  ///< z_0 = fixedZ0 (LevelRequest::fixInitialState), empty otherwise
+  // Each block of rows touches one z_i (zi >= 0) or one input block (wb >= 0): A (.) <= b. A is
+  // one of the design's matrices (not copied); every block's b is a segment of bAll.
   struct Rows {
     int zi, wb;
-    MatrixXd A;
-    VectorXd b;
+    const MatrixXd* Ap;
+    Index off;
+    const MatrixXd& A() const { return *Ap; }
   };
   std::vector<Rows> rows;
-  Index numRows() const {
-    Index k = 0;
-    for (const auto& r : rows) k += r.A.rows();
-    return k;
+  VectorXd bAll;
+  Index usedRows = 0;
+  Index numRows() const { return usedRows; }
+  Eigen::VectorBlock<const VectorXd> b(const Rows& r) const { return bAll.segment(r.off, r.Ap->rows()); }
+  // appends a block: its rows' right-hand side is written by the caller into the returned segment
+  Eigen::VectorBlock<VectorXd> add(int zi, int wb, const MatrixXd& A) {
+    rows.push_back({zi, wb, &A, usedRows});
+    usedRows += A.rows();
+    return bAll.segment(usedRows - A.rows(), A.rows());
   }
   MatrixXd C;  ///< dense rows over y (assembled for the NLP and the checks)
   VectorXd d;
@@ -54,6 +63,8 @@ struct Level::Structure {
 };
 
 Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
+  static std::atomic<std::uint64_t> designs{0};
+  spec_.designId = ++designs;  // a new design (copies of this Level share it, and its set-ups)
   // Every row of the level's problems in distance units (unit-norm facets): the solvers'
   // feasibility tolerances then mean what the tube and constraint checks measure (a facet with a
   // small normal would let a solver's accepted residual exceed the check's tolerance).
@@ -61,6 +72,7 @@ Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
   spec_.X = spec_.X.normalized();
   spec_.V = spec_.V.normalized();
   if (spec_.terminal) spec_.terminal = spec_.terminal->normalized();
+  negTubeH_ = -spec_.tube.polytope.H();
   const auto eb = spec_.tube.polytope.boundingBox();
   spec_.tubeHalfWidths = eb.first.cwiseAbs().cwiseMax(eb.second.cwiseAbs());
   const auto vb = spec_.V.boundingBox();
@@ -126,38 +138,52 @@ Level::Structure Level::build(const LevelRequest& req, bool dense) const {
   }
   // ---- linear constraint rows
   const sets::Polytope& E = s.tube.polytope;
-  auto& rows = st.rows;
-  rows.reserve(static_cast<size_t>(3 * N + 4));
-  // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
-  rows.push_back({0, -1, -E.H(), E.h() - E.H() * req.anchor});
+  const int firstX = s.initialStateInX ? 0 : 1;
+  {  // every block's size is known: one right-hand side vector
+    Index total = req.fixInitialState ? 0 : E.numConstraints();
+    total += (N + 1 - firstX) * s.X.numConstraints();
+    if (underParent)
+      total += N * req.parentSpec->V.numConstraints() + (N + 1) * req.parentSpec->tube.polytope.numConstraints();
+    else
+      total += st.nb * s.V.numConstraints() + (s.terminal ? s.terminal->numConstraints() : 0);
+    st.bAll.resize(total);
+    st.rows.reserve(static_cast<size_t>(3 * N + 4));
+  }
+  if (req.fixInitialState) {
+    if (!s.linear) throw Error(s.name + ": a fixed initial state (asynchronous Parent) needs a linear level");
+    st.fixedZ0 = req.anchor;  // DESIGN section 8: z^P_0 := z^{P,old}_{k+d} (an equality of the QP)
+  } else {
+    // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
+    st.add(0, -1, negTubeH_).noalias() = E.h() - E.H() * req.anchor;
+  }
   // paper eq. (state): z_i in X_l for i = 1..N (and i = 0 for a tube with a sampled model-error bound)
-  for (int i = s.initialStateInX ? 0 : 1; i <= N; ++i) rows.push_back({i, -1, s.X.H(), s.X.h()});
+  for (int i = firstX; i <= N; ++i) st.add(i, -1, s.X.H()) = s.X.h();
   if (underParent) {
     // paper eq. (child_nominal_input): v^P_i + dv_i in V_P
     const sets::Polytope& VP = req.parentSpec->V;
     for (int i = 0; i < N; ++i)
-      rows.push_back({-1, st.blk[static_cast<size_t>(i)], VP.H(), VP.h() - VP.H() * req.parent->input(req.k + i)});
+      st.add(-1, st.blk[static_cast<size_t>(i)], VP.H()).noalias() = VP.h() - VP.H() * req.parent->input(req.k + i);
     // paper eq. (state2): z_j in {z^P_j} (+) E_P for j = 0..N
     const sets::Polytope& EP = req.parentSpec->tube.polytope;
-    for (int j = 0; j <= N; ++j) rows.push_back({j, -1, EP.H(), EP.h() + EP.H() * req.parent->state(req.k + j)});
+    for (int j = 0; j <= N; ++j) st.add(j, -1, EP.H()).noalias() = EP.h() + EP.H() * req.parent->state(req.k + j);
   } else {
     // paper eq. (input): v in V_l, one input per block
-    for (int b = 0; b < st.nb; ++b) rows.push_back({-1, b, s.V.H(), s.V.h()});
+    for (int b = 0; b < st.nb; ++b) st.add(-1, b, s.V.H()) = s.V.h();
     // paper eq. (ter): z_N in Z^f
     if (!s.terminal) throw Error(s.name + ": the level is the top but has no terminal set");
-    rows.push_back({N, -1, s.terminal->H(), s.terminal->h()});
+    st.add(N, -1, s.terminal->H()) = s.terminal->h();
   }
   if (dense) {
     st.C = MatrixXd::Zero(st.numRows(), st.ny);
     st.d.resize(st.numRows());
     Index r = 0;
-    for (const auto& blk : rows) {
-      const Index k = blk.A.rows();
+    for (const auto& blk : st.rows) {
+      const Index k = blk.A().rows();
       if (blk.zi >= 0)
-        st.C.block(r, st.zCol(blk.zi), k, n) = blk.A;
+        st.C.block(r, st.zCol(blk.zi), k, n) = blk.A();
       else
-        st.C.block(r, st.wCol(blk.wb), k, m) = blk.A;
-      st.d.segment(r, k) = blk.b;
+        st.C.block(r, st.wCol(blk.wb), k, m) = blk.A();
+      st.d.segment(r, k) = st.b(blk);
       r += k;
     }
   }
@@ -194,7 +220,7 @@ Plan Level::warmStart(const LevelRequest& req) const {
   p.z.resize(n, N + 1);
   p.v.resize(m, N);
   model::ModelData* data = &warm_.get(*s.model);
-  const VectorXd z0 = req.warmStartState.size() == n ? req.warmStartState : req.anchor;
+  const VectorXd z0 = req.warmStartState.size() == n && !req.fixInitialState ? req.warmStartState : req.anchor;
   p.z.col(0) = z0;
   for (int i = 0; i < N; ++i) {
     const long t = req.k + i;
@@ -236,13 +262,17 @@ double rowsViolation(const Level::Structure& st, const Plan& p) {
   const VectorXd w = blockInputs(st, p);
   double viol = -kInf;
   for (const auto& blk : st.rows) {
-    const VectorXd lhs = blk.zi >= 0 ? VectorXd(blk.A * p.z.col(blk.zi)) : VectorXd(blk.A * w.segment(st.m * blk.wb, st.m));
-    if (lhs.size()) viol = std::max(viol, (lhs - blk.b).maxCoeff());
+    if (!blk.A().rows()) continue;
+    const double v = blk.zi >= 0 ? (blk.A() * p.z.col(blk.zi) - st.b(blk)).maxCoeff()
+                                 : (blk.A() * w.segment(st.m * blk.wb, st.m) - st.b(blk)).maxCoeff();
+    viol = std::max(viol, v);
   }
   for (int i = 0; i < st.N; ++i) {
     const VectorXd vi = st.Kp * p.z.col(i) + w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i);
     viol = std::max(viol, (vi - p.v.col(i)).lpNorm<Eigen::Infinity>() - 1e-9);
   }
+  if (st.fixedZ0.size())
+    viol = std::max(viol, (p.z.col(0) - st.fixedZ0).lpNorm<Eigen::Infinity>() - 1e-9 * (1.0 + st.fixedZ0.lpNorm<Eigen::Infinity>()));
   return viol;
 }
 }  // namespace
@@ -477,19 +507,19 @@ solver::OcpQp stageQp(const Level::Structure& st, const LevelSpec& s, const Plan
     // rows of this stage: on z_i, and on w_b at its block's first stage
     const std::vector<int>& mine = rowsOf[static_cast<size_t>(i)];
     Index nc = 0;
-    for (int j : mine) nc += st.rows[static_cast<size_t>(j)].A.rows();
+    for (int j : mine) nc += st.rows[static_cast<size_t>(j)].A().rows();
     g.C = MatrixXd::Zero(nc, nxi);
     g.D = MatrixXd::Zero(nc, nui);
     g.d.resize(nc);
     Index k = 0;
     for (int j : mine) {
       const auto& r = st.rows[static_cast<size_t>(j)];
-      const Index kr = r.A.rows();
+      const Index kr = r.A().rows();
       if (r.zi == i)
-        g.C.block(k, 0, kr, n) = r.A;
+        g.C.block(k, 0, kr, n) = r.A();
       else
-        g.D.middleRows(k, kr) = r.A;
-      g.d.segment(k, kr) = r.b;
+        g.D.middleRows(k, kr) = r.A();
+      g.d.segment(k, kr) = st.b(r);
       k += kr;
     }
   }
@@ -509,7 +539,7 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
   const Index total = st.numRows();
   std::vector<Index> start(st.rows.size() + 1, 0), blockOf(static_cast<size_t>(total));
   for (size_t j = 0; j < st.rows.size(); ++j) {
-    start[j + 1] = start[j] + st.rows[j].A.rows();
+    start[j + 1] = start[j] + st.rows[j].A().rows();
     for (Index g = start[j]; g < start[j + 1]; ++g) blockOf[static_cast<size_t>(g)] = static_cast<Index>(j);
   }
   std::vector<char> in(static_cast<size_t>(total), 0);
@@ -536,12 +566,13 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
   VectorXd val;
   auto mostViolated = [&](size_t j, const VectorXd& at) -> Index {
     const auto& blk = st.rows[j];
-    val.noalias() = blk.A * at;
+    val.noalias() = blk.A() * at;
+    const auto bb = st.b(blk);
     Index best = -1;
     double worst = 0.0;
-    for (Index r = 0; r < blk.A.rows(); ++r) {
-      const double viol = val(r) - blk.b(r);
-      if (viol > 1e-9 * (1.0 + std::abs(blk.b(r))) && viol > worst && !in[static_cast<size_t>(start[j] + r)]) {
+    for (Index r = 0; r < blk.A().rows(); ++r) {
+      const double viol = val(r) - bb(r);
+      if (viol > 1e-9 * (1.0 + std::abs(bb(r))) && viol > worst && !in[static_cast<size_t>(start[j] + r)]) {
         worst = viol;
         best = start[j] + r;
       }
@@ -566,11 +597,11 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
       const Index r = g - start[static_cast<size_t>(blockOf[static_cast<size_t>(g)])];
       if (blk.zi < 0) {
         qp.Ain.row(built).setZero();
-        qp.Ain.row(built).segment(n + m * blk.wb, m) = blk.A.row(r);
-        qp.bin(built) = blk.b(r);
+        qp.Ain.row(built).segment(n + m * blk.wb, m) = blk.A().row(r);
+        qp.bin(built) = st.b(blk)(r);
       } else {
-        qp.Ain.row(built).noalias() = blk.A.row(r) * T.middleRows(n * blk.zi, n);
-        qp.bin(built) = blk.b(r) - blk.A.row(r).dot(psi.segment(n * blk.zi, n));
+        qp.Ain.row(built).noalias() = blk.A().row(r) * T.middleRows(n * blk.zi, n);
+        qp.bin(built) = st.b(blk)(r) - blk.A().row(r).dot(psi.segment(n * blk.zi, n));
       }
     }
   };
@@ -622,6 +653,92 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
 }
 }  // namespace
 
+// What a linear level's condensed QP keeps between steps (DESIGN section 8, "setup once"): for one
+// role (top, or under a given parent design, with or without a fixed z_0) and one blocking phase
+// k mod r, with z_{i+1} = (A + B Kp) z_i + B w_blk(i) + B o_i and yc = [z_0; w]:
+// z = T yc + psi, the cost Hessian, and each row block's map A_j T_i (and |A_j T_i| for the bound).
+struct Level::Condensed {
+  long phase = 0;
+  std::uint64_t parentId = 0;
+  bool fixed = false;
+  Eigen::Index rows = 0;
+  MatrixXd Kp, Ac, T, H;
+  std::vector<MatrixXd> AT, absAT;  ///< per row block of Structure::rows (empty for input blocks)
+};
+
+const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest& req) {
+  const long r = spec_.blocking;
+  const long phase = ((req.k % r) + r) % r;
+  const std::uint64_t parentId = req.parentSpec ? req.parentSpec->designId : 0;
+  for (const auto& c : condensed_)
+    if (c->phase == phase && c->parentId == parentId && c->fixed == req.fixInitialState && c->rows == st.numRows() &&
+        c->Kp == st.Kp)
+      return *c;
+  const Index n = st.n, m = st.m;
+  auto c = std::make_shared<Condensed>();
+  c->phase = phase;
+  c->parentId = parentId;
+  c->fixed = req.fixInitialState;
+  c->rows = st.numRows();
+  c->Kp = st.Kp;
+  c->Ac = spec_.A + spec_.B * st.Kp;
+  const control::Prediction pred = control::condense(c->Ac, spec_.B, st.blk);
+  const Index nc = n + m * st.nb;
+  c->T.resize(n * (st.N + 1), nc);  // [Phi Gamma]
+  c->T.leftCols(n) = pred.Phi;
+  c->T.rightCols(m * st.nb) = pred.Gamma;
+  // paper eq. (cost_fun): the Hessian of sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2 over yc
+  c->H = MatrixXd::Zero(nc, nc);
+  MatrixXd Sv(m, nc);
+  for (int i = 0; i <= st.N; ++i) {
+    const auto Ti = c->T.middleRows(n * i, n);
+    const MatrixXd& W = i < st.N ? spec_.Q : spec_.P;
+    c->H.noalias() += 2 * Ti.transpose() * W * Ti;
+    if (i == st.N) break;
+    Sv.noalias() = st.Kp * Ti;  // v_i = Sv yc + sv
+    Sv.block(0, n + m * st.blk[static_cast<size_t>(i)], m, m) += MatrixXd::Identity(m, m);
+    c->H.noalias() += 2 * Sv.transpose() * spec_.R * Sv;
+  }
+  c->H = 0.5 * (c->H + c->H.transpose()).eval();
+  c->AT.resize(st.rows.size());
+  c->absAT.resize(st.rows.size());
+  const bool screened = spec_.rowScreening && st.numRows() > kScreenAboveRows;  // maps its rows itself
+  for (size_t j = 0; j < st.rows.size() && !screened; ++j) {
+    const auto& blk = st.rows[j];
+    if (blk.zi < 0) continue;
+    c->AT[j].noalias() = blk.A() * c->T.middleRows(n * blk.zi, n);
+    c->absAT[j] = c->AT[j].cwiseAbs();
+  }
+  if (req.parentSpec && parentId == 0) {  // a parent design not owned by a Level: no identity to key on
+    uncached_ = std::move(c);
+    return *uncached_;
+  }
+  condensed_.push_back(std::move(c));
+  spdlog::debug("{}: condensed QP set up for blocking phase {} ({} set-ups kept)", spec_.name, phase, condensed_.size());
+  return *condensed_.back();
+}
+
+void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
+  if (!spec_.linear || !spec_.qp || spec_.qp->staged()) return;
+  if (!parentSpec && !spec_.terminal) return;  // never a top level
+  const int N = spec_.horizon, r = spec_.blocking;
+  const Index n = spec_.model->nx(), m = spec_.model->nu();
+  Plan parent;  // any plan long enough: the set-up does not depend on its values
+  parent.z = MatrixXd::Zero(n, N + r + 1);
+  parent.v = MatrixXd::Zero(m, N + r);
+  for (int phase = 0; phase < r; ++phase) {
+    LevelRequest req;
+    req.k = phase;
+    req.anchor = VectorXd::Zero(n);
+    req.parent = parentSpec ? &parent : nullptr;
+    req.parentSpec = parentSpec;
+    req.fixInitialState = fixInitialState;
+    const Structure st = build(req, false);
+    if (spec_.qpLarge && !fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)) return;
+    condensed(st, req);
+  }
+}
+
 LevelResult Level::solve(const LevelRequest& req) {
   const auto t0 = std::chrono::steady_clock::now();
   LevelResult res;
@@ -630,8 +747,12 @@ LevelResult Level::solve(const LevelRequest& req) {
   res.warmStartViolation = rowsViolation(st, res.warmStart);  // Theorem 2: <= 0 under a parent
   const Index n = st.n, m = st.m;
   VectorXd y;
+  // a fixed initial state is an equality of the condensed QP: the dense solver (checked by StackController)
   solver::QpSolver* const qpSolver =
-      spec_.linear && spec_.qpLarge && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening) ? spec_.qpLarge.get() : spec_.qp.get();
+      spec_.linear && spec_.qpLarge && !req.fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)
+          ? spec_.qpLarge.get() : spec_.qp.get();
+  if (req.fixInitialState && qpSolver && qpSolver->staged())
+    throw Error(spec_.name + ": a fixed initial state (asynchronous Parent) needs a condensed QP solver, not " + qpSolver->name());
   solver::StagedQpSolver* const staged = spec_.linear ? qpSolver->staged() : nullptr;
   // Deadline mode (DESIGN section 8): the candidate is the warm start computed above -- Theorem 2's
   // under a parent, feasible by construction; for a top level the shifted previous plan with the
@@ -703,33 +824,34 @@ LevelResult Level::solve(const LevelRequest& req) {
   } else if (spec_.linear) {
     // Condense: z_i = Phi_i z_0 + Gamma_i w + psi_i with z_{i+1} = (A + B Kp) z_i + B w_blk(i) + B o_i,
     // decision vector yc = [z_0; w]; rows and cost are mapped stage by stage.
-    const MatrixXd Ac = spec_.A + spec_.B * st.Kp;
-    const control::Prediction pred = control::condense(Ac, spec_.B, st.blk);
-    const Index nc = n + m * st.nb;
-    MatrixXd T(n * (st.N + 1), nc);  // [Phi Gamma]
-    T.leftCols(n) = pred.Phi;
-    T.rightCols(m * st.nb) = pred.Gamma;
+    // Set up once (DESIGN section 8): T = [Phi Gamma], the Hessian and each row block's map depend
+    // only on the role and the blocking phase; per step only psi, the gradient and the rhs change.
+    const Condensed& c = condensed(st, req);
+    const MatrixXd& T = c.T;
+    const Index nc = T.cols();
     VectorXd psi = VectorXd::Zero(n * (st.N + 1));
     for (int i = 0; i < st.N; ++i)
-      psi.segment(n * (i + 1), n) = Ac * psi.segment(n * i, n) + spec_.B * st.o.col(i);
+      psi.segment(n * (i + 1), n) = c.Ac * psi.segment(n * i, n) + spec_.B * st.o.col(i);
     solver::QpProblem qp;
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
-    qp.H = MatrixXd::Zero(nc, nc);
+    qp.H = c.H;
     qp.g = VectorXd::Zero(nc);
-    MatrixXd Sv(m, nc);
+    VectorXd Rs(m);
     for (int i = 0; i <= st.N; ++i) {
       const auto Ti = T.middleRows(n * i, n);
       const MatrixXd& W = i < st.N ? spec_.Q : spec_.P;
-      qp.H.noalias() += 2 * Ti.transpose() * W * Ti;
-      qp.g.noalias() += 2 * Ti.transpose() * W * (psi.segment(n * i, n) - spec_.target);
+      qp.g.noalias() += 2 * Ti.transpose() * (W * (psi.segment(n * i, n) - spec_.target));
       if (i == st.N) break;
-      Sv.noalias() = st.Kp * Ti;  // v_i = Sv yc + sv
-      Sv.block(0, n + m * st.blk[static_cast<size_t>(i)], m, m) += MatrixXd::Identity(m, m);
-      const VectorXd sv = st.Kp * psi.segment(n * i, n) + st.o.col(i) - spec_.vss;
-      qp.H.noalias() += 2 * Sv.transpose() * spec_.R * Sv;
-      qp.g.noalias() += 2 * Sv.transpose() * spec_.R * sv;
+      // v_i = Sv yc + sv with Sv = Kp T_i + E_blk(i), sv = Kp psi_i + o_i - v_ss
+      Rs.noalias() = 2 * spec_.R * (st.Kp * psi.segment(n * i, n) + st.o.col(i) - spec_.vss);
+      qp.g.noalias() += Ti.transpose() * (st.Kp.transpose() * Rs);
+      qp.g.segment(n + m * st.blk[static_cast<size_t>(i)], m) += Rs;
     }
-    qp.H = 0.5 * (qp.H + qp.H.transpose()).eval();
+    if (st.fixedZ0.size()) {  // DESIGN section 8: z_0 = z^{P,old}_{k+d}
+      qp.Aeq = MatrixXd::Zero(n, nc);
+      qp.Aeq.leftCols(n).setIdentity();
+      qp.beq = st.fixedZ0;
+    }
     const bool screen = spec_.rowScreening && st.numRows() > kScreenAboveRows;
     solver::QpSolution sol;
     Index kept = 0;
@@ -755,31 +877,32 @@ LevelResult Level::solve(const LevelRequest& req) {
       const bool boundable = wc.allFinite() && wh.allFinite() && eHalf.allFinite();
       qp.Ain.resize(st.numRows(), nc);
       qp.bin.resize(st.numRows());
-      MatrixXd AT;
       VectorXd hi;
-      for (const auto& blk : st.rows) {
-        const Index k = blk.A.rows();
+      for (size_t j = 0; j < st.rows.size(); ++j) {
+        const auto& blk = st.rows[j];
+        const Index k = blk.A().rows();
+        const auto bb = st.b(blk);
         if (blk.zi < 0) {
           qp.Ain.middleRows(kept, k).setZero();
-          qp.Ain.block(kept, n + m * blk.wb, k, m) = blk.A;
-          qp.bin.segment(kept, k) = blk.b;
+          qp.Ain.block(kept, n + m * blk.wb, k, m) = blk.A();
+          qp.bin.segment(kept, k) = bb;
           kept += k;
           continue;
         }
-        const auto Ti = T.middleRows(n * blk.zi, n);
-        AT.noalias() = blk.A * Ti;
-        const VectorXd off = blk.A * psi.segment(n * blk.zi, n);
+        const MatrixXd& AT = c.AT[j];  // A_j T_i, set up once
+        const VectorXd off = blk.A() * psi.segment(n * blk.zi, n);
         if (boundable && blk.zi > 0) {
-          hi.noalias() = AT.leftCols(n) * req.anchor + AT.leftCols(n).cwiseAbs() * eHalf + AT.rightCols(m * st.nb) * wc +
-                         AT.rightCols(m * st.nb).cwiseAbs() * wh + off;
+          const MatrixXd& absAT = c.absAT[j];
+          hi.noalias() = AT.leftCols(n) * req.anchor + AT.rightCols(m * st.nb) * wc + absAT.rightCols(m * st.nb) * wh + off;
+          hi.noalias() += absAT.leftCols(n) * eHalf;
           for (Index r = 0; r < k; ++r)
-            if (hi(r) >= blk.b(r) - 1e-9 * (1.0 + std::abs(blk.b(r)))) {
+            if (hi(r) >= bb(r) - 1e-9 * (1.0 + std::abs(bb(r)))) {
               qp.Ain.row(kept) = AT.row(r);
-              qp.bin(kept++) = blk.b(r) - off(r);
+              qp.bin(kept++) = bb(r) - off(r);
             }
         } else {
           qp.Ain.middleRows(kept, k) = AT;
-          qp.bin.segment(kept, k) = blk.b - off;
+          qp.bin.segment(kept, k) = bb - off;
           kept += k;
         }
       }

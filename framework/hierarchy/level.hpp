@@ -11,6 +11,7 @@
 //   z_j in {z^P_j} (+) E_P (j = 0..N) under a parent, z_N in Z^f when the top
 //   cost  sum_i |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
 #include <Eigen/Core>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <limits>
@@ -65,6 +66,15 @@ struct LevelSpec {
   bool rowScreening = true;
   /// Deadline mode: wall-clock budget of one solve in ms (build, candidate and solve), 0 for none.
   double deadlineMs = 0.0;
+  /// Asynchronous Parent (DESIGN section 8; top Parent of a bi-level stack): its solve starts at k on
+  /// a worker thread, from its own prediction z^P_{k+d} as a fixed initial state, and its plan is
+  /// adopted at k + d. 0: synchronous.
+  int asyncDelay = 0;
+  /// A plan whose solve took longer than this (ms) is late: not adopted, the old one kept. 0: none.
+  double asyncBudgetMs = 0.0;
+  /// The adoption step waits for the worker (simulation: deterministic, the wait is not step
+  /// latency) or, when false, finds the plan not ready and counts it late (a real-time loop).
+  bool asyncWait = true;
   /// Solver "auto": the stage-structured solver taken instead of `qp` when the condensed problem
   /// would be large (useLargeSolver); empty otherwise.
   std::shared_ptr<solver::QpSolver> qpLarge;
@@ -75,6 +85,8 @@ struct LevelSpec {
   std::function<std::shared_ptr<solver::QpSolver>()> makeQp;
   std::function<std::shared_ptr<solver::NlpSolver>()> makeNlp;
   std::function<std::shared_ptr<solver::QpSolver>()> makeQpLarge;
+  /// Set by Level's constructor: the identity of this design (set-ups of the levels below key on it).
+  std::uint64_t designId = 0;
   // derived by Level's constructor (used to drop QP rows that cannot be active)
   Eigen::VectorXd tubeHalfWidths, vLower, vUpper;
 };
@@ -87,6 +99,9 @@ struct LevelRequest {
   const LevelSpec* parentSpec = nullptr;  ///< spec of the level above
   Eigen::VectorXd warmStartState;         ///< z_0 of the warm start (the level's own prediction for k)
   const Plan* previous = nullptr;         ///< the level's previous plan (top levels: shifted as warm start)
+  /// z_0 = anchor exactly instead of anchor in {z_0} (+) E (an asynchronous Parent's plan starts
+  /// from its own earlier prediction; condensed QP levels only).
+  bool fixInitialState = false;
 };
 
 struct LevelResult {
@@ -133,6 +148,10 @@ class Level {
   /// model), fresh solver instances and workspaces, no warm-start memory.
   Level replica() const;
   LevelResult solve(const LevelRequest& req);
+  /// Set-up once (DESIGN section 8): the condensed QP's matrices for every blocking phase of one
+  /// role (top when parentSpec is null, or under that parent's design), before the first step.
+  /// Solves set up what they miss on first use; levels on a stage-structured solver keep nothing.
+  void prepare(const LevelSpec* parentSpec, bool fixInitialState = false);
   /// The actual input of the ancillary law for nominal (z, v) at the actual state x (paper eq.
   /// ancillary; with the matched compensation when spec().compensate).
   Eigen::VectorXd ancillaryInput(const Eigen::VectorXd& v, const Eigen::VectorXd& x, const Eigen::VectorXd& z);
@@ -154,7 +173,12 @@ class Level {
 
  private:
   Structure build(const LevelRequest& req, bool dense) const;
+  struct Condensed;  // the condensed QP's set-up for one role and blocking phase (level.cpp)
+  const Condensed& condensed(const Structure& st, const LevelRequest& req);
   LevelSpec spec_;
+  Eigen::MatrixXd negTubeH_;  ///< -H_E: the initial-state rows' matrix
+  std::vector<std::shared_ptr<const Condensed>> condensed_;  ///< immutable: shared by copies
+  std::shared_ptr<const Condensed> uncached_;
   std::vector<int> lastActiveSet_;
   std::vector<Eigen::Index> lastActiveRows_;  ///< constraint generation: active rows (all rows' numbering)
   // Model workspaces (Crocoddyl's model/data split), created on first use and reused by every

@@ -3,6 +3,10 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
 
 #include "util/error.hpp"
 
@@ -33,11 +37,194 @@ std::pair<double, bool> planOutsideTube(const Plan& lower, const Plan& upper, co
 }
 }  // namespace
 
+namespace {
+void countResidual(LevelStats& st, const LevelResult& r) {
+  st.maxResidual = std::max(st.maxResidual, r.residual);
+  if (r.solved && r.residual > kResidualTolerance * (1.0 + r.plan.z.lpNorm<Eigen::Infinity>())) ++st.inaccurateSolves;
+}
+}  // namespace
+
+// The asynchronous Parent's worker: one thread, started on the first launch, solving one request at
+// a time on the Parent's Level (which the main thread does not touch while a plan is in flight).
+struct StackController::AsyncWorker {
+  std::mutex mu;
+  std::condition_variable cv;
+  std::thread thread;
+  bool stop = false, pending = false, done = false;
+  Level* level = nullptr;
+  LevelRequest req;
+  Plan previous;
+  LevelResult result;
+  std::exception_ptr error;
+  // main thread only
+  bool inFlight = false;
+  long adoptAt = -1;  ///< -1: the plan in flight was given up (late), dropped when it arrives
+
+  void run() {
+    std::unique_lock<std::mutex> lock(mu);
+    for (;;) {
+      cv.wait(lock, [this] { return stop || pending; });
+      if (stop) return;
+      pending = false;
+      lock.unlock();
+      LevelResult r;
+      std::exception_ptr e;
+      try {
+        r = level->solve(req);
+      } catch (...) {
+        e = std::current_exception();
+      }
+      lock.lock();
+      result = std::move(r);
+      error = e;
+      done = true;
+      cv.notify_all();
+    }
+  }
+  void launch(Level& l, long adopt) {
+    if (!thread.joinable()) thread = std::thread([this] { run(); });
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      level = &l;
+      req.previous = &previous;
+      done = false;
+      pending = true;
+    }
+    cv.notify_all();
+    inFlight = true;
+    adoptAt = adopt;
+  }
+  bool ready() {
+    std::lock_guard<std::mutex> lock(mu);
+    return done;
+  }
+  LevelResult take() {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait(lock, [this] { return done; });
+    done = false;
+    inFlight = false;
+    adoptAt = -1;
+    if (error) std::rethrow_exception(std::exchange(error, nullptr));
+    return std::move(result);
+  }
+  ~AsyncWorker() {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      stop = true;
+    }
+    cv.notify_all();
+    if (thread.joinable()) thread.join();
+  }
+};
+
+StackController::AsyncHandle::AsyncHandle() : worker(std::make_unique<AsyncWorker>()) {}
+StackController::AsyncHandle::~AsyncHandle() = default;
+StackController::AsyncHandle::AsyncHandle(const AsyncHandle&) : worker(std::make_unique<AsyncWorker>()) {}
+StackController::AsyncHandle& StackController::AsyncHandle::operator=(const AsyncHandle&) {
+  worker = std::make_unique<AsyncWorker>();
+  return *this;
+}
+StackController::AsyncHandle::AsyncHandle(AsyncHandle&&) noexcept = default;
+StackController::AsyncHandle& StackController::AsyncHandle::operator=(AsyncHandle&&) noexcept = default;
+
+void StackController::dropAsync() {
+  AsyncWorker& w = *async_.worker;
+  if (!w.inFlight) return;
+  try {
+    (void)w.take();
+  } catch (const std::exception& e) {  // the plan is not used: its failure only logged
+    spdlog::debug("{}: a dropped asynchronous plan had failed: {}", name_, e.what());
+  }
+}
+
+double StackController::adoptAsync(long k) {
+  AsyncWorker& w = *async_.worker;
+  if (!w.inFlight) return 0.0;
+  const LevelSpec& ps = levels_[1].spec();
+  LevelStats& st = stats_[1];
+  if (w.adoptAt < 0) {  // given up earlier: dropped once it arrives
+    if (w.ready()) dropAsync();
+    return 0.0;
+  }
+  if (w.adoptAt != k) return 0.0;
+  if (!ps.asyncWait && !w.ready()) {  // a real-time loop: not ready at its step, the old plan stays
+    ++st.asyncLate;
+    w.adoptAt = -1;
+    spdlog::debug("{}: k={} the asynchronous {} plan is not ready; keeping the old plan", name_, k, ps.name);
+    return 0.0;
+  }
+  const auto tw = std::chrono::steady_clock::now();
+  LevelResult r = w.take();
+  const double waited = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tw).count();
+  st.asyncMaxWaitMs = std::max(st.asyncMaxWaitMs, waited);
+  ++st.solves;
+  st.solveMs.push_back(r.solveMs);
+  st.iterations.push_back(r.iterations);
+  countResidual(st, r);
+  const bool late = ps.asyncBudgetMs > 0 && r.solveMs > ps.asyncBudgetMs;
+  if (r.solved && !late) {
+    plans_[1] = std::move(r.plan);  // starts at k: z^P_0 = the old plan's z^P_k (DESIGN section 8)
+    lastSolve_[1] = k;
+    ++st.asyncAdopted;
+  } else if (late) {
+    ++st.asyncLate;
+    spdlog::debug("{}: k={} the asynchronous {} plan took {:.3f} ms (budget {:.3f}); keeping the old plan", name_, k,
+                  ps.name, r.solveMs, ps.asyncBudgetMs);
+  } else {
+    if (r.deadlineFallback) {
+      ++st.deadlineFallbacks;
+    } else {
+      st.infeasible += r.infeasible;
+      ++st.fallbacks;
+    }
+    ++st.asyncLate;
+    spdlog::info("{}: k={} asynchronous {} solve {}; keeping the old plan", name_, k, ps.name, r.status);
+  }
+  return waited;
+}
+
+void StackController::launchAsync(long k) {
+  AsyncWorker& w = *async_.worker;
+  const LevelSpec& ps = levels_[1].spec();
+  const long d = ps.asyncDelay;
+  const Plan& old = plans_[1];
+  if (w.inFlight || lastSolve_[1] < 0 || k + d - lastSolve_[1] < ps.updateEvery || !old.covers(k + d, 0)) return;
+  // DESIGN section 8: the plan for k + d starts from the Parent's own prediction z^{P,old}_{k+d}
+  // (known now, deterministic); the Child's prediction for k + d lies in z^{P,old}_{k+d} (+) E^P by
+  // the old corridor, Theorem 2's premise under the new plan.
+  w.previous = old;
+  w.req.k = k + d;
+  w.req.anchor = old.state(k + d);
+  w.req.warmStartState = w.req.anchor;
+  w.req.fixInitialState = true;
+  w.req.parent = nullptr;
+  w.req.parentSpec = nullptr;
+  w.launch(levels_[1], k + d);
+}
+
 StackController::StackController(std::string name, std::vector<LevelSpec> levels, std::optional<LevelSpec> secondary)
     : name_(std::move(name)) {
   if (levels.empty()) throw Error(name_ + ": a controller needs at least one level");
   for (auto& l : levels) levels_.emplace_back(std::move(l));
   if (secondary) secondary_.emplace(std::move(*secondary));
+  for (size_t l = 0; l < levels_.size(); ++l) {
+    const LevelSpec& s = levels_[l].spec();
+    if (s.asyncDelay <= 0) continue;
+    if (levels_.size() != 2 || l != 1)
+      throw Error(s.name + ": an asynchronous Parent must be the top Parent of a bi-level stack (deeper stacks: DESIGN section 8)");
+    if (s.asyncDelay > s.updateEvery)
+      throw Error(s.name + ": the asynchronous delay " + std::to_string(s.asyncDelay) + " exceeds update_every " + std::to_string(s.updateEvery));
+    if (!s.linear || !s.qp || s.qp->staged())
+      throw Error(s.name + ": an asynchronous Parent needs a linear level with a condensed QP solver (its fixed initial state is an equality)");
+  }
+  // set up once: every role each level can take (under its parent; top once the levels above are
+  // dropped; the asynchronous Parent's fixed initial state)
+  for (size_t l = 0; l < levels_.size(); ++l) {
+    if (l + 1 < levels_.size()) levels_[l].prepare(&levels_[l + 1].spec());
+    levels_[l].prepare(nullptr);
+    if (levels_[l].spec().asyncDelay > 0) levels_[l].prepare(nullptr, true);
+  }
+  if (secondary_) secondary_->prepare(nullptr);
   reset();
 }
 
@@ -50,6 +237,7 @@ StackController StackController::replica() const {
 }
 
 void StackController::reset() {
+  dropAsync();
   for (auto& l : levels_) l.reset();
   if (secondary_) secondary_->reset();
   plans_.assign(levels_.size(), Plan{});
@@ -84,12 +272,6 @@ bool StackController::converged(const VectorXd& x, const sets::Polytope& W) cons
   return !s.terminal->intersect(sets::Polytope::box(x - r, x + r)).isEmpty(1e-9);
 }
 
-namespace {
-void countResidual(LevelStats& st, const LevelResult& r) {
-  st.maxResidual = std::max(st.maxResidual, r.residual);
-  if (r.solved && r.residual > kResidualTolerance * (1.0 + r.plan.z.lpNorm<Eigen::Infinity>())) ++st.inaccurateSolves;
-}
-}  // namespace
 
 LevelRequest StackController::secondaryRequest(long k, const VectorXd& x, const Plan& previous) const {
   LevelRequest req;
@@ -150,6 +332,11 @@ StepRecord StackController::step(long k, const VectorXd& x) {
       spdlog::info("{}: k={} hand-over deferred: the secondary problem is {} at x_k", name_, k, r.status);
     }
   }
+  if (asyncMode() && (top_ != 1 || inSecondary_) && async_.worker->inFlight && async_.worker->adoptAt >= 0) {
+    async_.worker->adoptAt = -1;  // the Parent was dropped: its plan in flight is dropped when it arrives
+    ++stats_[1].asyncDropped;
+  }
+  if (asyncMode() && async_.worker->inFlight && async_.worker->adoptAt < 0 && async_.worker->ready()) dropAsync();
   if (inSecondary_) {
     LevelResult r = handover ? std::move(*handover) : secondary_->solve(secondaryRequest(k, x, secondaryPlan_));
     LevelStats& st = stats_.back();
@@ -181,18 +368,32 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     forceAll_ = true;
     ++triggered_;
   }
+  // Asynchronous Parent: the plan due at k is adopted (the adoption step's wait is no step latency).
+  const bool async = asyncMode() && top_ == 1;
+  rec.asyncWaitMs = async ? adoptAsync(k) : 0.0;
   // Which levels re-solve: a due level forces every level below it (re-solve order, DESIGN section 3).
   std::vector<bool> due(levels_.size(), false);
   bool below = forceAll_;
   for (int l = top_; l >= 0; --l) {
     const LevelSpec& s = levels_[static_cast<size_t>(l)].spec();
-    const bool mine = l == 0 || lastSolve_[static_cast<size_t>(l)] < 0 || k - lastSolve_[static_cast<size_t>(l)] >= s.updateEvery;
+    const bool periodic = lastSolve_[static_cast<size_t>(l)] < 0 || k - lastSolve_[static_cast<size_t>(l)] >= s.updateEvery;
+    // an asynchronous Parent solves here only for its first plan, when forced, or when its plan no
+    // longer covers the Child (its late plans); its periodic solves run on the worker
+    const bool mine = l == 0 || (async && l == 1 ? lastSolve_[1] < 0 || !plans_[1].covers(k, levels_[0].spec().horizon) : periodic);
     below = below || mine;
     due[static_cast<size_t>(l)] = below;
   }
   forceAll_ = false;
   for (int l = top_; l >= 0; --l) {
+    if (async && l == 0) launchAsync(k);  // before the Child's solve, which it overlaps
     if (!due[static_cast<size_t>(l)]) continue;
+    if (async && l == 1) {  // a synchronous solve of the asynchronous Parent: its plan in flight is dropped
+      if (async_.worker->inFlight) {
+        stats_[1].asyncDropped += async_.worker->adoptAt >= 0;
+        dropAsync();
+      }
+      ++stats_[1].asyncSynchronous;
+    }
     Level& L = levels_[static_cast<size_t>(l)];
     Plan& mine = plans_[static_cast<size_t>(l)];
     LevelRequest req;
@@ -284,7 +485,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
       }
     }
   }
-  rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() - rec.asyncWaitMs;
   return rec;
 }
 

@@ -33,6 +33,12 @@ struct LevelStats {
   /// fallbacks, and a Child's does not invoke the Parent: the candidate is feasible).
   int deadlineFallbacks = 0;
   int deadlineIterates = 0;  ///< of these, the solver's last iterate applied (feasible, cheaper than the candidate)
+  /// Asynchronous Parent (LevelSpec::asyncDelay): plans adopted at their step; plans late (over
+  /// asyncBudgetMs, or not ready with asyncWait off) or failed, whose old plan was kept; in-flight
+  /// plans dropped (a forced synchronous re-solve, a phase switch); synchronous solves (the first
+  /// plan, forced re-solves, an old plan that no longer covers the Child).
+  int asyncAdopted = 0, asyncLate = 0, asyncDropped = 0, asyncSynchronous = 0;
+  double asyncMaxWaitMs = 0.0;  ///< longest wait of an adoption step for the worker (not step latency)
   /// Level 0 (Child, secondary): steps with x_k outside z_{k|k-1} (+) E_0 (Theorem 2's premise).
   /// Level l >= 1: new plans of level l-1 with some step j outside z^l_j (+) E_l (Theorem 1).
   int tubeViolations = 0;
@@ -54,7 +60,10 @@ struct StepRecord {
   /// Per level as LevelStats::tubeViolations (index 0 = Child or secondary): the largest distance
   /// beyond the tube found at this step, 0 when inside or not checked.
   std::vector<double> tubeViolation;
+  /// The step's computation (ms). With an asynchronous Parent it excludes asyncWaitMs: in a real-time
+  /// loop the worker has d sample periods, and in a simulation the adoption step waits for it.
   double totalMs = 0.0;
+  double asyncWaitMs = 0.0;
   double stageCost = 0.0;    ///< x'Qx + u'Ru of the actual system (filled by the simulation)
   /// Distance of x_k beyond X and of the commanded u_k (before saturation) beyond U, 0 inside
   /// (filled by the simulation).
@@ -115,6 +124,23 @@ class StackController {
   ResolveTrigger trigger_ = ResolveTrigger::TubeExit;
   std::function<bool(const Eigen::VectorXd&)> childReaches_;
   bool inSecondary_ = false, forceAll_ = false, handoverPending_ = false;
+  // Asynchronous Parent (DESIGN section 8): the worker thread and its one plan in flight. A copy of
+  // the controller gets its own (idle) worker.
+  struct AsyncWorker;
+  struct AsyncHandle {
+    std::unique_ptr<AsyncWorker> worker;
+    AsyncHandle();
+    ~AsyncHandle();
+    AsyncHandle(const AsyncHandle&);
+    AsyncHandle& operator=(const AsyncHandle&);
+    AsyncHandle(AsyncHandle&&) noexcept;
+    AsyncHandle& operator=(AsyncHandle&&) noexcept;
+  };
+  AsyncHandle async_;
+  bool asyncMode() const { return levels_.size() == 2 && levels_[1].spec().asyncDelay > 0; }
+  void dropAsync();  ///< waits for a plan in flight and drops it
+  double adoptAsync(long k);  ///< the plan due at k, if any; returns the wait in ms
+  void launchAsync(long k);
   int triggered_ = 0, deferredHandovers_ = 0;
 };
 

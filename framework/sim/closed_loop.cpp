@@ -141,6 +141,8 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
   json tube = json::object(), tubeMax = json::object(), times = json::object(), warm = json::object(),
        residuals = json::object();
   int infeasible = 0, fallbacks = 0, deadlineFallbacks = 0, deadlineIterates = 0;
+  int asyncAdopted = 0, asyncLate = 0, asyncDropped = 0, asyncSynchronous = 0;
+  double asyncWait = 0.0;
   std::vector<double> total;
   for (const auto& s : r.steps) total.push_back(s.totalMs);
   for (const auto& st : c.stats()) {
@@ -153,6 +155,11 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
     fallbacks += st.fallbacks;
     deadlineFallbacks += st.deadlineFallbacks;
     deadlineIterates += st.deadlineIterates;
+    asyncAdopted += st.asyncAdopted;
+    asyncLate += st.asyncLate;
+    asyncDropped += st.asyncDropped;
+    asyncSynchronous += st.asyncSynchronous;
+    asyncWait = std::max(asyncWait, st.asyncMaxWaitMs);
   }
   times["per_iteration"] = timeStats(total);
   json infeasiblePer = json::object(), fallbackPer = json::object(), deadlinePer = json::object();
@@ -208,6 +215,8 @@ RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys
                {"deadline_iterates_applied", deadlineIterates},
                {"step_latency_ms", {{"p50", times["per_iteration"]["median"]}, {"p99", times["per_iteration"]["p99"]},
                                     {"max", times["per_iteration"]["max"]}}},
+               {"async_parent", {{"adopted", asyncAdopted}, {"late", asyncLate}, {"dropped", asyncDropped},
+                                 {"synchronous", asyncSynchronous}, {"max_wait_ms", asyncWait}}},
                {"triggered_parent_resolves", c.triggeredResolves()},
                {"deferred_handovers", c.deferredHandovers()},
                {"phase_switch_steps", c.phaseSwitchSteps()},

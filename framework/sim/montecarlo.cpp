@@ -61,9 +61,12 @@ json recordFromSummary(json rec, const json& s) {
   rec["fallbacks"] = s["fallbacks"];
   rec["deadline_fallbacks"] = s["deadline_fallbacks"];
   rec["deadline_iterates_applied"] = s["deadline_iterates_applied"];
+  rec["async_plans_adopted"] = s["async_parent"]["adopted"];
+  rec["async_plans_late"] = s["async_parent"]["late"];
   rec["input_saturations"] = s["input_saturations"];
   rec["converged"] = s["converged"];
-  rec["ms_per_iteration_mean"] = s["solve_time_ms"]["per_iteration"]["mean"];
+  rec["ms_per_iteration_mean"] = s["solve_time_ms"]["per_iteration"]["mean"];  // timing (ms_*): not reproducible
+  rec["ms_step_latency_max"] = s["step_latency_ms"]["max"];
   return rec;
 }
 
@@ -292,7 +295,7 @@ json campaignReport(const json& identity, std::vector<json> records) {
     auto summarise = [&](const std::string& kind) {
       int n = 0, complete = 0, errors = 0, cvRuns = 0, cvSteps = 0, tube = 0, tubeRuns = 0, infeasible = 0, infRuns = 0,
           fallbacks = 0, fbRuns = 0, converged = 0, saturations = 0, stateSteps = 0, inputSteps = 0, deferred = 0,
-          deadlineFallbacks = 0, deadlineIterates = 0;
+          deadlineFallbacks = 0, deadlineIterates = 0, asyncAdopted = 0, asyncLate = 0;
       double maxViol = 0;
       std::vector<double> costs;
       json perLevel = json::object();
@@ -324,6 +327,8 @@ json campaignReport(const json& identity, std::vector<json> records) {
         deferred += r.value("deferred_handovers", 0);
         deadlineFallbacks += r.value("deadline_fallbacks", 0);
         deadlineIterates += r.value("deadline_iterates_applied", 0);
+        asyncAdopted += r.value("async_plans_adopted", 0);
+        asyncLate += r.value("async_plans_late", 0);
         converged += r["converged"].get<bool>();
         costs.push_back(r["total_cost"].get<double>());
       }
@@ -344,6 +349,8 @@ json campaignReport(const json& identity, std::vector<json> records) {
                 {"runs_with_fallbacks", fbRuns},
                 {"deadline_fallbacks", deadlineFallbacks},
                 {"deadline_iterates_applied", deadlineIterates},
+                {"async_plans_adopted", asyncAdopted},
+                {"async_plans_late", asyncLate},
                 {"input_saturations", saturations},
                 {"deferred_handovers", deferred},
                 {"convergence_rate", complete ? static_cast<double>(converged) / complete : 0.0}};
@@ -361,7 +368,11 @@ json campaignReport(const json& identity, std::vector<json> records) {
     std::vector<double> ms;
     for (const auto& r : records)
       if (r["controller"] == c && r.contains("ms_per_iteration_mean")) ms.push_back(r["ms_per_iteration_mean"].get<double>());
-    report["timing_ms_per_iteration"][c] = {{"median_of_run_means", quantile(ms, 0.5)}, {"p95_of_run_means", quantile(ms, 0.95)}};
+    double latency = 0.0;
+    for (const auto& r : records)
+      if (r["controller"] == c) latency = std::max(latency, r.value("ms_step_latency_max", 0.0));
+    report["timing_ms_per_iteration"][c] = {{"median_of_run_means", quantile(ms, 0.5)}, {"p95_of_run_means", quantile(ms, 0.95)},
+                                            {"max_step_latency", latency}};
   }
   for (const auto& r : records) seen.insert(r["run"].get<int>());
   report["runs_done"] = static_cast<int>(seen.size());

@@ -20,7 +20,7 @@ struct SqpOptions {
 
 class Sqp {
  public:
-  explicit Sqp(SqpOptions o) : opt_(o), qp_({2000, 1e-10, 0.0, 1e-5}), optionTimeLimit_(o.timeLimit) {}
+  explicit Sqp(SqpOptions o) : opt_(o), qp_({2000, 1e-10, 0.0, 1e-5, 1}), optionTimeLimit_(o.timeLimit) {}
   /// A deadline budget in seconds (0: none) on top of the options' time limit.
   void setTimeLimit(double seconds) { opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
   solver::NlpResult solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm);

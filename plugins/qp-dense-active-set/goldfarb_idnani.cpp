@@ -90,6 +90,29 @@ void GoldfarbIdnani::facePoint() {
   u_.head(q_) = Rq.solve(VectorXd(y1 + J_.leftCols(q_).transpose() * gvec_));
 }
 
+const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H) {
+  auto compute = [&H](Factorization& f) {
+    f.llt.compute(H);
+    if (f.llt.info() != Eigen::Success) return false;
+    f.J0.setIdentity(H.rows(), H.rows());
+    f.llt.matrixU().solveInPlace(f.J0);
+    return true;
+  };
+  if (opt_.keptFactorizations == 0) return compute(scratch_) ? &scratch_ : nullptr;
+  for (size_t i = factorizations_.size(); i-- > 0;)
+    if (factorizations_[i].H.rows() == H.rows() && factorizations_[i].H == H) {
+      if (i + 1 != factorizations_.size()) std::rotate(factorizations_.begin() + static_cast<long>(i),
+                                                       factorizations_.begin() + static_cast<long>(i) + 1, factorizations_.end());
+      return &factorizations_.back();
+    }
+  if (factorizations_.size() >= opt_.keptFactorizations) factorizations_.erase(factorizations_.begin());
+  Factorization f;
+  f.H = H;
+  if (!compute(f)) return nullptr;
+  factorizations_.push_back(std::move(f));
+  return &factorizations_.back();
+}
+
 QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm) {
   solver::checkShapes(p);
   const auto t0 = std::chrono::steady_clock::now();
@@ -113,16 +136,14 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
     N_.col(meq_ + i) = -p.Ain.row(i).transpose() / rowNorm_(meq_ + i);
     b0_(meq_ + i) = -p.bin(i) / rowNorm_(meq_ + i);
   }
-  llt_.compute(p.H);
-  if (llt_.info() != Eigen::Success) {
+  llt_ = factorize(p.H);
+  if (!llt_) {
     out.status = QpStatus::NumericalFailure;
     return out;
   }
-  // J = L^{-T}
-  J_.setIdentity();
-  llt_.matrixU().solveInPlace(J_);
+  J_ = llt_->J0;  // J = L^{-T}
   q_ = 0;
-  x_ = llt_.solve(-p.g);  // unconstrained minimum
+  x_ = llt_->llt.solve(-p.g);  // unconstrained minimum
   int iterations = 0;
   auto timeUp = [&] {
     return opt_.timeLimit > 0 &&

@@ -15,6 +15,9 @@ struct GoldfarbIdnaniOptions {
   double tolerance = 1e-11;     ///< primal feasibility, relative to 1 + |b_i| + |x|_inf
   double timeLimit = 0.0;       ///< seconds, 0 = none
   double kktTolerance = 1e-6;   ///< the returned point's KKT residual must be below this
+  /// Distinct Hessians whose factorisation is kept (0: factorise every solve, e.g. an SQP's
+  /// changing Hessians).
+  size_t keptFactorizations = 8;
 };
 
 class GoldfarbIdnani {
@@ -32,8 +35,18 @@ class GoldfarbIdnani {
 
   GoldfarbIdnaniOptions opt_;
   double optionTimeLimit_ = 0.0;
+  // Set up once per Hessian (DESIGN section 8): the factorisation H = L L' and J0 = L^{-T} of the
+  // last few distinct Hessians. A level's condensed Hessian depends only on its role and blocking
+  // phase, so a stack's solves reuse a handful of them; an exactly equal H is the key.
+  struct Factorization {
+    Eigen::MatrixXd H, J0;
+    Eigen::LLT<Eigen::MatrixXd> llt;
+  };
+  std::vector<Factorization> factorizations_;  ///< most recently used last
+  Factorization scratch_;                      ///< keptFactorizations == 0
+  const Factorization* factorize(const Eigen::MatrixXd& H);
+  const Factorization* llt_ = nullptr;
   // workspace, reused across solves of the same size
-  Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::MatrixXd J_, R_, N_;  // N_: constraint normals in ">=" form, rows normalised (column per constraint)
   Eigen::VectorXd b0_, rowNorm_, x_, z_, d_, r_, u_, s_, gvec_;
   std::vector<int> active_;    // constraint indices (0..meq-1 equalities, then inequalities)

@@ -484,17 +484,21 @@ int cmdBench(const Args& a) {
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   const int reps = a.repeat;
   config::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", config::Json::object()}};
-  std::printf("%-16s %-28s %10s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "p99_ms", "mean_ms",
-              "solves", "iter_med", "iter_p95");
+  std::printf("%-16s %-28s %10s %10s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "p99_ms", "mean_ms",
+              "max_ms", "solves", "iter_med", "iter_p95");
+  const config::Json& ref = s.reference;
+  const std::string source = ref.value("source", std::string());
   const double tsMs = 1e3 * s.system.model->samplingTime();
   for (auto& c : s.controllers) {
     std::vector<double> perIter;
     std::vector<std::vector<double>> perLevel(c.controller->stats().size()), itLevel(perLevel.size());
-    double cost = 0;
+    double cost = 0, maxAfterFirst = 0, childMax = 0;
     for (int r = 0; r < reps; ++r) {
       const sim::RunResult res = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w);
       cost = res.summary["total_cost"].get<double>();
       for (const auto& st : res.steps) perIter.push_back(st.totalMs);
+      for (size_t k = 1; k < res.steps.size(); ++k) maxAfterFirst = std::max(maxAfterFirst, res.steps[k].totalMs);
+      for (double ms : c.controller->stats().front().solveMs) childMax = std::max(childMax, ms);
       for (size_t l = 0; l < perLevel.size(); ++l) {
         const auto& st = c.controller->stats()[l];
         perLevel[l].insert(perLevel[l].end(), st.solveMs.begin(), st.solveMs.end());
@@ -503,8 +507,8 @@ int cmdBench(const Args& a) {
     }
     config::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", config::Json::object()}, {"total_cost", cost}};
     auto row = [&](const std::string& level, const config::Json& t, const config::Json* it) {
-      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
-                  t["p95"].get<double>(), t["p99"].get<double>(), t["mean"].get<double>(), t["count"].get<int>());
+      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
+                  t["p95"].get<double>(), t["p99"].get<double>(), t["mean"].get<double>(), t["max"].get<double>(), t["count"].get<int>());
       if (it) std::printf(" %9.0f %8.0f", (*it)["median"].get<double>(), (*it)["p95"].get<double>());
       std::printf("\n");
     };
@@ -519,6 +523,30 @@ int cmdBench(const Args& a) {
                 "", cost, 100 * cj["per_iteration"]["median"].get<double>() / tsMs, 100 * cj["per_iteration"]["p99"].get<double>() / tsMs,
                 tsMs);
     cj["sampling_time_ms"] = tsMs;
+    cj["max_step_after_the_first_ms"] = maxAfterFirst;
+    // published timings ("reference" in the file): the ratio measured in this run
+    if (ref.contains("ms_per_iteration") && ref["ms_per_iteration"].contains(c.name)) {
+      const double paper = ref["ms_per_iteration"][c.name].get<double>();
+      const double mean = cj["per_iteration"]["mean"].get<double>(), median = cj["per_iteration"]["median"].get<double>();
+      std::printf("%-16s %-28s %s: %.3g ms per iteration; here mean %.4f ms (%.1fx faster), median %.4f ms (%.1fx)\n", c.name.c_str(),
+                  "", source.c_str(), paper, mean, paper / mean, median, paper / median);
+      cj["reference"] = {{"ms_per_iteration", paper}, {"speedup_mean", paper / mean}, {"speedup_median", paper / median}};
+    }
+    for (size_t l = 0; l < perLevel.size(); ++l) {
+      const std::string ln = c.controller->stats()[l].name;
+      if (!ref.contains("ms_per_solve") || !ref["ms_per_solve"].contains(ln) || perLevel[l].empty()) continue;
+      const double paper = ref["ms_per_solve"][ln].get<double>();
+      const double mean = cj["levels"][ln]["mean"].get<double>(), median = cj["levels"][ln]["median"].get<double>();
+      std::printf("%-16s %-28s %s: %.3g ms per solve; here mean %.4f ms (%.1fx faster), median %.4f ms (%.1fx)\n", c.name.c_str(),
+                  ln.c_str(), source.c_str(), paper, mean, paper / mean, median, paper / median);
+      cj["levels"][ln]["reference"] = {{"ms_per_solve", paper}, {"speedup_mean", paper / mean}, {"speedup_median", paper / median}};
+    }
+    // an asynchronous Parent: the step latency is the Child's (the first step solves the first plan)
+    if (c.controller->numLevels() == 2 && c.controller->level(1).spec().asyncDelay > 0 && childMax > 0) {
+      std::printf("%-16s %-28s asynchronous Parent: max step latency after the first step %.4f ms = %.2fx the Child's max solve (%.4f ms)\n",
+                  c.name.c_str(), "", maxAfterFirst, maxAfterFirst / childMax, childMax);
+      cj["async_max_step_over_child_max_solve"] = maxAfterFirst / childMax;
+    }
     report["controllers"][c.name] = cj;
   }
   // ratios of every stack to every one-level controller, measured in this run

@@ -59,7 +59,11 @@ const Json& hierarchySchema() {
         "disturbance": {"type": "object", "additionalProperties": false,
           "properties": {"kind": {"enum": ["uniform", "vertices", "zero", "file"]},
                          "seed": {"type": "integer", "minimum": 0, "maximum": 18446744073709551615}, "file": {"type": "string"}}}}},
-    "output": {"type": "object", "additionalProperties": false, "properties": {"directory": {"type": "string"}}}
+    "output": {"type": "object", "additionalProperties": false, "properties": {"directory": {"type": "string"}}},
+    "reference": {"type": "object", "additionalProperties": false, "required": ["source"],
+      "properties": {"source": {"type": "string"},
+                     "ms_per_iteration": {"type": "object", "additionalProperties": {"type": "number", "exclusiveMinimum": 0}},
+                     "ms_per_solve": {"type": "object", "additionalProperties": {"type": "number", "exclusiveMinimum": 0}}}}
   }})JSON");
   return schema;
 }
@@ -1117,6 +1121,7 @@ class Builder {
 void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
   validate(cfg, hierarchySchema(), "");
   s.baseDirectory = baseDirectory;
+  s.reference = cfg.value("reference", Json::object());
   std::vector<std::string> paths;
   for (const auto& pth : cfg.value("plugin_paths", Json::array())) {
     std::string q = pth.get<std::string>();
@@ -1184,6 +1189,7 @@ Setup replicate(const Setup& s) {
   r.outputDirectory = s.outputDirectory;
   r.warnings = s.warnings;
   r.baseDirectory = s.baseDirectory;
+  r.reference = s.reference;
   for (const auto& c : s.controllers)
     r.controllers.push_back({c.name, std::make_unique<hierarchy::StackController>(c.controller->replica()), c.sets});
   return r;

@@ -41,6 +41,8 @@ struct Setup {
   std::string outputDirectory;
   std::vector<std::string> warnings;
   std::string baseDirectory;  ///< folder of the config file (relative paths are resolved against it)
+  /// "reference": published timings to compare with (`pcmpc bench` prints the ratios); {} when absent.
+  Json reference;
 };
 
 /// The JSON Schema of a hierarchy file (closed objects: unknown keys are errors).

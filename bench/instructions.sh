@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Instructions per closed-loop step (valgrind callgrind): one `pcmpc run` per controller, counting
-# only what runs inside StackController::step (every level's build, solve and checks; the plant
+# only what runs inside StackController::step (into a StepRecord: every level's build, solve and checks; the plant
 # simulation and the set-up excluded), divided by the run's steps.
 # Usage: bench/instructions.sh [CONFIG] [CONTROLLER...]   (default: examples/cs1-linear.json tmpc parent-child)
 # Needs valgrind (Debian package valgrind) and a built tree (PCMPC_BUILD_DIR, default build/).
@@ -16,7 +16,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 printf '%-28s %8s %16s %14s\n' controller steps instructions per_step
 for c in "${controllers[@]}"; do
-  valgrind --tool=callgrind --callgrind-out-file="$tmp/$c.out" --toggle-collect='pcmpc::hierarchy::StackController::step*' \
+  valgrind --tool=callgrind --callgrind-out-file="$tmp/$c.out" --toggle-collect='pcmpc::hierarchy::StackController::step(long, Eigen::Matrix<double, -1, 1, 0, -1, 1> const&, pcmpc::hierarchy::StepRecord&)' \
     "$build/framework/pcmpc" run "$cfg" --controller "$c" -o "$tmp/run-$c" >/dev/null 2>"$tmp/$c.log" ||
     { cat "$tmp/$c.log" >&2; exit 1; }
   ir=$(sed -n 's/^summary: //p' "$tmp/$c.out" | awk '{print $1}')

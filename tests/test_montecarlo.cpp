@@ -194,17 +194,17 @@ TEST(MonteCarlo, ThreeLevelTwoHundredRuns) { twoHundredRuns("three-level.json", 
 
 namespace {
 // Deadline mode (DESIGN section 8): the same stack three times in one campaign: without deadline,
-// with a Child deadline of 5 us (shorter than building the Child's problem: every Child solve is
-// cut and the candidate, Theorem 2's warm start, is applied), and with 50 us (some solves cut; a
-// cut solver's last iterate replaces the candidate when it is feasible and cheaper). The
-// guarantees do not depend on optimality: no constraint violation and no exit from the Child's
+// with a Child deadline of 1 ns (spent before the solver starts, whatever the machine: every timed
+// Child solve is cut and the candidate, Theorem 2's warm start, is applied), and with 50 us (some
+// solves cut; a cut solver's last iterate replaces the candidate when it is feasible and cheaper).
+// The guarantees do not depend on optimality: no constraint violation and no exit from the Child's
 // tube in either; the cost given up is printed.
 void deadlineCampaign(const std::string& example, const std::vector<std::string>& mayExit) {
   const fs::path dir = e2e::scratch("mc-deadline-" + example);
   Json cfg = config::readFile(e2e::example(example));
   Json pc = cfg["controllers"]["parent-child"];
   Json cut = pc, some = pc;
-  cut["levels"].back()["deadline_ms"] = 0.005;
+  cut["levels"].back()["deadline_ms"] = 1e-6;
   some["levels"].back()["deadline_ms"] = 0.05;
   cfg["controllers"] = Json{{"parent-child", pc}, {"cut", cut}, {"some", some}};
   const int runs = pcmpcTestCount(200, 20);

@@ -54,6 +54,7 @@ struct Level::Structure {
     usedRows += A.rows();
     return bAll.segment(usedRows - A.rows(), A.rows());
   }
+  mutable VectorXd w, t1;  ///< scratch of rowsViolation (a plan's block inputs, one stage's input)
   MatrixXd C;  ///< dense rows over y (assembled for the NLP and the checks)
   VectorXd d;
   MatrixXd H;
@@ -100,6 +101,17 @@ Level Level::replica() const {
   return copy;
 }
 
+void Level::ancillaryInput(const Eigen::Ref<const VectorXd>& v, const VectorXd& x, const Eigen::Ref<const VectorXd>& z,
+                           VectorXd& u) {
+  if (spec_.compensate) {
+    u = ancillaryInput(VectorXd(v), x, VectorXd(z));
+    return;
+  }
+  scratchAnc_ = x - z;
+  u = v;
+  u.noalias() += spec_.K * scratchAnc_;  // paper eq. (ancillary): u = v + K (x - z)
+}
+
 VectorXd Level::ancillaryInput(const VectorXd& v, const VectorXd& x, const VectorXd& z) {
   VectorXd u = v + spec_.K * (x - z);  // paper eq. (ancillary): u = v + K (x - z)
   if (!spec_.compensate) return u;
@@ -115,26 +127,42 @@ VectorXd Level::ancillaryInput(const VectorXd& v, const VectorXd& x, const Vecto
 }
 
 Level::Structure Level::build(const LevelRequest& req, bool dense) const {
-  const LevelSpec& s = spec_;
   Structure st;
+  build(req, dense, st);
+  return st;
+}
+
+void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
+  const LevelSpec& s = spec_;
   st.N = s.horizon;
   st.n = s.model->nx();
   st.m = s.model->nu();
-  st.blk = control::blockPattern(st.N, s.blocking, req.k);
+  // blocks of `blocking` steps anchored to absolute time (control::blockPattern, without a new vector)
+  st.blk.resize(static_cast<size_t>(st.N));
+  const long first = req.k / s.blocking;
+  for (int j = 0; j < st.N; ++j) st.blk[static_cast<size_t>(j)] = static_cast<int>((req.k + j) / s.blocking - first);
   st.nb = st.blk.back() + 1;
   st.ny = st.n * (st.N + 1) + st.m * st.nb;
   const Index n = st.n, m = st.m;
   const int N = st.N;
   const bool underParent = req.parent != nullptr;
-  st.Kp = underParent ? req.parentSpec->K : MatrixXd::Zero(m, n);
-  st.o = MatrixXd::Zero(m, N);
+  if (underParent)
+    st.Kp = req.parentSpec->K;
+  else
+    st.Kp.setZero(m, n);
+  st.o.setZero(m, N);
+  st.fixedZ0.resize(0);
+  st.rows.clear();
+  st.usedRows = 0;
   if (underParent) {
     if (!req.parent->covers(req.k, N))
       throw Error(s.name + ": the parent's plan (times " + std::to_string(req.parent->k0) + ".." +
                   std::to_string(req.parent->lastState()) + ") does not cover times " + std::to_string(req.k) + ".." +
                   std::to_string(req.k + N) + "; update_every must be below N_parent - N_child");
-    for (int i = 0; i < N; ++i)  // paper eq. (input_increment): v = v^P + K_P (z - z^P) + dv
-      st.o.col(i) = req.parent->input(req.k + i) - st.Kp * req.parent->state(req.k + i);
+    for (int i = 0; i < N; ++i) {  // paper eq. (input_increment): v = v^P + K_P (z - z^P) + dv
+      st.o.col(i) = req.parent->input(req.k + i);
+      st.o.col(i).noalias() -= st.Kp * req.parent->state(req.k + i);
+    }
   }
   // ---- linear constraint rows
   const sets::Polytope& E = s.tube.polytope;
@@ -146,7 +174,7 @@ Level::Structure Level::build(const LevelRequest& req, bool dense) const {
       total += N * req.parentSpec->V.numConstraints() + (N + 1) * req.parentSpec->tube.polytope.numConstraints();
     else
       total += st.nb * s.V.numConstraints() + (s.terminal ? s.terminal->numConstraints() : 0);
-    st.bAll.resize(total);
+    if (st.bAll.size() < total) st.bAll.resize(total);  // grows only: phases differ in their input rows
     st.rows.reserve(static_cast<size_t>(3 * N + 4));
   }
   if (req.fixInitialState) {
@@ -187,7 +215,7 @@ Level::Structure Level::build(const LevelRequest& req, bool dense) const {
       r += k;
     }
   }
-  if (!dense) return st;  // the QP path condenses the cost itself
+  if (!dense) return;  // the QP path condenses the cost itself
   // ---- cost, paper eq. (cost_fun2): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
   MatrixXd Sv = MatrixXd::Zero(m * N, st.ny);
   VectorXd sv(m * N);
@@ -208,67 +236,96 @@ Level::Structure Level::build(const LevelRequest& req, bool dense) const {
     st.H.noalias() += 2 * rowsI.transpose() * s.R * rowsI;
     st.g.noalias() += 2 * rowsI.transpose() * s.R * sv.segment(m * i, m);
   }
-  return st;
 }
 
 Plan Level::warmStart(const LevelRequest& req) const {
+  Plan p;
+  warmStart(req, p);
+  return p;
+}
+
+void Level::warmStart(const LevelRequest& req, Plan& p) const {
   const LevelSpec& s = spec_;
   const int N = s.horizon;
   const Index n = s.model->nx(), m = s.model->nu();
-  Plan p;
   p.k0 = req.k;
   p.z.resize(n, N + 1);
   p.v.resize(m, N);
   model::ModelData* data = &warm_.get(*s.model);
-  const VectorXd z0 = req.warmStartState.size() == n && !req.fixInitialState ? req.warmStartState : req.anchor;
-  p.z.col(0) = z0;
+  if (req.warmStartState.size() == n && !req.fixInitialState)
+    p.z.col(0) = req.warmStartState;
+  else
+    p.z.col(0) = req.anchor;
+  VectorXd& zi = scratchZ_;   // size n
+  VectorXd& en = scratchEn_;  // size n
+  VectorXd& vi = scratchV_;   // size m
+  VectorXd& dv = scratchDv_;  // size m
   for (int i = 0; i < N; ++i) {
     const long t = req.k + i;
-    const VectorXd zi = p.z.col(i);
+    zi = p.z.col(i);
     if (req.parent) {
       // Theorem 2: the parent's ancillary law, v = v^P + K_P (z - z^P)
-      p.v.col(i) = req.parent->input(t) + req.parentSpec->K * (zi - req.parent->state(t));
+      en = zi - req.parent->state(t);
+      vi = req.parent->input(t);
+      vi.noalias() += req.parentSpec->K * en;
     } else if (req.previous && req.previous->valid() && t >= req.previous->k0 && t < req.previous->lastState()) {
-      p.v.col(i) = req.previous->input(t);  // shifted previous plan
+      vi = req.previous->input(t);  // shifted previous plan
     } else {
       // terminal law beyond the previous plan, kept inside V along the ray from v_ss
-      const VectorXd dv = s.Kf * (zi - s.target);
+      en = zi - s.target;
+      dv.noalias() = s.Kf * en;
       double alpha = 1.0;
       for (Index r = 0; r < s.V.numConstraints(); ++r) {
         const double rate = s.V.H().row(r).dot(dv);
         if (rate > 1e-15) alpha = std::min(alpha, std::max(0.0, (s.V.h()(r) - s.V.H().row(r).dot(s.vss)) / rate));
       }
-      p.v.col(i) = s.vss + alpha * dv;
+      vi = s.vss + alpha * dv;
     }
-    s.model->calc(*data, zi, p.v.col(i));
+    p.v.col(i) = vi;
+    s.model->calc(*data, zi, vi);
     p.z.col(i + 1) = data->xnext;
   }
-  return p;
 }
 
 namespace {
-// w of a plan: v - Kp z - o at each block's first step.
-VectorXd blockInputs(const Level::Structure& st, const Plan& p) {
-  VectorXd w(st.m * st.nb);
+// w of a plan: v - Kp z - o at each block's first step (into w).
+void blockInputs(const Level::Structure& st, const Plan& p, VectorXd& w) {
+  if (w.size() < st.m * st.nb) w.resize(st.m * st.nb);  // grows only (phases differ in blocks): the head
   for (int b = 0; b < st.nb; ++b) {
     int first = 0;
     while (st.blk[static_cast<size_t>(first)] != b) ++first;
-    w.segment(st.m * b, st.m) = p.v.col(first) - st.Kp * p.z.col(first) - st.o.col(first);
+    w.segment(st.m * b, st.m) = p.v.col(first) - st.o.col(first);
+    w.segment(st.m * b, st.m).noalias() -= st.Kp * p.z.col(first);
   }
+}
+VectorXd blockInputs(const Level::Structure& st, const Plan& p) {
+  VectorXd w(st.m * st.nb);
+  blockInputs(st, p, w);
   return w;
 }
-// Largest violation of the structured rows, and of the block parametrisation, by a plan.
+// Largest violation of the structured rows, and of the block parametrisation, by a plan (the
+// structure's scratch vectors: no allocation once they have the sizes).
 double rowsViolation(const Level::Structure& st, const Plan& p) {
-  const VectorXd w = blockInputs(st, p);
+  VectorXd& w = st.w;
+  VectorXd& t = st.t1;
+  blockInputs(st, p, w);
   double viol = -kInf;
   for (const auto& blk : st.rows) {
-    if (!blk.A().rows()) continue;
-    const double v = blk.zi >= 0 ? (blk.A() * p.z.col(blk.zi) - st.b(blk)).maxCoeff()
-                                 : (blk.A() * w.segment(st.m * blk.wb, st.m) - st.b(blk)).maxCoeff();
-    viol = std::max(viol, v);
+    const Index k = blk.A().rows();
+    if (!k) continue;
+    t.resize(std::max<Index>(t.size(), k));
+    auto lhs = t.head(k);
+    if (blk.zi >= 0)
+      lhs.noalias() = blk.A() * p.z.col(blk.zi);
+    else
+      lhs.noalias() = blk.A() * w.segment(st.m * blk.wb, st.m);
+    viol = std::max(viol, (lhs - st.b(blk)).maxCoeff());
   }
+  t.resize(std::max<Index>(t.size(), st.m));
   for (int i = 0; i < st.N; ++i) {
-    const VectorXd vi = st.Kp * p.z.col(i) + w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i);
+    auto vi = t.head(st.m);
+    vi = w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i);
+    vi.noalias() += st.Kp * p.z.col(i);
     viol = std::max(viol, (vi - p.v.col(i)).lpNorm<Eigen::Infinity>() - 1e-9);
   }
   if (st.fixedZ0.size())
@@ -683,10 +740,15 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
   c->Kp = st.Kp;
   c->Ac = spec_.A + spec_.B * st.Kp;
   const control::Prediction pred = control::condense(c->Ac, spec_.B, st.blk);
-  const Index nc = n + m * st.nb;
-  c->T.resize(n * (st.N + 1), nc);  // [Phi Gamma]
+  // Every phase's QP has the same size: the most blocks any phase has (N steps starting anywhere in
+  // a block touch up to (N + r - 2) / r + 1 of them). A phase with fewer has a last input block
+  // that no row and no stage touches, held at 0 by a unit cost, so that the solver's buffers
+  // keep their sizes from phase to phase.
+  const int nbq = static_cast<int>((st.N + r - 2) / r + 1);
+  const Index nc = n + m * nbq;
+  c->T.setZero(n * (st.N + 1), nc);  // [Phi Gamma 0]
   c->T.leftCols(n) = pred.Phi;
-  c->T.rightCols(m * st.nb) = pred.Gamma;
+  c->T.middleCols(n, m * st.nb) = pred.Gamma;
   // paper eq. (cost_fun): the Hessian of sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2 over yc
   c->H = MatrixXd::Zero(nc, nc);
   MatrixXd Sv(m, nc);
@@ -700,6 +762,7 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
     c->H.noalias() += 2 * Sv.transpose() * spec_.R * Sv;
   }
   c->H = 0.5 * (c->H + c->H.transpose()).eval();
+  for (int b = st.nb; b < nbq; ++b) c->H.block(n + m * b, n + m * b, m, m).setIdentity();  // the unused block
   c->AT.resize(st.rows.size());
   c->absAT.resize(st.rows.size());
   const bool screened = spec_.rowScreening && st.numRows() > kScreenAboveRows;  // maps its rows itself
@@ -736,17 +799,72 @@ void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
     const Structure st = build(req, false);
     if (spec_.qpLarge && !fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)) return;
     condensed(st, req);
+    maxRows_ = std::max(maxRows_, st.numRows());
   }
 }
 
+// The per-solve workspace: every buffer of a step's problem, kept between solves.
+struct Level::Work {
+  Structure st;
+  VectorXd psi, Rs, en, gn, em, hiBuf, offBuf, y, Z, shift, wc, wh, dyn;
+  MatrixXd wLo, wHi;
+  solver::QpProblem qp;
+  solver::QpSolution sol;
+  solver::QpWarmStart ws;
+  // Warm start of the pruned condensed QP by the rows themselves, not their positions (which move
+  // with pruning and with the horizon's shift): each active row of the last solve as its matrix,
+  // stage (or input block) and row, found again at the stage it has now.
+  struct ActiveRow {
+    const MatrixXd* A;
+    int zi, wb;
+    Index r;
+  };
+  std::vector<ActiveRow> lastActive;
+  long lastK = 0;
+  Index lastKept = 0;            ///< rows of qp.Ain the last solve used (beyond: 0 x <= 1)
+  std::vector<int> keptOf;      ///< global row -> its row in qp.Ain, or -1
+  std::vector<int> blockOfKept;  ///< row of qp.Ain -> its block
+  std::vector<int> rowOfKept;    ///< row of qp.Ain -> its row in the block
+};
+Level::WorkHolder::WorkHolder() : work(std::make_unique<Work>()) {}
+Level::WorkHolder::~WorkHolder() = default;
+Level::WorkHolder::WorkHolder(const WorkHolder&) : work(std::make_unique<Work>()) {}
+Level::WorkHolder& Level::WorkHolder::operator=(const WorkHolder&) {
+  work = std::make_unique<Work>();
+  return *this;
+}
+Level::WorkHolder::WorkHolder(WorkHolder&&) noexcept = default;
+Level::WorkHolder& Level::WorkHolder::operator=(WorkHolder&&) noexcept = default;
+
+void Level::reset() {
+  lastActiveRows_.clear();
+  lastNlp_ = {};
+  work_.work->lastActive.clear();
+  work_.work->lastK = 0;
+}
+
 LevelResult Level::solve(const LevelRequest& req) {
-  const auto t0 = std::chrono::steady_clock::now();
   LevelResult res;
-  const Structure st = build(req, !spec_.linear);
-  res.warmStart = warmStart(req);
+  solve(req, res);
+  return res;
+}
+
+void Level::solve(const LevelRequest& req, LevelResult& res) {
+  const auto t0 = std::chrono::steady_clock::now();
+  res.solved = res.infeasible = res.deadlineFallback = res.deadlineIterate = false;
+  res.status.clear();
+  res.solveMs = 0.0;
+  res.iterations = 0;
+  res.residual = 0.0;
+  res.kktResidual = std::numeric_limits<double>::quiet_NaN();
+  Work& wk = *work_.work;
+  Structure& st = wk.st;
+  build(req, !spec_.linear, st);
+  warmStart(req, res.warmStart);
   res.warmStartViolation = rowsViolation(st, res.warmStart);  // Theorem 2: <= 0 under a parent
   const Index n = st.n, m = st.m;
-  VectorXd y;
+  VectorXd& y = wk.y;
+  bool haveY = false;  // y holds the solver's point (a solution, or a cut solve's last iterate)
   // a fixed initial state is an equality of the condensed QP: the dense solver (checked by StackController)
   solver::QpSolver* const qpSolver =
       spec_.linear && spec_.qpLarge && !req.fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)
@@ -816,7 +934,8 @@ LevelResult Level::solve(const LevelRequest& req) {
     const bool iterate = res.deadlineFallback && sol.x.size() == ocp.stages.size() && sol.u.size() == ocp.stages.size();
     if (sol.ok() || iterate) {  // a cut solve's last iterate is looked at below
       res.solved = sol.ok();
-      y.resize(st.ny);
+      if (y.size() < st.ny) y.resize(st.ny);  // grows only: its head holds the point
+      haveY = true;
       for (int i = 0; i <= st.N; ++i) y.segment(st.zCol(i), n) = sol.x[static_cast<size_t>(i)].head(n);
       for (int i = 0; i < st.N; ++i)
         if (sol.u[static_cast<size_t>(i)].size()) y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) = sol.u[static_cast<size_t>(i)];
@@ -829,88 +948,184 @@ LevelResult Level::solve(const LevelRequest& req) {
     const Condensed& c = condensed(st, req);
     const MatrixXd& T = c.T;
     const Index nc = T.cols();
-    VectorXd psi = VectorXd::Zero(n * (st.N + 1));
-    for (int i = 0; i < st.N; ++i)
-      psi.segment(n * (i + 1), n) = c.Ac * psi.segment(n * i, n) + spec_.B * st.o.col(i);
-    solver::QpProblem qp;
+    VectorXd& psi = wk.psi;
+    psi.setZero(n * (st.N + 1));
+    for (int i = 0; i < st.N; ++i) {
+      psi.segment(n * (i + 1), n).noalias() = c.Ac * psi.segment(n * i, n);
+      psi.segment(n * (i + 1), n).noalias() += spec_.B * st.o.col(i);
+    }
+    solver::QpProblem& qp = wk.qp;
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
     qp.H = c.H;
-    qp.g = VectorXd::Zero(nc);
-    VectorXd Rs(m);
+    qp.g.setZero(nc);
+    VectorXd& Rs = wk.Rs;  // size m
+    VectorXd& en = wk.en;  // size n
+    VectorXd& gn = wk.gn;
+    VectorXd& em = wk.em;  // size m
     for (int i = 0; i <= st.N; ++i) {
       const auto Ti = T.middleRows(n * i, n);
       const MatrixXd& W = i < st.N ? spec_.Q : spec_.P;
-      qp.g.noalias() += 2 * Ti.transpose() * (W * (psi.segment(n * i, n) - spec_.target));
+      en = psi.segment(n * i, n) - spec_.target;
+      gn.noalias() = 2 * W * en;
+      qp.g.noalias() += Ti.transpose() * gn;
       if (i == st.N) break;
       // v_i = Sv yc + sv with Sv = Kp T_i + E_blk(i), sv = Kp psi_i + o_i - v_ss
-      Rs.noalias() = 2 * spec_.R * (st.Kp * psi.segment(n * i, n) + st.o.col(i) - spec_.vss);
-      qp.g.noalias() += Ti.transpose() * (st.Kp.transpose() * Rs);
+      em = st.o.col(i) - spec_.vss;
+      em.noalias() += st.Kp * psi.segment(n * i, n);
+      Rs.noalias() = 2 * spec_.R * em;
+      gn.noalias() = st.Kp.transpose() * Rs;
+      qp.g.noalias() += Ti.transpose() * gn;
       qp.g.segment(n + m * st.blk[static_cast<size_t>(i)], m) += Rs;
     }
     if (st.fixedZ0.size()) {  // DESIGN section 8: z_0 = z^{P,old}_{k+d}
-      qp.Aeq = MatrixXd::Zero(n, nc);
+      qp.Aeq.setZero(n, nc);
       qp.Aeq.leftCols(n).setIdentity();
       qp.beq = st.fixedZ0;
+    } else {
+      qp.Aeq.resize(0, nc);
+      qp.beq.resize(0);
     }
     const bool screen = spec_.rowScreening && st.numRows() > kScreenAboveRows;
-    solver::QpSolution sol;
+    solver::QpSolution& sol = wk.sol;
     Index kept = 0;
     const auto tq = std::chrono::steady_clock::now();
     if (screen) {
       sol = solveScreened(st, T, psi, res.warmStart, *spec_.qp, qp, lastActiveRows_, kept, budget);
+      wk.lastKept = qp.Ain.rows();  // every row of its working set is in use
     } else {
       // Rows that cannot be active are dropped (DESIGN section 6): an interval bound of A z_i over
       // z_0 in anchor (-) E (E's bounding box) and each block's input range.
       const VectorXd& eHalf = spec_.tubeHalfWidths;
       const LevelSpec& vs = req.parent ? *req.parentSpec : spec_;
-      MatrixXd wLo(m, st.nb), wHi(m, st.nb);
+      if (wk.wLo.rows() != m || wk.wLo.cols() < st.nb) {  // grow only: phases differ in their number of blocks
+        wk.wLo.resize(m, st.nb);
+        wk.wHi.resize(m, st.nb);
+        wk.wc.resize(m * st.nb);
+        wk.wh.resize(m * st.nb);
+      }
+      auto wLo = wk.wLo.leftCols(st.nb);
+      auto wHi = wk.wHi.leftCols(st.nb);
       wLo.setConstant(kInf);
       wHi.setConstant(-kInf);
+      VectorXd& shift = wk.shift;
       for (int i = 0; i < st.N; ++i) {
         const int b = st.blk[static_cast<size_t>(i)];
-        const VectorXd shift = req.parent ? VectorXd(req.parent->input(req.k + i)) : VectorXd::Zero(m);
+        if (req.parent)
+          shift = req.parent->input(req.k + i);
+        else
+          shift.setZero(m);
         wLo.col(b) = wLo.col(b).cwiseMin(vs.vLower - shift);
         wHi.col(b) = wHi.col(b).cwiseMax(vs.vUpper - shift);
       }
-      const VectorXd wc = (0.5 * (wLo + wHi)).reshaped();
-      const VectorXd wh = (0.5 * (wHi - wLo)).reshaped();
+      auto wc = wk.wc.head(m * st.nb);
+      auto wh = wk.wh.head(m * st.nb);
+      for (int b = 0; b < st.nb; ++b) {
+        wc.segment(m * b, m) = 0.5 * (wLo.col(b) + wHi.col(b));
+        wh.segment(m * b, m) = 0.5 * (wHi.col(b) - wLo.col(b));
+      }
       const bool boundable = wc.allFinite() && wh.allFinite() && eHalf.allFinite();
-      qp.Ain.resize(st.numRows(), nc);
-      qp.bin.resize(st.numRows());
-      VectorXd hi;
+      // qp.Ain keeps the most rows ever kept (it only grows): the kept rows first, then rows
+      // 0 x <= 1 that no solver can find violated or active, so that a step does not reallocate it
+      if (qp.Ain.cols() != nc) {
+        qp.Ain.resize(0, nc);
+        qp.bin.resize(0);
+        wk.lastKept = 0;
+      }
+      auto ensure = [&](Index rows) {  // room for every row of the phase, at its first solve
+        if (qp.Ain.rows() >= rows) return;
+        const Index room = std::max({rows, st.numRows(), maxRows_});  // maxRows_: every phase (prepare)
+        const Index had = qp.Ain.rows();
+        qp.Ain.conservativeResize(room, nc);
+        qp.bin.conservativeResize(room);
+        qp.Ain.bottomRows(room - had).setZero();  // padding rows are 0 from here on
+        qp.bin.tail(room - had).setOnes();
+      };
+      Index maxRows = 0;  // hi and off: heads of buffers sized for the largest block
+      for (const auto& blk : st.rows) maxRows = std::max(maxRows, blk.A().rows());
+      if (wk.hiBuf.size() < maxRows) {
+        wk.hiBuf.resize(maxRows);
+        wk.offBuf.resize(maxRows);
+      }
+      wk.keptOf.assign(static_cast<size_t>(st.numRows()), -1);
+      if (wk.blockOfKept.size() < static_cast<size_t>(std::max(st.numRows(), maxRows_))) {
+        wk.blockOfKept.resize(static_cast<size_t>(std::max(st.numRows(), maxRows_)));
+        wk.rowOfKept.resize(wk.blockOfKept.size());
+      }
+      auto keep = [&](size_t j, Index r) {  // row r of block j is row `kept` of qp.Ain
+        wk.keptOf[static_cast<size_t>(st.rows[j].off + r)] = static_cast<int>(kept);
+        wk.blockOfKept[static_cast<size_t>(kept)] = static_cast<int>(j);
+        wk.rowOfKept[static_cast<size_t>(kept)] = r;
+        ++kept;
+      };
       for (size_t j = 0; j < st.rows.size(); ++j) {
         const auto& blk = st.rows[j];
         const Index k = blk.A().rows();
         const auto bb = st.b(blk);
+        auto hi = wk.hiBuf.head(k);
+        auto off = wk.offBuf.head(k);
+        ensure(kept + k);
         if (blk.zi < 0) {
           qp.Ain.middleRows(kept, k).setZero();
           qp.Ain.block(kept, n + m * blk.wb, k, m) = blk.A();
           qp.bin.segment(kept, k) = bb;
-          kept += k;
+          for (Index r = 0; r < k; ++r) keep(j, r);
           continue;
         }
         const MatrixXd& AT = c.AT[j];  // A_j T_i, set up once
-        const VectorXd off = blk.A() * psi.segment(n * blk.zi, n);
+        off.noalias() = blk.A() * psi.segment(n * blk.zi, n);
         if (boundable && blk.zi > 0) {
           const MatrixXd& absAT = c.absAT[j];
-          hi.noalias() = AT.leftCols(n) * req.anchor + AT.rightCols(m * st.nb) * wc + absAT.rightCols(m * st.nb) * wh + off;
+          hi = off;
+          hi.noalias() += AT.leftCols(n) * req.anchor;
+          hi.noalias() += AT.middleCols(n, m * st.nb) * wc;
+          hi.noalias() += absAT.middleCols(n, m * st.nb) * wh;
           hi.noalias() += absAT.leftCols(n) * eHalf;
           for (Index r = 0; r < k; ++r)
             if (hi(r) >= bb(r) - 1e-9 * (1.0 + std::abs(bb(r)))) {
               qp.Ain.row(kept) = AT.row(r);
-              qp.bin(kept++) = bb(r) - off(r);
+              qp.bin(kept) = bb(r) - off(r);
+              keep(j, r);
             }
         } else {
           qp.Ain.middleRows(kept, k) = AT;
           qp.bin.segment(kept, k) = bb - off;
-          kept += k;
+          for (Index r = 0; r < k; ++r) keep(j, r);
         }
       }
-      qp.Ain.conservativeResize(kept, nc);
-      qp.bin.conservativeResize(kept);
-      solver::QpWarmStart ws{lastActiveSet_};
-      sol = spec_.qp->solve(qp, &ws);
-      if (sol.ok()) lastActiveSet_ = sol.activeSet;
+      // padding: the rows the last solve kept beyond this one's (the others are 0 already)
+      const Index dirty = std::min(std::max(kept, wk.lastKept), qp.Ain.rows());
+      qp.Ain.middleRows(kept, dirty - kept).setZero();
+      qp.bin.segment(kept, dirty - kept).setOnes();
+      wk.lastKept = kept;
+      // warm start: the last solve's active rows at the stages they have now (k moved on by dk
+      // steps, the input blocks by db); the initial-state rows stay at stage 0
+      if (wk.ws.activeSet.capacity() < static_cast<size_t>(nc)) {  // an active set has at most nc rows
+        wk.ws.activeSet.reserve(static_cast<size_t>(nc));
+        wk.lastActive.reserve(static_cast<size_t>(nc));
+      }
+      wk.ws.activeSet.clear();
+      const long dk = req.k - wk.lastK, db = req.k / spec_.blocking - wk.lastK / spec_.blocking;
+      for (const auto& a : wk.lastActive) {
+        const bool initial = a.A == &negTubeH_;
+        const long zi = a.zi < 0 ? -1 : (initial ? 0 : a.zi - dk), wb = a.wb < 0 ? -1 : a.wb - db;
+        if ((a.zi >= 0 && zi < 0) || (a.wb >= 0 && wb < 0)) continue;  // shifted out of the horizon
+        for (const auto& blk : st.rows)
+          if (blk.Ap == a.A && blk.zi == zi && blk.wb == wb) {
+            const int at = wk.keptOf[static_cast<size_t>(blk.off + a.r)];
+            if (at >= 0) wk.ws.activeSet.push_back(at);
+            break;
+          }
+      }
+      spec_.qp->solveInto(qp, &wk.ws, sol);
+      if (sol.ok()) {
+        wk.lastActive.clear();
+        for (int a : sol.activeSet) {
+          if (a < 0 || a >= kept) continue;
+          const auto& blk = st.rows[static_cast<size_t>(wk.blockOfKept[static_cast<size_t>(a)])];
+          wk.lastActive.push_back({blk.Ap, blk.zi, blk.wb, wk.rowOfKept[static_cast<size_t>(a)]});
+        }
+        wk.lastK = req.k;
+      }
     }
     spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
                   req.k, nc, kept, st.numRows(), screen ? "in the working set" : "kept", sol.iterations, msSince(tq),
@@ -921,10 +1136,11 @@ LevelResult Level::solve(const LevelRequest& req) {
     res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
     if (sol.ok() || (res.deadlineFallback && sol.x.size() == nc)) {  // a cut solve's last iterate: below
       res.solved = sol.ok();
-      y.resize(st.ny);
-      const VectorXd Z = T * sol.x + psi;
-      y.head(n * (st.N + 1)) = Z;
-      y.tail(m * st.nb) = sol.x.tail(m * st.nb);
+      if (y.size() < st.ny) y.resize(st.ny);  // grows only: its head holds the point
+      haveY = true;
+      y.head(n * (st.N + 1)).noalias() = T * sol.x;
+      y.head(n * (st.N + 1)) += psi;
+      y.segment(st.wCol(0), m * st.nb) = sol.x.segment(n, m * st.nb);
     }
   } else {
     LevelNlp nlp(st, *spec_.model, nlp_.get(*spec_.model), nlpFd_.get(*spec_.model));
@@ -955,12 +1171,16 @@ LevelResult Level::solve(const LevelRequest& req) {
     if (r.ok()) {
       res.solved = true;
       y = r.x;
+      haveY = true;
       lastNlp_.lambda = r.lambda;
       lastNlp_.zl = r.zl;
       lastNlp_.zu = r.zu;
     } else {
       lastNlp_ = {};
-      if (res.deadlineFallback && r.x.size() == st.ny) y = r.x;  // a cut solve's last iterate: below
+      if (res.deadlineFallback && r.x.size() == st.ny) {  // a cut solve's last iterate: below
+        y = r.x;
+        haveY = true;
+      }
     }
   }
   if (res.solved) {
@@ -968,18 +1188,25 @@ LevelResult Level::solve(const LevelRequest& req) {
     res.plan.z.resize(n, st.N + 1);
     res.plan.v.resize(m, st.N);
     for (int i = 0; i <= st.N; ++i) res.plan.z.col(i) = y.segment(st.zCol(i), n);
-    for (int i = 0; i < st.N; ++i)
-      res.plan.v.col(i) = st.Kp * res.plan.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
+    for (int i = 0; i < st.N; ++i) {
+      res.plan.v.col(i) = y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
+      res.plan.v.col(i).noalias() += st.Kp * res.plan.z.col(i);
+    }
     if (spec_.linear) {
       double dyn = 0.0;  // the condensed solution satisfies the dynamics up to round-off
-      for (int i = 0; i < st.N; ++i)
-        dyn = std::max(dyn, (res.plan.z.col(i + 1) - spec_.A * res.plan.z.col(i) - spec_.B * res.plan.v.col(i)).lpNorm<Eigen::Infinity>());
+      VectorXd& d = wk.dyn;
+      for (int i = 0; i < st.N; ++i) {
+        d = res.plan.z.col(i + 1);
+        d.noalias() -= spec_.A * res.plan.z.col(i);
+        d.noalias() -= spec_.B * res.plan.v.col(i);
+        dyn = std::max(dyn, d.lpNorm<Eigen::Infinity>());
+      }
       res.residual = dyn;
     }
   } else {
     res.plan = res.warmStart;  // the documented fallback (feasible by Theorem 2 under a parent)
     res.residual = 0.0;        // simulated with the level's own model
-    if (res.deadlineFallback && y.size() == st.ny) {
+    if (res.deadlineFallback && haveY && y.size() >= st.ny) {
       // Deadline mode: the solver's last iterate replaces the candidate when it is feasible and
       // cheaper. Its inputs (v_i = Kp z_i + w_blk(i) + o_i) are rolled out through the level's model
       // from its z_0, so the plan is a trajectory of the model whatever the iterate's residual.
@@ -1010,7 +1237,6 @@ LevelResult Level::solve(const LevelRequest& req) {
     }
   }
   res.solveMs = msSince(t0);
-  return res;
 }
 
 }  // namespace pcmpc::hierarchy

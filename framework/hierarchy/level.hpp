@@ -35,8 +35,8 @@ struct Plan {
   bool valid() const { return z.cols() > 0; }
   long lastState() const { return k0 + z.cols() - 1; }
   bool covers(long k, int steps) const { return valid() && k >= k0 && k + steps <= lastState(); }
-  Eigen::VectorXd state(long k) const { return z.col(k - k0); }
-  Eigen::VectorXd input(long k) const { return v.col(k - k0); }
+  Eigen::MatrixXd::ConstColXpr state(long k) const { return z.col(k - k0); }
+  Eigen::MatrixXd::ConstColXpr input(long k) const { return v.col(k - k0); }
 };
 
 struct LevelSpec {
@@ -148,6 +148,9 @@ class Level {
   /// model), fresh solver instances and workspaces, no warm-start memory.
   Level replica() const;
   LevelResult solve(const LevelRequest& req);
+  /// The same into `res`, whose buffers are reused: a linear level on a condensed solver that
+  /// implements QpSolver::solveInto allocates nothing once the sizes have been seen.
+  void solve(const LevelRequest& req, LevelResult& res);
   /// Set-up once (DESIGN section 8): the condensed QP's matrices for every blocking phase of one
   /// role (top when parentSpec is null, or under that parent's design), before the first step.
   /// Solves set up what they miss on first use; levels on a stage-structured solver keep nothing.
@@ -155,15 +158,15 @@ class Level {
   /// The actual input of the ancillary law for nominal (z, v) at the actual state x (paper eq.
   /// ancillary; with the matched compensation when spec().compensate).
   Eigen::VectorXd ancillaryInput(const Eigen::VectorXd& v, const Eigen::VectorXd& x, const Eigen::VectorXd& z);
+  /// The same into u (no allocation once u has the input's size; without compensation).
+  void ancillaryInput(const Eigen::Ref<const Eigen::VectorXd>& v, const Eigen::VectorXd& x,
+                      const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd& u);
   /// Forgets the solver warm-start state (active set, multipliers) of earlier solves.
-  void reset() {
-    lastActiveSet_.clear();
-    lastActiveRows_.clear();
-    lastNlp_ = {};
-  }
+  void reset();
   /// Theorem 2 warm start: the level's own model from warmStartState under the parent's
   /// ancillary law (top level: shifted previous plan, then the terminal gain).
   Plan warmStart(const LevelRequest& req) const;
+  void warmStart(const LevelRequest& req, Plan& p) const;  ///< into p (its buffers reused)
   /// Largest violation of the level's constraints by a plan (<= 0 when feasible).
   double violation(const LevelRequest& req, const Plan& plan) const;
   /// The level's cost of a plan (paper eq. cost_fun, with the terminal cost P).
@@ -173,13 +176,14 @@ class Level {
 
  private:
   Structure build(const LevelRequest& req, bool dense) const;
+  void build(const LevelRequest& req, bool dense, Structure& st) const;  ///< into st (its buffers reused)
   struct Condensed;  // the condensed QP's set-up for one role and blocking phase (level.cpp)
   const Condensed& condensed(const Structure& st, const LevelRequest& req);
   LevelSpec spec_;
   Eigen::MatrixXd negTubeH_;  ///< -H_E: the initial-state rows' matrix
   std::vector<std::shared_ptr<const Condensed>> condensed_;  ///< immutable: shared by copies
   std::shared_ptr<const Condensed> uncached_;
-  std::vector<int> lastActiveSet_;
+  Eigen::Index maxRows_ = 0;  ///< the most rows of any prepared phase (the QP's row buffer is sized once)
   std::vector<Eigen::Index> lastActiveRows_;  ///< constraint generation: active rows (all rows' numbering)
   // Model workspaces (Crocoddyl's model/data split), created on first use and reused by every
   // later solve: for a CVODES model each one is an integrator that is re-initialised per call, not
@@ -196,6 +200,20 @@ class Level {
     Workspace(Workspace&&) = default;
     Workspace& operator=(Workspace&&) = default;
   };
+  // The per-solve workspace (problem structure, condensed QP, solution, scratch vectors), kept
+  // between solves so that a step reuses its buffers; a copied Level gets its own (empty) one.
+  struct Work;
+  struct WorkHolder {
+    std::unique_ptr<Work> work;
+    WorkHolder();
+    ~WorkHolder();
+    WorkHolder(const WorkHolder&);
+    WorkHolder& operator=(const WorkHolder&);
+    WorkHolder(WorkHolder&&) noexcept;
+    WorkHolder& operator=(WorkHolder&&) noexcept;
+  };
+  WorkHolder work_;
+  mutable Eigen::VectorXd scratchZ_, scratchEn_, scratchV_, scratchDv_, scratchAnc_;  ///< warmStart and ancillaryInput
   Workspace ancillary_;                  ///< the compensated ancillary law
   mutable Workspace warm_;               ///< the warm-start simulation (warmStart is const)
   Workspace nlp_, nlpFd_;                ///< the NLP's dynamics and its Hessian's differences

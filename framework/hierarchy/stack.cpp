@@ -18,20 +18,21 @@ namespace {
 // Largest distance of the states of `lower` at times k..k+N (N its horizon) beyond the tube
 // z^up_j (+) E around `upper`'s states (paper eq. state2 / Theorem 1), and whether any exceeds the
 // tolerance.
-std::pair<double, bool> planOutsideTube(const Plan& lower, const Plan& upper, const sets::Polytope& E, long k) {
+std::pair<double, bool> planOutsideTube(const Plan& lower, const Plan& upper, const sets::Polytope& E, long k, VectorXd& diff) {
   // round-off of a solved plan scales with the plan's largest state, not with each state's own
   const long last = std::min(lower.lastState(), upper.lastState());
   if (last < k) return {0.0, false};
   const long n = static_cast<long>(last - k + 1);
   const double scale = std::max(lower.z.middleCols(k - lower.k0, n).lpNorm<Eigen::Infinity>(),
                                 upper.z.middleCols(k - upper.k0, n).lpNorm<Eigen::Infinity>());
-  const VectorXd ref = VectorXd::Constant(1, scale);
+  const double tol = kTubeTolerance.absolute + kTubeTolerance.relative * scale;  // kTubeTolerance.at over the plan
   double worst = 0.0;
   bool out = false;
   for (long t = k; t <= last; ++t) {
-    const double d = E.distance(lower.z.col(t - lower.k0) - upper.z.col(t - upper.k0));
+    diff = lower.z.col(t - lower.k0) - upper.z.col(t - upper.k0);
+    const double d = E.distance(diff);
     worst = std::max(worst, d);
-    out = out || d > kTubeTolerance.at(ref, ref);
+    out = out || d > tol;
   }
   return {worst, out};
 }
@@ -244,6 +245,13 @@ void StackController::reset() {
   secondaryPlan_ = Plan{};
   lastSolve_.assign(levels_.size(), -1);
   stats_.assign(levels_.size() + (secondary_ ? 1 : 0), LevelStats{});
+  for (auto& st : stats_) {  // per-solve statistics: amortised, no allocation for the first 4096 solves
+    st.solveMs.reserve(4096);
+    st.iterations.reserve(4096);
+  }
+  requests_.assign(levels_.size(), LevelRequest{});
+  results_.assign(levels_.size(), LevelResult{});
+  switches_.reserve(16);
   for (size_t l = 0; l < levels_.size(); ++l) stats_[l].name = levels_[l].spec().name;
   if (secondary_) stats_.back().name = secondary_->spec().name;
   switches_.clear();
@@ -273,19 +281,31 @@ bool StackController::converged(const VectorXd& x, const sets::Polytope& W) cons
 }
 
 
-LevelRequest StackController::secondaryRequest(long k, const VectorXd& x, const Plan& previous) const {
-  LevelRequest req;
+const LevelRequest& StackController::secondaryRequest(long k, const VectorXd& x, const Plan& previous) {
+  LevelRequest& req = secondaryRequest_;  // kept: its vectors are reused
   req.k = k;
   req.anchor = x;
   req.previous = &previous;
-  if (previous.covers(k, 0)) req.warmStartState = previous.state(k);
+  req.parent = nullptr;
+  req.parentSpec = nullptr;
+  req.fixInitialState = false;
+  if (previous.covers(k, 0))
+    req.warmStartState = previous.state(k);
+  else
+    req.warmStartState.resize(0);
   return req;
 }
 
 StepRecord StackController::step(long k, const VectorXd& x) {
-  const auto t0 = std::chrono::steady_clock::now();
   StepRecord rec;
+  step(k, x, rec);
+  return rec;
+}
+
+void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
+  const auto t0 = std::chrono::steady_clock::now();
   rec.k = k;
+  rec.totalMs = rec.asyncWaitMs = rec.stageCost = rec.stateViolation = rec.inputViolation = 0.0;
   rec.levelMs.assign(stats_.size(), 0.0);
   rec.tubeViolation.assign(levels_.size(), 0.0);
   const LevelSpec& child = levels_.front().spec();
@@ -294,8 +314,11 @@ StepRecord StackController::step(long k, const VectorXd& x) {
   const Plan& lowPlan = inSecondary_ ? secondaryPlan_ : plans_.front();
   const size_t lowIdx = inSecondary_ ? stats_.size() - 1 : 0;
   if (lowPlan.valid() && lowPlan.covers(k, 0)) {
-    const VectorXd zc = lowPlan.state(k);
-    const double d = child.tube.polytope.distance(x - zc);
+    VectorXd& zc = scratchZ_;
+    VectorXd& e = scratchE_;
+    zc = lowPlan.state(k);
+    e = x - zc;
+    const double d = child.tube.polytope.distance(e);
     rec.tubeViolation.front() = std::max(0.0, d);
     if (d > kTubeTolerance.at(x, zc)) {
       LevelStats& st = stats_[lowIdx];
@@ -311,16 +334,17 @@ StepRecord StackController::step(long k, const VectorXd& x) {
 
   // Hand-over (paper section "Stability"): the secondary takes over only when its problem is
   // feasible at the current state; otherwise the stack stays in Parent-Child and tries again.
-  std::optional<LevelResult> handover;
+  bool handover = false;  // the secondary's solve of this step is in secondaryResult_
   if (handoverPending_) {
     handoverPending_ = false;
-    LevelResult r = secondary_->solve(secondaryRequest(k, x, plans_.front()));
+    LevelResult& r = secondaryResult_;
+    secondary_->solve(secondaryRequest(k, x, plans_.front()), r);
     if (r.solved) {
       switches_.push_back(k - 1);  // like every switch: the last step of the phase that ends
       spdlog::info("{}: k={} {} dropped, the secondary takes over", name_, k, levels_[1].spec().name);
       top_ = 0;
       inSecondary_ = true;
-      handover = std::move(r);
+      handover = true;
     } else {
       LevelStats& st = stats_.back();  // the attempt is computation of this step, and a failed solve
       ++st.solves;
@@ -338,7 +362,8 @@ StepRecord StackController::step(long k, const VectorXd& x) {
   }
   if (asyncMode() && async_.worker->inFlight && async_.worker->adoptAt < 0 && async_.worker->ready()) dropAsync();
   if (inSecondary_) {
-    LevelResult r = handover ? std::move(*handover) : secondary_->solve(secondaryRequest(k, x, secondaryPlan_));
+    LevelResult& r = secondaryResult_;
+    if (!handover) secondary_->solve(secondaryRequest(k, x, secondaryPlan_), r);
     LevelStats& st = stats_.back();
     ++st.solves;
     st.solveMs.push_back(r.solveMs);
@@ -356,11 +381,12 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     }
     secondaryPlan_ = r.plan;
     rec.phase = "secondary";
-    rec.parentZ.assign(levels_.size() - 1, VectorXd::Constant(x.size(), std::numeric_limits<double>::quiet_NaN()));
+    rec.parentZ.resize(levels_.size() - 1);
+    for (auto& pz : rec.parentZ) pz.setConstant(x.size(), std::numeric_limits<double>::quiet_NaN());
     rec.z = secondaryPlan_.state(k);
-    rec.u = secondary_->ancillaryInput(secondaryPlan_.input(k), x, rec.z);  // actual input from the ancillary law
+    secondary_->ancillaryInput(secondaryPlan_.input(k), x, rec.z, rec.u);  // actual input from the ancillary law
     rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    return rec;
+    return;
   }
 
   // paper section C-MPC: x_k outside Z^C_N (+) E^C -> the Child invokes the Parent
@@ -372,7 +398,8 @@ StepRecord StackController::step(long k, const VectorXd& x) {
   const bool async = asyncMode() && top_ == 1;
   rec.asyncWaitMs = async ? adoptAsync(k) : 0.0;
   // Which levels re-solve: a due level forces every level below it (re-solve order, DESIGN section 3).
-  std::vector<bool> due(levels_.size(), false);
+  std::vector<char>& due = due_;
+  due.assign(levels_.size(), 0);
   bool below = forceAll_;
   for (int l = top_; l >= 0; --l) {
     const LevelSpec& s = levels_[static_cast<size_t>(l)].spec();
@@ -396,21 +423,31 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     }
     Level& L = levels_[static_cast<size_t>(l)];
     Plan& mine = plans_[static_cast<size_t>(l)];
-    LevelRequest req;
+    LevelRequest& req = requests_[static_cast<size_t>(l)];  // kept: its vectors are reused
     req.k = k;
+    req.fixInitialState = false;
     if (l == 0) {
       req.anchor = x;
     } else {
       const Plan& lower = plans_[static_cast<size_t>(l - 1)];
-      req.anchor = lower.covers(k, 0) ? lower.state(k) : x;  // the level below's latest prediction
+      if (lower.covers(k, 0))
+        req.anchor = lower.state(k);  // the level below's latest prediction
+      else
+        req.anchor = x;
     }
-    req.warmStartState = mine.covers(k, 0) ? mine.state(k) : req.anchor;
+    if (mine.covers(k, 0))
+      req.warmStartState = mine.state(k);
+    else
+      req.warmStartState = req.anchor;
+    req.parent = nullptr;
+    req.parentSpec = nullptr;
     if (l < top_) {
       req.parent = &plans_[static_cast<size_t>(l + 1)];
       req.parentSpec = &levels_[static_cast<size_t>(l + 1)].spec();
     }
     req.previous = &mine;
-    LevelResult r = L.solve(req);
+    LevelResult& r = results_[static_cast<size_t>(l)];
+    L.solve(req, r);
     LevelStats& st = stats_[static_cast<size_t>(l)];
     ++st.solves;
     st.solveMs.push_back(r.solveMs);
@@ -451,7 +488,7 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     const Plan& lower = plans_[static_cast<size_t>(l - 1)];
     const Plan& upper = plans_[static_cast<size_t>(l)];
     if (!lower.covers(k, 0) || !upper.covers(k, 0)) continue;
-    const auto [worst, out] = planOutsideTube(lower, upper, levels_[static_cast<size_t>(l)].spec().tube.polytope, k);
+    const auto [worst, out] = planOutsideTube(lower, upper, levels_[static_cast<size_t>(l)].spec().tube.polytope, k, scratchE_);
     rec.tubeViolation[static_cast<size_t>(l)] = worst;
     if (!out) continue;
     LevelStats& st = stats_[static_cast<size_t>(l)];
@@ -459,22 +496,29 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     st.maxTubeViolation = std::max(st.maxTubeViolation, worst);
     spdlog::debug("{}: k={} the plan of level {} leaves the tube of level {} by {:.3g}", name_, k, l - 1, l, worst);
   }
+  rec.parentZ.resize(levels_.size() - 1);
   for (size_t l = 1; l < levels_.size(); ++l) {
     const Plan& pl = plans_[l];
-    rec.parentZ.push_back(static_cast<int>(l) <= top_ && pl.covers(k, 0)
-                              ? VectorXd(pl.state(k))
-                              : VectorXd::Constant(x.size(), std::numeric_limits<double>::quiet_NaN()));
+    if (static_cast<int>(l) <= top_ && pl.covers(k, 0))
+      rec.parentZ[l - 1] = pl.state(k);
+    else
+      rec.parentZ[l - 1].setConstant(x.size(), std::numeric_limits<double>::quiet_NaN());
   }
   const Plan& cp = plans_.front();
-  rec.phase = top_ > 0 ? "P" + std::to_string(top_) : (levels_.size() == 1 ? "tmpc" : "child");
+  if (top_ > 0) {
+    rec.phase = "P";
+    rec.phase += std::to_string(top_);
+  } else {
+    rec.phase = levels_.size() == 1 ? "tmpc" : "child";
+  }
   rec.z = cp.state(k);
-  rec.u = levels_.front().ancillaryInput(cp.input(k), x, rec.z);  // u_k = v^C_k + K_0 (x_k - z^C_k) (+ compensation)
+  levels_.front().ancillaryInput(cp.input(k), x, rec.z, rec.u);  // u_k = v^C_k + K_0 (x_k - z^C_k) (+ compensation)
 
   // Phases: the top is dropped once the level below's nominal enters r_top (+) E_top.
   if (top_ > 0) {
     const LevelSpec& ts = levels_[static_cast<size_t>(top_)].spec();
-    const VectorXd zb = plans_[static_cast<size_t>(top_ - 1)].state(k);
-    if (ts.tube.polytope.contains(VectorXd(zb - ts.target), 1e-9)) {
+    scratchE_ = plans_[static_cast<size_t>(top_ - 1)].state(k) - ts.target;
+    if (ts.tube.polytope.contains(scratchE_, 1e-9)) {
       if (top_ == 1 && secondary_) {
         handoverPending_ = true;  // decided at the next step, on the secondary's feasibility there
       } else {
@@ -486,7 +530,6 @@ StepRecord StackController::step(long k, const VectorXd& x) {
     }
   }
   rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() - rec.asyncWaitMs;
-  return rec;
 }
 
 }  // namespace pcmpc::hierarchy

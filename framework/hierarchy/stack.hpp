@@ -93,6 +93,10 @@ class StackController {
   StackController replica() const;
   void reset();
   StepRecord step(long k, const Eigen::VectorXd& x);
+  /// The same into `rec`, whose buffers are reused: with linear levels on a condensed solver that
+  /// implements QpSolver::solveInto, a step allocates nothing once the sizes have been seen
+  /// (tests/test_allocations.cpp).
+  void step(long k, const Eigen::VectorXd& x, StepRecord& rec);
 
   const std::vector<LevelStats>& stats() const { return stats_; }
   const std::vector<long>& phaseSwitchSteps() const { return switches_; }
@@ -115,12 +119,18 @@ class StackController {
   std::vector<Level> levels_;
   std::optional<Level> secondary_;
   std::vector<Plan> plans_;
+  std::vector<LevelRequest> requests_;  ///< per level, reused by every step
+  std::vector<LevelResult> results_;
+  std::vector<char> due_;
+  Eigen::VectorXd scratchZ_, scratchE_;
   Plan secondaryPlan_;
   std::vector<long> lastSolve_;
   std::vector<LevelStats> stats_;
   std::vector<long> switches_;
   int top_ = 0;
-  LevelRequest secondaryRequest(long k, const Eigen::VectorXd& x, const Plan& previous) const;
+  const LevelRequest& secondaryRequest(long k, const Eigen::VectorXd& x, const Plan& previous);
+  LevelRequest secondaryRequest_;
+  LevelResult secondaryResult_;
   ResolveTrigger trigger_ = ResolveTrigger::TubeExit;
   std::function<bool(const Eigen::VectorXd&)> childReaches_;
   bool inSecondary_ = false, forceAll_ = false, handoverPending_ = false;

@@ -43,29 +43,36 @@ void checkShapes(const QpProblem& p) {
 }
 
 double kktResidual(const QpProblem& p, const QpSolution& s) {
-  const Eigen::Index n = p.H.rows();
-  Eigen::VectorXd r = p.H * s.x + p.g;
-  double scale = 1.0 + p.g.lpNorm<Eigen::Infinity>() + (p.H * s.x).lpNorm<Eigen::Infinity>();
+  KktWorkspace w;
+  return kktResidual(p, s, w);
+}
+
+double kktResidual(const QpProblem& p, const QpSolution& s, KktWorkspace& w) {
+  w.Hx.noalias() = p.H * s.x;
+  w.r = w.Hx + p.g;
+  const double scale = 1.0 + p.g.lpNorm<Eigen::Infinity>() + w.Hx.lpNorm<Eigen::Infinity>();
   double res = 0.0;
   if (p.beq.size()) {
-    r += p.Aeq.transpose() * s.lambdaEq;
-    res = std::max(res, (p.Aeq * s.x - p.beq).lpNorm<Eigen::Infinity>() / (1.0 + p.beq.lpNorm<Eigen::Infinity>()));
+    w.r.noalias() += p.Aeq.transpose() * s.lambdaEq;
+    w.slack = p.beq;
+    w.slack.noalias() -= p.Aeq * s.x;
+    res = std::max(res, w.slack.lpNorm<Eigen::Infinity>() / (1.0 + p.beq.lpNorm<Eigen::Infinity>()));
   }
   if (p.bin.size()) {
-    r += p.Ain.transpose() * s.lambdaIn;
-    const Eigen::VectorXd slack = p.bin - p.Ain * s.x;
+    w.r.noalias() += p.Ain.transpose() * s.lambdaIn;
+    w.slack = p.bin;
+    w.slack.noalias() -= p.Ain * s.x;
     // norms hoisted out of the row loop (column-major Ain: row norms in one pass over the columns)
-    const Eigen::VectorXd rowNorm = p.Ain.cwiseAbs().rowwise().maxCoeff();
+    w.rowNorm = p.Ain.cwiseAbs().rowwise().maxCoeff();
     const double xNorm = s.x.lpNorm<Eigen::Infinity>(), lamScale = 1.0 + s.lambdaIn.lpNorm<Eigen::Infinity>();
-    for (Eigen::Index i = 0; i < slack.size(); ++i) {
-      const double rowScale = 1.0 + std::abs(p.bin(i)) + rowNorm(i) * xNorm;
-      res = std::max(res, std::max(0.0, -slack(i)) / rowScale);                              // primal
-      res = std::max(res, std::max(0.0, -s.lambdaIn(i)));                                     // dual sign
-      res = std::max(res, std::abs(s.lambdaIn(i) * slack(i)) / (rowScale * lamScale));       // complementarity
+    for (Eigen::Index i = 0; i < w.slack.size(); ++i) {
+      const double rowScale = 1.0 + std::abs(p.bin(i)) + w.rowNorm(i) * xNorm;
+      res = std::max(res, std::max(0.0, -w.slack(i)) / rowScale);                              // primal
+      res = std::max(res, std::max(0.0, -s.lambdaIn(i)));                                       // dual sign
+      res = std::max(res, std::abs(s.lambdaIn(i) * w.slack(i)) / (rowScale * lamScale));       // complementarity
     }
   }
-  (void)n;
-  return std::max(res, r.lpNorm<Eigen::Infinity>() / scale);
+  return std::max(res, w.r.lpNorm<Eigen::Infinity>() / scale);
 }
 
 }  // namespace pcmpc::solver

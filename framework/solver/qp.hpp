@@ -44,6 +44,9 @@ class QpSolver {
   virtual ~QpSolver() = default;
   virtual std::string name() const = 0;
   virtual QpSolution solve(const QpProblem& p, const QpWarmStart* warm = nullptr) = 0;
+  /// The same solve into `out`, whose buffers are reused (DESIGN section 8: a solver that
+  /// overrides this allocates nothing once the sizes have been seen). Default: out = solve(p, warm).
+  virtual void solveInto(const QpProblem& p, const QpWarmStart* warm, QpSolution& out) { out = solve(p, warm); }
   /// The solver's stage-structured interface (solver/ocp_qp.hpp) when it exploits the stages of a
   /// level's problem directly; nullptr (the default) when it takes condensed dense QPs only.
   virtual StagedQpSolver* staged() { return nullptr; }
@@ -65,6 +68,11 @@ inline double combinedTimeLimit(double option, double budget) {
 /// Largest violation of the KKT conditions (stationarity, primal and dual feasibility,
 /// complementarity), each scaled to be comparable; used to check any solver's answer.
 double kktResidual(const QpProblem& p, const QpSolution& s);
+/// The same with caller-owned buffers (no allocation once they have the problem's sizes).
+struct KktWorkspace {
+  Eigen::VectorXd r, Hx, slack, rowNorm;
+};
+double kktResidual(const QpProblem& p, const QpSolution& s, KktWorkspace& w);
 /// Throws ShapeError naming the offending matrix when the problem's shapes disagree.
 void checkShapes(const QpProblem& p);
 

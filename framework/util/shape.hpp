@@ -30,4 +30,14 @@ void requireSize(const V& v, Eigen::Index size, const std::string& what) {
   }
 }
 
+// The same for a literal name: no string is built unless the check fails (hot paths).
+template <class M>
+void requireShape(const M& m, Eigen::Index rows, Eigen::Index cols, const char* what) {
+  if (m.rows() != rows || m.cols() != cols) requireShape(m, rows, cols, std::string(what));
+}
+template <class V>
+void requireSize(const V& v, Eigen::Index size, const char* what) {
+  if (v.size() != size) requireSize(v, size, std::string(what));
+}
+
 }  // namespace pcmpc

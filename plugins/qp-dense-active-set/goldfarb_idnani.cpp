@@ -1,6 +1,8 @@
 #include "goldfarb_idnani.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 
@@ -18,23 +20,32 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 }
 
 void GoldfarbIdnani::resize(Index n, Index m) {
+  // the constraint buffers only grow (their heads are used): a problem whose row count changes
+  // between solves reuses them
   J_.resize(n, n);
   R_.resize(n, n);
-  N_.resize(n, m);
-  b0_.resize(m);
-  rowNorm_.resize(m);
-  s_.resize(m);
+  if (N_.rows() != n || N_.cols() < m) N_.resize(n, std::max(m, N_.rows() == n ? N_.cols() : Index(0)));
+  if (b0_.size() < m) {
+    b0_.resize(m);
+    rowNorm_.resize(m);
+    s_.resize(m);
+  }
+  if (u_.size() < std::max(n, m)) u_.resize(std::max(n, m));
   x_.resize(n);
   z_.resize(n);
   d_.resize(n);
   r_.resize(n);
-  u_.resize(m);
   gvec_.resize(n);
+  bA_.resize(n);
+  y1_.resize(n);
+  J2g_.resize(n);
+  tmp_.resize(n);
   active_.clear();
-  active_.reserve(static_cast<size_t>(n));
+  active_.reserve(static_cast<size_t>(std::max(n, m)));
+  skipped_.assign(static_cast<size_t>(m), 0);  // (assign: no allocation within the capacity)
 }
 
-bool GoldfarbIdnani::addToFactorization(const VectorXd& normal) {
+bool GoldfarbIdnani::addToFactorization(const Eigen::Ref<const VectorXd>& normal) {
   d_.noalias() = J_.transpose() * normal;
   // Givens rotations zero d(q+1..n-1) into d(q); the same rotations act on J's columns.
   for (Index j = n_ - 1; j > q_; --j) {
@@ -81,13 +92,19 @@ void GoldfarbIdnani::dropFromFactorization(int k) {
 
 void GoldfarbIdnani::facePoint() {
   // Optimum on the face N_A' x = b_A:  x = J1 R^{-T} b_A - J2 J2' g,  u = R^{-1} (R^{-T} b_A + J1' g)
-  VectorXd bA(q_);
-  for (int j = 0; j < q_; ++j) bA(j) = b0_(active_[static_cast<size_t>(j)]);
+  // (member buffers: no allocation)
+  auto y1 = y1_.head(q_);
+  for (int j = 0; j < q_; ++j) y1(j) = b0_(active_[static_cast<size_t>(j)]);
   const auto Rq = R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>();
-  const VectorXd y1 = Rq.transpose().solve(bA);
-  const VectorXd J2g = J_.rightCols(n_ - q_).transpose() * gvec_;
-  x_ = J_.leftCols(q_) * y1 - J_.rightCols(n_ - q_) * J2g;
-  u_.head(q_) = Rq.solve(VectorXd(y1 + J_.leftCols(q_).transpose() * gvec_));
+  Rq.transpose().solveInPlace(y1);
+  auto J2g = J2g_.head(n_ - q_);
+  J2g.noalias() = J_.rightCols(n_ - q_).transpose() * gvec_;
+  x_.noalias() = J_.leftCols(q_) * y1;
+  x_.noalias() -= J_.rightCols(n_ - q_) * J2g;
+  auto uq = u_.head(q_);
+  uq = y1;
+  uq.noalias() += J_.leftCols(q_).transpose() * gvec_;
+  Rq.solveInPlace(uq);
 }
 
 const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H) {
@@ -114,13 +131,27 @@ const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H
 }
 
 QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm) {
+  QpSolution out;
+  solve(p, warm, out);
+  return out;
+}
+
+void GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out) {
   solver::checkShapes(p);
   const auto t0 = std::chrono::steady_clock::now();
-  QpSolution out;
+  out.status = QpStatus::NumericalFailure;
+  out.objective = 0.0;
+  out.iterations = 0;
+  out.activeSet.clear();
   n_ = p.H.rows();
+  out.activeSet.reserve(static_cast<size_t>(n_));  // at most n active rows
   meq_ = p.beq.size();
-  m_ = meq_ + p.bin.size();
-  resize(n_, m_);
+  // trailing rows 0 x <= b with b >= 0 hold for every x (a caller's padding of a fixed-size
+  // buffer): left out of the method
+  Index mIn = p.bin.size();
+  while (mIn > 0 && p.bin(mIn - 1) >= 0 && p.Ain.row(mIn - 1).isZero(0.0)) --mIn;
+  m_ = meq_ + mIn;
+  resize(n_, meq_ + p.bin.size());  // the buffers for every row the problem may use
   gvec_ = p.g;
   // Constraints in Goldfarb-Idnani's form n_i' x >= b0_i, rows scaled to unit norm:
   // equalities a'x = b as is, inequalities a'x <= b as (-a)'x >= -b.
@@ -130,7 +161,7 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
     N_.col(i) = p.Aeq.row(i).transpose() / rowNorm_(i);
     b0_(i) = p.beq(i) / rowNorm_(i);
   }
-  for (Index i = 0; i < p.bin.size(); ++i) {
+  for (Index i = 0; i < mIn; ++i) {
     const double nr = p.Ain.row(i).norm();
     rowNorm_(meq_ + i) = nr > 0 ? nr : 1.0;
     N_.col(meq_ + i) = -p.Ain.row(i).transpose() / rowNorm_(meq_ + i);
@@ -139,11 +170,12 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
   llt_ = factorize(p.H);
   if (!llt_) {
     out.status = QpStatus::NumericalFailure;
-    return out;
+    return;
   }
   J_ = llt_->J0;  // J = L^{-T}
   q_ = 0;
-  x_ = llt_->llt.solve(-p.g);  // unconstrained minimum
+  x_ = -p.g;  // unconstrained minimum
+  llt_->llt.solveInPlace(x_);
   int iterations = 0;
   auto timeUp = [&] {
     return opt_.timeLimit > 0 &&
@@ -160,7 +192,10 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
       ++iterations;
       d_.noalias() = J_.transpose() * N_.col(pc);
       z_.noalias() = J_.rightCols(n_ - q_) * d_.tail(n_ - q_);
-      if (q_ > 0) r_.head(q_) = R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solve(d_.head(q_));
+      if (q_ > 0) {
+        r_.head(q_) = d_.head(q_);
+        R_.topLeftCorner(q_, q_).triangularView<Eigen::Upper>().solveInPlace(r_.head(q_));
+      }
       // partial step: largest t keeping the active inequalities' multipliers >= 0
       double t1 = kInf;
       int k = -1;
@@ -201,7 +236,7 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
     if (!addConstraint(i, true)) {
       out.status = QpStatus::Infeasible;
       out.iterations = iterations;
-      return out;
+      return;
     }
   }
   // Warm start: put the previous active inequalities on the face, then drop those with
@@ -230,7 +265,7 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
 
   // Constraints whose tiny violation is only round-off on a degenerate face (no primal step can
   // reduce it and no dual step exists) are set aside; the final KKT check decides.
-  std::vector<char> skipped(static_cast<size_t>(m_), 0);
+  std::vector<char>& skipped = skipped_;  // (resize: all 0)
   for (;;) {
     if (iterations >= opt_.maxIterations) {
       out.status = QpStatus::IterationLimit;
@@ -244,7 +279,7 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
     Index pc = -1;
     double worst = 0.0;
     if (m_ > meq_) {
-      s_.tail(m_ - meq_).noalias() = N_.rightCols(m_ - meq_).transpose() * x_;  // one GEMV for all slacks
+      s_.segment(meq_, m_ - meq_).noalias() = N_.middleCols(meq_, m_ - meq_).transpose() * x_;  // one GEMV for all slacks
       const double xn = x_.lpNorm<Eigen::Infinity>();
       for (Index i = meq_; i < m_; ++i) {
         const double si = s_(i) - b0_(i);
@@ -269,9 +304,10 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
   }
   out.iterations = iterations;
   out.x = x_;
-  out.objective = 0.5 * x_.dot(p.H * x_) + p.g.dot(x_);
-  out.lambdaEq = VectorXd::Zero(meq_);
-  out.lambdaIn = VectorXd::Zero(p.bin.size());
+  tmp_.noalias() = p.H * x_;
+  out.objective = 0.5 * x_.dot(tmp_) + p.g.dot(x_);
+  out.lambdaEq.setZero(meq_);
+  out.lambdaIn.setZero(p.bin.size());
   for (int j = 0; j < q_; ++j) {
     const int c = active_[static_cast<size_t>(j)];
     // H x + g = sum u_j n_j: equalities' multipliers are -u (for H x + g + Aeq' mu = 0)
@@ -282,9 +318,8 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
       out.activeSet.push_back(static_cast<int>(c - meq_));
     }
   }
-  if (out.status == QpStatus::Optimal && solver::kktResidual(p, out) > opt_.kktTolerance)
+  if (out.status == QpStatus::Optimal && solver::kktResidual(p, out, kkt_) > opt_.kktTolerance)
     out.status = QpStatus::NumericalFailure;
-  return out;
 }
 
 }  // namespace pcmpc::plugins

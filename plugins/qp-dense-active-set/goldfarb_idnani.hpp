@@ -26,9 +26,11 @@ class GoldfarbIdnani {
   /// A deadline budget in seconds (0: none) on top of the options' time limit.
   void setTimeLimit(double seconds) { opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
   solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm);
+  /// The same into `out` (its buffers reused: no allocation once the sizes have been seen).
+  void solve(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out);
 
  private:
-  bool addToFactorization(const Eigen::VectorXd& normal);  // false when linearly dependent
+  bool addToFactorization(const Eigen::Ref<const Eigen::VectorXd>& normal);  // false when linearly dependent
   void dropFromFactorization(int k);
   void facePoint();  // x, u from the current active set (warm start)
   void resize(Eigen::Index n, Eigen::Index m);
@@ -48,7 +50,9 @@ class GoldfarbIdnani {
   const Factorization* llt_ = nullptr;
   // workspace, reused across solves of the same size
   Eigen::MatrixXd J_, R_, N_;  // N_: constraint normals in ">=" form, rows normalised (column per constraint)
-  Eigen::VectorXd b0_, rowNorm_, x_, z_, d_, r_, u_, s_, gvec_;
+  Eigen::VectorXd b0_, rowNorm_, x_, z_, d_, r_, u_, s_, gvec_, bA_, y1_, J2g_, tmp_;
+  std::vector<char> skipped_;
+  solver::KktWorkspace kkt_;
   std::vector<int> active_;    // constraint indices (0..meq-1 equalities, then inequalities)
   Eigen::Index n_ = 0, meq_ = 0, m_ = 0;
   int q_ = 0;

@@ -13,6 +13,9 @@ class DenseActiveSet final : public pcmpc::solver::QpSolver {
   pcmpc::solver::QpSolution solve(const pcmpc::solver::QpProblem& p, const pcmpc::solver::QpWarmStart* warm) override {
     return gi_.solve(p, warm);
   }
+  void solveInto(const pcmpc::solver::QpProblem& p, const pcmpc::solver::QpWarmStart* warm, pcmpc::solver::QpSolution& out) override {
+    gi_.solve(p, warm, out);
+  }
   bool setTimeLimit(double seconds) override {
     gi_.setTimeLimit(seconds);
     return true;

@@ -40,10 +40,11 @@ int main(int argc, char** argv) {
     Eigen::VectorXd x = setup.simulation.x0;
     double worstMs = 0.0, outsideX = 0.0, outsideU = 0.0;
     controller.reset();
+    pcmpc::hierarchy::StepRecord step;  // reused by every step (its buffers keep their sizes)
     for (long k = 0; k < setup.simulation.steps; ++k) {
       // 2. Measure x_k and ask for u_k. One call solves every level that is due at k.
       const auto t0 = std::chrono::steady_clock::now();
-      const pcmpc::hierarchy::StepRecord step = controller.step(k, x);
+      controller.step(k, x, step);
       worstMs = std::max(worstMs, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       outsideX = std::max(outsideX, sys.X.distance(x));
       outsideU = std::max(outsideU, sys.U.distance(step.u));

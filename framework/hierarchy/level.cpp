@@ -367,17 +367,28 @@ class LevelNlp final : public solver::NlpProblem {
     gl.tail(st_.C.rows()).setConstant(-kInf);
     gu.tail(st_.C.rows()) = st_.d;
   }
-  double objective(const VectorXd& y) const override { return 0.5 * y.dot(st_.H * y) + st_.g.dot(y); }
-  void gradient(const VectorXd& y, VectorXd& grad) const override { grad = st_.H * y + st_.g; }
+  double objective(const VectorXd& y) const override {
+    hy_.noalias() = st_.H * y;
+    return 0.5 * y.dot(hy_) + st_.g.dot(y);
+  }
+  void gradient(const VectorXd& y, VectorXd& grad) const override {
+    grad.noalias() = st_.H * y;
+    grad += st_.g;
+  }
   VectorXd input(const VectorXd& y, int i) const {
-    return st_.Kp * y.segment(st_.zCol(i), st_.n) + y.segment(st_.wCol(st_.blk[static_cast<size_t>(i)]), st_.m) +
-           st_.o.col(i);
+    VectorXd v(st_.m);
+    input(y, i, v);
+    return v;
+  }
+  void input(const VectorXd& y, int i, VectorXd& v) const {  // v_i = Kp z_i + w_blk(i) + o_i, into v
+    v = y.segment(st_.wCol(st_.blk[static_cast<size_t>(i)]), st_.m) + st_.o.col(i);
+    v.noalias() += st_.Kp * y.segment(st_.zCol(i), st_.n);
   }
   void constraints(const VectorXd& y, VectorXd& c) const override {
     c.resize(numConstraints());
     for (int i = 0; i < st_.N; ++i)  // paper eq. (model2): z_{i+1} = f(z_i, v_i)
       c.segment(st_.n * i, st_.n) = y.segment(st_.zCol(i + 1), st_.n) - stage(y, i, false);
-    c.tail(st_.C.rows()) = st_.C * y;
+    c.tail(st_.C.rows()).noalias() = st_.C * y;
   }
   void jacobian(const VectorXd& y, MatrixXd& J) const override {
     J.setZero(numConstraints(), st_.ny);
@@ -388,7 +399,8 @@ class LevelNlp final : public solver::NlpProblem {
       const auto Fx = fx_.middleCols(n * i, n);
       const auto Fu = fu_.middleCols(m * i, m);
       J.block(r, st_.zCol(i + 1), n, n).setIdentity();
-      J.block(r, st_.zCol(i), n, n) = -(Fx + Fu * st_.Kp);
+      J.block(r, st_.zCol(i), n, n) = -Fx;
+      J.block(r, st_.zCol(i), n, n).noalias() -= Fu * st_.Kp;
       J.block(r, st_.wCol(st_.blk[static_cast<size_t>(i)]), n, m) -= Fu;
     }
     J.bottomRows(st_.C.rows()) = st_.C;
@@ -447,8 +459,10 @@ class LevelNlp final : public solver::NlpProblem {
     const Index n = st_.n, m = st_.m;
     const size_t si = static_cast<size_t>(i);
     auto key = key_.col(i);
-    const auto z = y.segment(st_.zCol(i), n);
-    const VectorXd v = input(y, i);
+    VectorXd& z = zBuf_;  // the model takes whole vectors: copied into buffers, not temporaries
+    VectorXd& v = vBuf_;
+    z = y.segment(st_.zCol(i), n);
+    input(y, i, v);
     const bool same = have_[si] && key.head(n) == z && key.tail(m) == v;
     if (same && (have_[si] == 2 || !diff)) return next_.col(i);
     if (diff)
@@ -471,6 +485,7 @@ class LevelNlp final : public solver::NlpProblem {
   model::ModelData* dataFd_;
   // per-stage evaluation cache: key (z_i, v_i), f, Fx, Fu; have_ 0 none, 1 value, 2 value and derivatives
   mutable MatrixXd key_, next_, fx_, fu_;
+  mutable VectorXd zBuf_, vBuf_, hy_;
   mutable std::vector<char> have_;
 };
 

@@ -78,14 +78,17 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
     if (!haveH) haveH = p.gaussNewtonHessian(x, H) || p.hessian(x, 1.0, VectorXd::Zero(m), H);
     if (!haveH) H.setIdentity();
     H = 0.5 * (H + H.transpose()).eval();
-    double reg = opt_.regularization;
-    for (int tries = 0; tries < 30; ++tries) {
-      const MatrixXd Hr = H + reg * MatrixXd::Identity(n, n);
-      if (Eigen::LLT<MatrixXd>(Hr).info() == Eigen::Success) {
-        H = Hr;
-        break;
+    if (rawH_.rows() == n && rawH_ == H) {
+      H = regH_;  // the same Hessian as the last iteration's (Gauss-Newton): its regularisation stands
+    } else {
+      rawH_ = H;
+      double reg = opt_.regularization;
+      for (int tries = 0; tries < 30; ++tries) {
+        H.diagonal() = rawH_.diagonal().array() + reg;
+        if (llt_.compute(H).info() == Eigen::Success) break;
+        reg = std::max(10 * reg, 1e-6 * (1.0 + rawH_.diagonal().cwiseAbs().maxCoeff()));
       }
-      reg = std::max(10 * reg, 1e-6 * (1.0 + H.diagonal().cwiseAbs().maxCoeff()));
+      regH_ = H;
     }
     // QP in the step d: min 1/2 d'Hd + grad'd, linearised constraints
     qp.H = H;

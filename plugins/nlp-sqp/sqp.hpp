@@ -29,6 +29,10 @@ class Sqp {
   SqpOptions opt_;
   GoldfarbIdnani qp_;
   std::vector<int> activeSet_;  // previous QP's active set (warm start across solves)
+  // the last Hessian before and after its regularisation (a Gauss-Newton Hessian is the same at
+  // every iteration and solve: its positive-definiteness check is done once)
+  Eigen::MatrixXd rawH_, regH_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
   double optionTimeLimit_ = 0.0;
 };
 

@@ -1,6 +1,7 @@
 // Unit: framework/hierarchy/stack -- heap allocations of StackController::step after warm-up
-// (DESIGN section 8: set up once, allocate nothing per step) for linear levels on the condensed
-// dense solver: case study 1's TMPC and Parent-Child stack over 50 steps. The test binary replaces malloc,
+// (DESIGN section 8: set up once, allocate nothing per step): linear levels on the condensed
+// dense solver (case study 1's TMPC and Parent-Child stack over 50 steps) and a nonlinear level
+// under SQP (case study 2). The test binary replaces malloc,
 // calloc and realloc (glibc's __libc_* do the work), which also catches Eigen's allocations (they
 // bypass operator new). Not built under the sanitizers, which own malloc.
 #include <gtest/gtest.h>
@@ -170,5 +171,12 @@ TEST(Allocations, CaseStudy1ParentChildStepsAfterWarmUp) {
   const Count n = countSteps("cs1-linear.json", "parent-child", 10, 60);
   EXPECT_EQ(n.allocations, 0);
 }
-// Not yet: a nonlinear level (cs2's Child and secondary, SQP) still allocates in its NLP build and
-// in the SQP's iterations (issue 14's closing note gives the count).
+// Nonlinear levels (SQP on a discrete-time model): case study 2 from step 8 on, its secondary, a
+// nonlinear tube MPC on the Child's model. The Parent-Child phase is steps 0-5 and the hand-over
+// step 6. Its first steps take paths for the first time, and these size their own buffers: the
+// elastic QP of the infeasible corridor problems near x0, and the cold start after a fallback.
+TEST(Allocations, CaseStudy2NonlinearLevelStepsAfterWarmUp) {
+  const Count n = countSteps("cs2-nonlinear.json", "parent-child", 8, 40);
+  EXPECT_EQ(n.steps, 32);
+  EXPECT_EQ(n.allocations, 0);
+}

@@ -55,6 +55,8 @@ struct Level::Structure {
     return bAll.segment(usedRows - A.rows(), A.rows());
   }
   mutable VectorXd w, t1;  ///< scratch of rowsViolation (a plan's block inputs, one stage's input)
+  MatrixXd Sv, SvR;        ///< scratch of the NLP's cost (v = Sv y + sv)
+  VectorXd sv;
   MatrixXd C;  ///< dense rows over y (assembled for the NLP and the checks)
   VectorXd d;
   MatrixXd H;
@@ -103,13 +105,21 @@ Level Level::replica() const {
 
 void Level::ancillaryInput(const Eigen::Ref<const VectorXd>& v, const VectorXd& x, const Eigen::Ref<const VectorXd>& z,
                            VectorXd& u) {
-  if (spec_.compensate) {
-    u = ancillaryInput(VectorXd(v), x, VectorXd(z));
-    return;
-  }
   scratchAnc_ = x - z;
   u = v;
   u.noalias() += spec_.K * scratchAnc_;  // paper eq. (ancillary): u = v + K (x - z)
+  if (!spec_.compensate) return;
+  // matched compensation: - B^+ (g(x) - g(z)) with g(y) = f(y, 0) - Ac y (into buffers)
+  model::ModelData& d = ancillary_.get(*spec_.model);
+  scratchZeroU_.setZero(v.size());
+  spec_.model->calc(d, x, scratchZeroU_);
+  scratchDg_ = d.xnext;
+  scratchDg_.noalias() -= spec_.Ac * x;
+  scratchZc_ = z;
+  spec_.model->calc(d, scratchZc_, scratchZeroU_);
+  scratchDg_ -= d.xnext;
+  scratchDg_.noalias() += spec_.Ac * scratchZc_;
+  u.noalias() -= spec_.Bpinv * scratchDg_;
 }
 
 VectorXd Level::ancillaryInput(const VectorXd& v, const VectorXd& x, const VectorXd& z) {
@@ -202,7 +212,7 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
     st.add(N, -1, s.terminal->H()) = s.terminal->h();
   }
   if (dense) {
-    st.C = MatrixXd::Zero(st.numRows(), st.ny);
+    st.C.setZero(st.numRows(), st.ny);
     st.d.resize(st.numRows());
     Index r = 0;
     for (const auto& blk : st.rows) {
@@ -217,24 +227,28 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
   }
   if (!dense) return;  // the QP path condenses the cost itself
   // ---- cost, paper eq. (cost_fun2): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
-  MatrixXd Sv = MatrixXd::Zero(m * N, st.ny);
-  VectorXd sv(m * N);
+  MatrixXd& Sv = st.Sv;  // the structure's buffers: no allocation once they have the sizes
+  VectorXd& sv = st.sv;
+  Sv.setZero(m * N, st.ny);
+  sv.resize(m * N);
   for (int i = 0; i < N; ++i) {
     Sv.block(m * i, st.zCol(i), m, n) = st.Kp;
     Sv.block(m * i, st.wCol(st.blk[static_cast<size_t>(i)]), m, m) += MatrixXd::Identity(m, m);
     sv.segment(m * i, m) = st.o.col(i) - s.vss;
   }
-  st.H = MatrixXd::Zero(st.ny, st.ny);
-  st.g = VectorXd::Zero(st.ny);
+  st.H.setZero(st.ny, st.ny);
+  st.g.setZero(st.ny);
   for (int i = 0; i <= N; ++i) {
     const MatrixXd& W = i < N ? s.Q : s.P;
     st.H.block(st.zCol(i), st.zCol(i), n, n) += 2 * W;
-    st.g.segment(st.zCol(i), n) -= 2 * W * s.target;
+    st.g.segment(st.zCol(i), n).noalias() -= 2 * W * s.target;
   }
+  st.SvR.resize(st.ny, m);
   for (int i = 0; i < N; ++i) {
     const auto rowsI = Sv.middleRows(m * i, m);
-    st.H.noalias() += 2 * rowsI.transpose() * s.R * rowsI;
-    st.g.noalias() += 2 * rowsI.transpose() * s.R * sv.segment(m * i, m);
+    st.SvR.noalias() = 2 * rowsI.transpose() * s.R;
+    st.H.noalias() += st.SvR * rowsI;
+    st.g.noalias() += st.SvR * sv.segment(m * i, m);
   }
 }
 
@@ -405,6 +419,7 @@ class LevelNlp final : public solver::NlpProblem {
     }
     J.bottomRows(st_.C.rows()) = st_.C;
   }
+  void forget() { std::fill(have_.begin(), have_.end(), 0); }
   // Gauss-Newton: the (constant) Hessian of the quadratic cost.
   bool gaussNewtonHessian(const VectorXd&, MatrixXd& Hess) const override {
     Hess = st_.H;
@@ -826,6 +841,10 @@ struct Level::Work {
   solver::QpProblem qp;
   solver::QpSolution sol;
   solver::QpWarmStart ws;
+  std::unique_ptr<LevelNlp> nlp;  ///< a nonlinear level's problem object (over st), reused
+  int nlpN = -1, nlpNb = -1;
+  solver::NlpWarmStart nlpWarm, nlpCold;
+  solver::NlpResult nlpResult;
   // Warm start of the pruned condensed QP by the rows themselves, not their positions (which move
   // with pruning and with the horizon's shift): each active row of the last solve as its matrix,
   // stage (or input block) and row, found again at the stage it has now.
@@ -854,6 +873,7 @@ Level::WorkHolder& Level::WorkHolder::operator=(WorkHolder&&) noexcept = default
 void Level::reset() {
   lastActiveRows_.clear();
   lastNlp_ = {};
+  lastNlpOk_ = false;
   work_.work->lastActive.clear();
   work_.work->lastK = 0;
 }
@@ -1158,26 +1178,38 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       y.segment(st.wCol(0), m * st.nb) = sol.x.segment(n, m * st.nb);
     }
   } else {
-    LevelNlp nlp(st, *spec_.model, nlp_.get(*spec_.model), nlpFd_.get(*spec_.model));
-    solver::NlpWarmStart ws;
+    // the NLP's evaluation caches and the solver's warm start and result: kept in the workspace
+    if (!wk.nlp || wk.nlpN != st.N || wk.nlpNb != st.nb)
+      wk.nlp = std::make_unique<LevelNlp>(st, *spec_.model, nlp_.get(*spec_.model), nlpFd_.get(*spec_.model));
+    wk.nlpN = st.N;
+    wk.nlpNb = st.nb;
+    LevelNlp& nlp = *wk.nlp;
+    nlp.forget();  // a new problem: its stage evaluations are not reused
+    // with the last solve's duals, or a cold start (its own object, whose duals stay empty)
+    const bool duals = lastNlpOk_ && lastNlp_.lambda.size() == nlp.numConstraints();
+    solver::NlpWarmStart& ws = duals ? wk.nlpWarm : wk.nlpCold;
     ws.x.resize(st.ny);
     for (int i = 0; i <= st.N; ++i) ws.x.segment(st.zCol(i), n) = res.warmStart.z.col(i);
-    ws.x.tail(m * st.nb) = blockInputs(st, res.warmStart);
-    if (lastNlp_.lambda.size() == nlp.numConstraints()) {
+    blockInputs(st, res.warmStart, st.w);
+    ws.x.tail(m * st.nb) = st.w.head(m * st.nb);
+    if (duals) {
       ws.lambda = lastNlp_.lambda;
       ws.zl = lastNlp_.zl;
       ws.zu = lastNlp_.zu;
     }
-    solver::NlpResult r;
+    solver::NlpResult& r = wk.nlpResult;
     std::string fault;
     try {
-      r = spec_.nlp->solve(nlp, ws);
+      spec_.nlp->solveInto(nlp, ws, r);
     } catch (const model::ModelFault& e) {  // the warm start did not need this evaluation: fall back to it
       fault = e.what();
       r.status = solver::NlpStatus::Failed;
       spdlog::warn("{}: k={} model fault during the solve ({}); applying the warm start", spec_.name, req.k, fault);
     }
-    res.status = fault.empty() ? std::string(solver::toString(r.status)) : "model fault: " + fault;
+    if (fault.empty())
+      res.status = solver::toString(r.status);  // (into the string's buffer)
+    else
+      res.status = "model fault: " + fault;
     res.iterations = r.iterations;
     res.residual = std::isnan(r.primalResidual) ? 0.0 : r.primalResidual;
     res.kktResidual = r.dualResidual;
@@ -1190,8 +1222,9 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       lastNlp_.lambda = r.lambda;
       lastNlp_.zl = r.zl;
       lastNlp_.zu = r.zu;
+      lastNlpOk_ = true;
     } else {
-      lastNlp_ = {};
+      lastNlpOk_ = false;  // (the buffers are kept)
       if (res.deadlineFallback && r.x.size() == st.ny) {  // a cut solve's last iterate: below
         y = r.x;
         haveY = true;

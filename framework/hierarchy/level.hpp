@@ -214,6 +214,8 @@ class Level {
   };
   WorkHolder work_;
   mutable Eigen::VectorXd scratchZ_, scratchEn_, scratchV_, scratchDv_, scratchAnc_;  ///< warmStart and ancillaryInput
+  Eigen::VectorXd scratchZeroU_, scratchDg_, scratchZc_;  ///< the compensated ancillary law
+  bool lastNlpOk_ = false;  ///< lastNlp_ holds the duals of the last (successful) NLP solve
   Workspace ancillary_;                  ///< the compensated ancillary law
   mutable Workspace warm_;               ///< the warm-start simulation (warmStart is const)
   Workspace nlp_, nlpFd_;                ///< the NLP's dynamics and its Hessian's differences

@@ -64,6 +64,9 @@ class NlpSolver {
   virtual ~NlpSolver() = default;
   virtual std::string name() const = 0;
   virtual NlpResult solve(const NlpProblem& p, const NlpWarmStart& warm) = 0;
+  /// The same solve into `out`, whose buffers are reused (a solver that overrides this allocates
+  /// nothing once the sizes have been seen). Default: out = solve(p, warm).
+  virtual void solveInto(const NlpProblem& p, const NlpWarmStart& warm, NlpResult& out) { out = solve(p, warm); }
   /// Deadline mode, as QpSolver::setTimeLimit: the solve ends with NlpStatus::TimeLimit.
   virtual bool setTimeLimit(double seconds) {
     (void)seconds;

@@ -54,9 +54,9 @@ double kktResidual(const QpProblem& p, const QpSolution& s, KktWorkspace& w) {
   double res = 0.0;
   if (p.beq.size()) {
     w.r.noalias() += p.Aeq.transpose() * s.lambdaEq;
-    w.slack = p.beq;
-    w.slack.noalias() -= p.Aeq * s.x;
-    res = std::max(res, w.slack.lpNorm<Eigen::Infinity>() / (1.0 + p.beq.lpNorm<Eigen::Infinity>()));
+    w.slackEq = p.beq;
+    w.slackEq.noalias() -= p.Aeq * s.x;
+    res = std::max(res, w.slackEq.lpNorm<Eigen::Infinity>() / (1.0 + p.beq.lpNorm<Eigen::Infinity>()));
   }
   if (p.bin.size()) {
     w.r.noalias() += p.Ain.transpose() * s.lambdaIn;

@@ -70,7 +70,7 @@ inline double combinedTimeLimit(double option, double budget) {
 double kktResidual(const QpProblem& p, const QpSolution& s);
 /// The same with caller-owned buffers (no allocation once they have the problem's sizes).
 struct KktWorkspace {
-  Eigen::VectorXd r, Hx, slack, rowNorm;
+  Eigen::VectorXd r, Hx, slackEq, slack, rowNorm;
 };
 double kktResidual(const QpProblem& p, const QpSolution& s, KktWorkspace& w);
 /// Throws ShapeError naming the offending matrix when the problem's shapes disagree.

@@ -12,6 +12,9 @@ class SqpNlp final : public pcmpc::solver::NlpSolver {
   pcmpc::solver::NlpResult solve(const pcmpc::solver::NlpProblem& p, const pcmpc::solver::NlpWarmStart& w) override {
     return sqp_.solve(p, w);
   }
+  void solveInto(const pcmpc::solver::NlpProblem& p, const pcmpc::solver::NlpWarmStart& w, pcmpc::solver::NlpResult& out) override {
+    sqp_.solve(p, w, out);
+  }
   bool setTimeLimit(double seconds) override {
     sqp_.setTimeLimit(seconds);
     return true;

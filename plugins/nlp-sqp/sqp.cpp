@@ -24,20 +24,44 @@ double violation(const VectorXd& c, const VectorXd& x, const VectorXd& gl, const
 }  // namespace
 
 solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm) {
+  solver::NlpResult res;
+  solve(p, warm, res);
+  return res;
+}
+
+void Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, solver::NlpResult& res) {
   const auto t0 = std::chrono::steady_clock::now();
   const Index n = p.numVariables(), m = p.numConstraints();
-  VectorXd xl, xu, gl, gu;
+  VectorXd &xl = xl_, &xu = xu_, &gl = gl_, &gu = gu_;  // member buffers: reused by every solve
   p.bounds(xl, xu, gl, gu);
-  solver::NlpResult res;
-  VectorXd x = warm.x.size() == n ? warm.x : VectorXd::Zero(n);
-  VectorXd lambda = warm.lambda.size() == m ? warm.lambda : VectorXd::Zero(m);
+  res.status = solver::NlpStatus::Failed;
+  res.iterations = 0;
+  VectorXd& x = x_;
+  VectorXd& lambda = lambda_;
+  if (warm.x.size() == n)
+    x = warm.x;
+  else
+    x.setZero(n);
+  if (warm.lambda.size() == m)
+    lambda = warm.lambda;
+  else
+    lambda.setZero(m);
   // no duals given: a cold start, so the previous solve's active set is forgotten as well (a
   // solve then depends only on its problem and warm start, e.g. after a controller reset)
   if (warm.lambda.size() != m) activeSet_.clear();
-  VectorXd c(m), grad(n), cTrial(m);
-  MatrixXd J(m, n), H(n, n);
+  VectorXd &c = c_, &grad = grad_, &cTrial = cTrial_;
+  c.resize(m);
+  grad.resize(n);
+  cTrial.resize(m);
+  MatrixXd &J = J_, &H = H_;
+  J.resize(m, n);
+  H.resize(n, n);
   // QP row layout: equalities (gl == gu), then upper and lower inequality rows, then bounds.
-  std::vector<Index> eqRows, upRows, loRows, xuRows, xlRows;
+  std::vector<Index> &eqRows = eqRows_, &upRows = upRows_, &loRows = loRows_, &xuRows = xuRows_, &xlRows = xlRows_;
+  for (auto* v : {&eqRows, &upRows, &loRows, &xuRows, &xlRows}) {
+    v->clear();
+    v->reserve(static_cast<size_t>(std::max(n, m)));
+  }
   for (Index i = 0; i < m; ++i) {
     if (gl(i) == gu(i)) {
       eqRows.push_back(i);
@@ -50,7 +74,7 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
     if (std::isfinite(xu(i))) xuRows.push_back(i);
     if (std::isfinite(xl(i))) xlRows.push_back(i);
   }
-  solver::QpProblem qp;
+  solver::QpProblem& qp = qp_p_;
   qp.Aeq.resize(static_cast<Index>(eqRows.size()), n);
   qp.beq.resize(static_cast<Index>(eqRows.size()));
   const Index nin = static_cast<Index>(upRows.size() + loRows.size() + xuRows.size() + xlRows.size());
@@ -77,7 +101,8 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
     bool haveH = opt_.exactHessian && p.hessian(x, 1.0, lambda, H);
     if (!haveH) haveH = p.gaussNewtonHessian(x, H) || p.hessian(x, 1.0, VectorXd::Zero(m), H);
     if (!haveH) H.setIdentity();
-    H = 0.5 * (H + H.transpose()).eval();
+    Ht_ = H.transpose();
+    H = 0.5 * (H + Ht_);
     if (rawH_.rows() == n && rawH_ == H) {
       H = regH_;  // the same Hessian as the last iteration's (Gauss-Newton): its regularisation stands
     } else {
@@ -114,29 +139,32 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
       qp.Ain.row(r) = -VectorXd::Unit(n, i).transpose();
       qp.bin(r++) = x(i) - xl(i);
     }
-    solver::QpWarmStart ws{activeSet_};
-    solver::QpSolution s = qp_.solve(qp, &ws);
+    qpws_.activeSet.reserve(static_cast<size_t>(n));
+    qpws_.activeSet = activeSet_;
+    solver::QpSolution& s = qps_;
+    qp_.solve(qp, &qpws_, s);
     res.iterations = it + 1;
     bool elastic = false;
     if (s.status == solver::QpStatus::Infeasible && nin > 0) {
       // elastic mode: relax every inequality by one slack t >= 0, penalised by rho t + eps t^2,
       // so that far from the solution the step still moves towards feasibility
-      solver::QpProblem eq;
-      eq.H = MatrixXd::Zero(n + 1, n + 1);
+      solver::QpProblem& eq = qpElasticProblem_;  // its own solver and buffers: sizes n + 1
+      eq.H.setZero(n + 1, n + 1);
       eq.H.topLeftCorner(n, n) = qp.H;
       eq.H(n, n) = 1e-6 * (1.0 + qp.H.diagonal().cwiseAbs().maxCoeff());
       eq.g.resize(n + 1);
       eq.g << qp.g, 1e4 * (1.0 + grad.lpNorm<Eigen::Infinity>());
-      eq.Aeq = MatrixXd::Zero(qp.Aeq.rows(), n + 1);
+      eq.Aeq.setZero(qp.Aeq.rows(), n + 1);
       eq.Aeq.leftCols(n) = qp.Aeq;
       eq.beq = qp.beq;
-      eq.Ain = MatrixXd::Zero(nin + 1, n + 1);
+      eq.Ain.setZero(nin + 1, n + 1);
       eq.Ain.topLeftCorner(nin, n) = qp.Ain;
       eq.Ain.block(0, n, nin, 1).setConstant(-1.0);
       eq.Ain(nin, n) = -1.0;  // t >= 0
       eq.bin.resize(nin + 1);
       eq.bin << qp.bin, 0.0;
-      const solver::QpSolution se = qp_.solve(eq, nullptr);
+      solver::QpSolution& se = qpElasticSolution_;
+      qpElastic_.solve(eq, nullptr, se);
       if (se.ok()) {
         s.status = solver::QpStatus::Optimal;
         s.x = se.x.head(n);
@@ -160,14 +188,16 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
       res.status = solver::NlpStatus::Failed;
       break;
     }
+    activeSet_.reserve(static_cast<size_t>(n));
     activeSet_ = s.activeSet;
     // multipliers of c in Ipopt's convention (grad f + J' lambda + bound terms = 0)
-    VectorXd lamNew = VectorXd::Zero(m);
+    VectorXd& lamNew = lamNew_;
+    lamNew.setZero(m);
     for (size_t q = 0; q < eqRows.size(); ++q) lamNew(eqRows[q]) = s.lambdaEq(static_cast<Index>(q));
     r = 0;
     for (Index i : upRows) lamNew(i) += s.lambdaIn(r++);
     for (Index i : loRows) lamNew(i) -= s.lambdaIn(r++);
-    const VectorXd d = s.x;
+    const VectorXd& d = s.x;
     const double viol = violation(c, x, gl, gu, xl, xu);
     mu = std::max(mu, 1.1 * lamNew.lpNorm<Eigen::Infinity>() + 1e-6);
     // convergence: tiny step, feasible (the QP's KKT conditions are those of the NLP at d = 0)
@@ -188,7 +218,8 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
       const double phi0 = p.objective(x) + mu * viol;
       const double D = grad.dot(d) - mu * viol;
       for (int ls = 0; ls < 30; ++ls) {
-        const VectorXd xt = x + alpha * d;
+        VectorXd& xt = xt_;
+        xt = x + alpha * d;
         p.constraints(xt, cTrial);
         const double phi = p.objective(xt) + mu * violation(cTrial, xt, gl, gu, xl, xu);
         if (std::isfinite(phi) && phi <= phi0 + 1e-4 * alpha * std::min(D, 0.0)) break;
@@ -211,13 +242,14 @@ solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmS
   p.gradient(x, grad);
   p.jacobian(x, J);
   res.primalResidual = violation(c, x, gl, gu, xl, xu);
-  res.dualResidual = (grad + J.transpose() * lambda).lpNorm<Eigen::Infinity>();
+  r_ = grad;
+  r_.noalias() += J.transpose() * lambda;
+  res.dualResidual = r_.lpNorm<Eigen::Infinity>();
   res.x = x;
   res.lambda = lambda;
-  res.zl = VectorXd::Zero(n);
-  res.zu = VectorXd::Zero(n);
+  res.zl.setZero(n);
+  res.zu.setZero(n);
   res.objective = p.objective(x);
-  return res;
 }
 
 }  // namespace pcmpc::plugins

@@ -20,18 +20,32 @@ struct SqpOptions {
 
 class Sqp {
  public:
-  explicit Sqp(SqpOptions o) : opt_(o), qp_({2000, 1e-10, 0.0, 1e-5, 1}), optionTimeLimit_(o.timeLimit) {}
+  explicit Sqp(SqpOptions o)
+      : opt_(o), qp_({2000, 1e-10, 0.0, 1e-5, 1}), qpElastic_({2000, 1e-10, 0.0, 1e-5, 1}), optionTimeLimit_(o.timeLimit) {}
   /// A deadline budget in seconds (0: none) on top of the options' time limit.
   void setTimeLimit(double seconds) { opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
   solver::NlpResult solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm);
+  /// The same into `res` (every buffer reused: no allocation once the sizes have been seen, unless
+  /// the QP needs its elastic relaxation).
+  void solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, solver::NlpResult& res);
 
  private:
   SqpOptions opt_;
   GoldfarbIdnani qp_;
+  GoldfarbIdnani qpElastic_;  ///< the elastic relaxation (one more variable: its own buffers)
   std::vector<int> activeSet_;  // previous QP's active set (warm start across solves)
   // the last Hessian before and after its regularisation (a Gauss-Newton Hessian is the same at
   // every iteration and solve: its positive-definiteness check is done once)
   Eigen::MatrixXd rawH_, regH_;
+  // the solve's workspace
+  Eigen::VectorXd xl_, xu_, gl_, gu_, x_, lambda_, c_, grad_, cTrial_, lamNew_, xt_, r_;
+  Eigen::MatrixXd J_, H_, Ht_;
+  std::vector<Eigen::Index> eqRows_, upRows_, loRows_, xuRows_, xlRows_;
+  solver::QpProblem qp_p_;
+  solver::QpSolution qps_;
+  solver::QpWarmStart qpws_;
+  solver::QpProblem qpElasticProblem_;
+  solver::QpSolution qpElasticSolution_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   double optionTimeLimit_ = 0.0;
 };

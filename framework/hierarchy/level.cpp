@@ -312,11 +312,6 @@ void blockInputs(const Level::Structure& st, const Plan& p, VectorXd& w) {
     w.segment(st.m * b, st.m).noalias() -= st.Kp * p.z.col(first);
   }
 }
-VectorXd blockInputs(const Level::Structure& st, const Plan& p) {
-  VectorXd w(st.m * st.nb);
-  blockInputs(st, p, w);
-  return w;
-}
 // Largest violation of the structured rows, and of the block parametrisation, by a plan (the
 // structure's scratch vectors: no allocation once they have the sizes).
 double rowsViolation(const Level::Structure& st, const Plan& p) {

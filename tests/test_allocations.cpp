@@ -81,32 +81,27 @@ void report() {
 }
 }  // namespace
 
+namespace {
+void count() {
+  if (!gCounting.load(std::memory_order_relaxed)) return;
+  ++gAllocations;
+  gCounting = false;  // backtrace may allocate
+  record();
+  gCounting = true;
+}
+}  // namespace
+
 extern "C" {
 void* malloc(size_t n) {
-  if (gCounting.load(std::memory_order_relaxed)) {
-    ++gAllocations;
-    gCounting = false;  // backtrace may allocate
-    record();
-    gCounting = true;
-  }
+  count();
   return __libc_malloc(n);
 }
 void* calloc(size_t a, size_t b) {
-  if (gCounting.load(std::memory_order_relaxed)) {
-    ++gAllocations;
-    gCounting = false;
-    record();
-    gCounting = true;
-  }
+  count();
   return __libc_calloc(a, b);
 }
 void* realloc(void* p, size_t n) {
-  if (gCounting.load(std::memory_order_relaxed)) {
-    ++gAllocations;
-    gCounting = false;
-    record();
-    gCounting = true;
-  }
+  count();
   return __libc_realloc(p, n);
 }
 void free(void* p) { __libc_free(p); }

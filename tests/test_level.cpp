@@ -14,15 +14,23 @@ using Eigen::VectorXd;
 
 namespace {
 config::Json cs1() { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
+// cs1's Parent twice: with its own solver, and with Ipopt as the independent second solver.
+struct TwoParents {
+  config::Setup sa, sb;
+  hierarchy::Level dense() const { return sa.controllers[0].controller->level(1); }
+  hierarchy::Level ipopt() const { return sb.controllers[0].controller->level(1); }
+};
+TwoParents twoParents() {
+  config::Json b = cs1();
+  b["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}}}};
+  return {config::loadSetup(cs1(), "", {"parent-child"}), config::loadSetup(b, "", {"parent-child"})};
+}
 }  // namespace
 
 TEST(Level, ParentPlanAgreesWithIpoptQp) {
-  config::Json a = cs1(), b = cs1();
-  b["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}}}};
-  auto sa = config::loadSetup(a, "", {"parent-child"});
-  auto sb = config::loadSetup(b, "", {"parent-child"});
-  hierarchy::Level pa = sa.controllers[0].controller->level(1);
-  hierarchy::Level pb = sb.controllers[0].controller->level(1);
+  const TwoParents two = twoParents();
+  hierarchy::Level pa = two.dense();
+  hierarchy::Level pb = two.ipopt();
   hierarchy::LevelRequest req;
   req.k = 3;  // a partial first block (blocks anchored to absolute time)
   req.anchor = (VectorXd(2) << 2700, -3).finished();
@@ -42,14 +50,11 @@ TEST(Level, ParentPlanAgreesWithIpoptQp) {
 // against Ipopt on the same request, against the free problem (fixing z_0 can only cost more), and
 // the plan starts exactly there.
 TEST(Level, AFixedInitialStateIsAnEqualityThatIpoptAgreesWith) {
-  config::Json a = cs1(), b = cs1();
-  b["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}}}};
-  auto sa = config::loadSetup(a, "", {"parent-child"});
-  auto sb = config::loadSetup(b, "", {"parent-child"});
-  hierarchy::Level pa = sa.controllers[0].controller->level(1);
-  hierarchy::Level pb = sb.controllers[0].controller->level(1);
+  const TwoParents two = twoParents();
+  hierarchy::Level pa = two.dense();
+  hierarchy::Level pb = two.ipopt();
   hierarchy::LevelRequest first;
-  first.anchor = sa.simulation.x0;
+  first.anchor = two.sa.simulation.x0;
   const auto r0 = pa.solve(first);
   ASSERT_TRUE(r0.solved) << r0.status;
   hierarchy::LevelRequest req;  // the plan for k = 6 (launched at k = 3 with a delay of 3)

@@ -10,12 +10,17 @@ namespace pcmpc::control {
 using Eigen::Index;
 using Eigen::MatrixXd;
 
-std::vector<int> blockPattern(int N, int r, long k0) {
+void blockPattern(int N, int r, long k0, std::vector<int>& out) {
   if (N < 1) throw Error("blockPattern: horizon must be at least 1");
   if (r < 1) throw Error("blockPattern: blocking must be at least 1");
-  std::vector<int> out(static_cast<size_t>(N));
+  out.resize(static_cast<size_t>(N));
   const long first = k0 / r;
   for (int j = 0; j < N; ++j) out[static_cast<size_t>(j)] = static_cast<int>((k0 + j) / r - first);
+}
+
+std::vector<int> blockPattern(int N, int r, long k0) {
+  std::vector<int> out;
+  blockPattern(N, r, k0, out);
   return out;
 }
 

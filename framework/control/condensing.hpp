@@ -9,6 +9,8 @@ namespace pcmpc::control {
 /// Block index of each of the N steps, blocks of length r anchored to absolute time k0:
 /// step j belongs to block floor((k0 + j) / r) - floor(k0 / r), so the first block may be partial.
 std::vector<int> blockPattern(int N, int r, long k0 = 0);
+/// The same into `out` (its capacity reused).
+void blockPattern(int N, int r, long k0, std::vector<int>& out);
 
 struct Prediction {
   Eigen::MatrixXd Phi;    ///< n(N+1) x n

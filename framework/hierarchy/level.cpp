@@ -147,10 +147,7 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
   st.N = s.horizon;
   st.n = s.model->nx();
   st.m = s.model->nu();
-  // blocks of `blocking` steps anchored to absolute time (control::blockPattern, without a new vector)
-  st.blk.resize(static_cast<size_t>(st.N));
-  const long first = req.k / s.blocking;
-  for (int j = 0; j < st.N; ++j) st.blk[static_cast<size_t>(j)] = static_cast<int>((req.k + j) / s.blocking - first);
+  control::blockPattern(st.N, s.blocking, req.k, st.blk);  // blocks anchored to absolute time
   st.nb = st.blk.back() + 1;
   st.ny = st.n * (st.N + 1) + st.m * st.nb;
   const Index n = st.n, m = st.m;

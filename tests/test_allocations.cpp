@@ -175,3 +175,9 @@ TEST(Allocations, CaseStudy2NonlinearLevelStepsAfterWarmUp) {
   EXPECT_EQ(n.steps, 32);
   EXPECT_EQ(n.allocations, 0);
 }
+// Beyond the paper: the planar quadrotor, 6 states and 2 inputs, its Parent-Child stack over 190 steps.
+TEST(Allocations, QuadrotorParentChildStepsAfterWarmUp) {
+  const Count n = countSteps("quadrotor-planar.json", "parent-child", 10, 200);
+  EXPECT_GE(n.steps, 180);
+  EXPECT_EQ(n.allocations, 0);
+}

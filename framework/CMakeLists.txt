@@ -10,8 +10,9 @@ add_library(pcmpc_framework SHARED
   sets/template_rpi.cpp
   tube/certificate.cpp
   tube/model_error.cpp
+  util/error.cpp
   util/progress.cpp
-  config/json.cpp
+  json/json.cpp
   plugin/registry.cpp
   model/model.cpp
   model/checked_model.cpp
@@ -20,6 +21,8 @@ add_library(pcmpc_framework SHARED
   solver/ocp_qp.cpp
   hierarchy/level.cpp
   hierarchy/stack.cpp
+  design/designer.cpp
+  io/report_json.cpp
   config/hierarchy.cpp
   sim/closed_loop.cpp
   sim/montecarlo.cpp

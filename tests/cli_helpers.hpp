@@ -9,7 +9,7 @@
 #include <fstream>
 #include <string>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "test_config.hpp"
 
 namespace pcmpc::e2e {
@@ -61,7 +61,7 @@ inline std::filesystem::path scratch(const std::string& name) {
 }
 
 /// Writes a configuration into `dir` and returns its path.
-inline std::string writeConfig(const std::filesystem::path& dir, const config::Json& cfg, const std::string& name = "config.json") {
+inline std::string writeConfig(const std::filesystem::path& dir, const json::Json& cfg, const std::string& name = "config.json") {
   const auto path = dir / name;
   std::ofstream(path) << cfg.dump(2);
   return path.string();

@@ -117,7 +117,7 @@ struct Count {
   int steps = 0, warmUpSteps = 0;
 };
 Count countSteps(const std::string& example, const std::string& controller, int from, int to) {
-  config::Setup s = config::loadSetup(config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/" + example), "", {controller});
+  config::Setup s = config::loadSetup(json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/" + example), "", {controller});
   hierarchy::StackController& c = *s.controllers.front().controller;
   c.reset();
   auto data = s.system.model->createData();

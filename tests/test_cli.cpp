@@ -8,10 +8,10 @@
 #include <map>
 
 #include "cli_helpers.hpp"
-#include "config/json.hpp"
+#include "json/json.hpp"
 
 using namespace pcmpc;
-using config::Json;
+using json::Json;
 using e2e::Cli;
 using e2e::contains;
 using e2e::runCli;
@@ -25,7 +25,7 @@ const std::vector<std::string> kCommands = {"run",        "validate", "sets",   
 const char* kStdout = "2>/dev/null";
 const char* kStderr = "2>&1 >/dev/null";
 
-Json caseStudy1() { return config::readFile(e2e::example("cs1-linear.json")); }
+Json caseStudy1() { return json::readFile(e2e::example("cs1-linear.json")); }
 
 // Writes `text` to a fresh folder's `name` and returns the path.
 std::string writeText(const std::string& test, const std::string& text, const std::string& name = "h.json") {

@@ -9,16 +9,16 @@
 #include "test_config.hpp"
 
 using namespace pcmpc;
-using config::Json;
+using json::Json;
 
 namespace {
-Json base() { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
+Json base() { return json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
 
 // Returns "pointer | message" of the error loadSetup raises.
 std::string errorOf(const Json& cfg) {
   try {
     config::loadSetup(cfg, "");
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     return e.pointer() + " | " + e.what();
   } catch (const std::exception& e) {
     return std::string("(no pointer) | ") + e.what();
@@ -29,7 +29,7 @@ std::string errorOf(const Json& cfg) {
 std::string fastErrorOf(const Json& cfg, const std::string& baseDirectory = "") {
   try {
     config::checkHierarchy(cfg, baseDirectory);
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     return e.pointer() + " | " + e.what();
   } catch (const std::exception& e) {
     return std::string("(no pointer) | ") + e.what();
@@ -117,7 +117,7 @@ TEST(ConfigErrors, ModelSizesThatDisagreeWithTheConfig) {
 }
 
 TEST(ConfigErrors, CompensationNeedsAMatchedInputAffineModel) {
-  Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/bench/cart-pole-solvers.json");
+  Json c = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/bench/cart-pole-solvers.json");
   const std::string name = c["controllers"].begin().key();
   c["controllers"][name]["ancillary"]["compensate"] = true;
   const std::string e = errorOf(c);
@@ -208,7 +208,7 @@ TEST(ConfigErrors, AsynchronousParentsAreRefusedWhereTheArgumentDoesNotHold) {
   c = base();
   c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 2}, {"wait", false}, {"budget_ms", 5}};
   EXPECT_EQ(errorOf(c), "<no error>");
-  Json t = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/three-level.json");
+  Json t = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/three-level.json");
   t["controllers"]["three-level"]["levels"][0]["async"] = {{"delay", 1}};
   const std::string e = fastErrorOf(t);
   EXPECT_EQ(e.substr(0, e.find(" | ")), "/controllers/three-level/levels/0/async") << e;
@@ -217,7 +217,7 @@ TEST(ConfigErrors, AsynchronousParentsAreRefusedWhereTheArgumentDoesNotHold) {
 
 // tube "model_error": the combinations whose bound would not hold are refused at their pointer
 TEST(ConfigErrors, ModelErrorTubesRefuseWhatTheirBoundDoesNotCover) {
-  const Json cs2 = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json");
+  const Json cs2 = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json");
   {  // the compensated law's input is not v + K e
     Json c = cs2;
     c["controllers"]["parent-child"]["levels"][1]["tube"]["model_error"] = Json::object();
@@ -246,7 +246,7 @@ TEST(ConfigErrors, ModelErrorTubesRefuseWhatTheirBoundDoesNotCover) {
 // The cart-pole over |theta| <= 0.5: the Jacobian moves too far for the tube to absorb its own
 // model error; the message gives the tube, the state box and the bound reached.
 TEST(ConfigErrors, ModelErrorThatOutgrowsTheStateSetSaysTheSizes) {
-  Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cart-pole.json");
+  Json c = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cart-pole.json");
   c["controllers"].erase("parent-child");
   c["system"]["state_bounds"] = {{"lower", {-5, -0.5, -2, -2}}, {"upper", {5, 0.5, 2, 2}}};
   expectError(c, "/controllers/tmpc/tube/model_error", "outgrows the state set");
@@ -367,7 +367,7 @@ TEST(ConfigErrors, TheCheckWithoutSetsAcceptsEveryExample) {
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     if (e.path().extension() != ".json") continue;
     ++files;
-    const Json c = config::readFile(e.path().string());
+    const Json c = json::readFile(e.path().string());
     EXPECT_EQ(fastErrorOf(c, dir.string()), "<no error>") << e.path();
     std::vector<std::string> names;
     for (auto it = c["controllers"].begin(); it != c["controllers"].end(); ++it) names.push_back(it.key());
@@ -403,7 +403,7 @@ TEST(ConfigErrors, TheAutoQpSolverTakesNoOptions) {
 TEST(ConfigErrors, ASteadyInputOutsideTheTightenedInputSetIsNamed) {
   // found by fuzz_config: inputs in [-2, 5] leave the Parent's tightened input set [0.36, 2.64]
   // without v_ss = 0; its max-invariant terminal set is empty (GLPK aborted on the way, before)
-  const Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/tests/fuzz/regressions/glpk-assertion-in-the-terminal-set.json");
+  const Json c = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/tests/fuzz/regressions/glpk-assertion-in-the-terminal-set.json");
   EXPECT_EQ(fastErrorOf(c), "<no error>");
   expectError(c, "/controllers/pc/levels/0/terminal", "the steady input at the target, [0], lies outside the level's tightened input set");
 }

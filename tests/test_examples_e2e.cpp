@@ -14,7 +14,7 @@
 #include "cli_helpers.hpp"
 
 using namespace pcmpc;
-using config::Json;
+using json::Json;
 namespace fs = std::filesystem;
 
 namespace {
@@ -25,7 +25,7 @@ using e2e::runCli;
 fs::path tmp(const std::string& name) { return e2e::scratch(name); }
 
 Json summary(const fs::path& dir, const std::string& controller) {
-  return config::readFile((dir / controller / "summary.json").string());
+  return json::readFile((dir / controller / "summary.json").string());
 }
 
 // trajectory.csv as columns by name (numbers; the phase column as NaN)
@@ -75,7 +75,7 @@ TEST(ExamplesE2E, CaseStudy1ThroughTheCli) {
   EXPECT_GT(ratio, 1.0);
   EXPECT_LT(ratio, 1.10);
   // the controllable-distance ratio along x1 at zero velocity (paper: above 3; ours: docs/results.md)
-  const Json sets = config::readFile((out / "sets.json").string());
+  const Json sets = json::readFile((out / "sets.json").string());
   const double dPc = sets["controllers"]["parent-child"]["ray_distance"]["distance"];
   const double dTm = sets["controllers"]["tmpc"]["ray_distance"]["distance"];
   EXPECT_GT(dPc / dTm, 2.7);
@@ -101,14 +101,14 @@ TEST(ExamplesE2E, CaseStudy1ThroughTheCli) {
 }
 
 TEST(ExamplesE2E, CaseStudy1HandOverCheckPassesWithSecondaryHorizonEleven) {
-  Json cfg = config::readFile(example("cs1-linear.json"));
+  Json cfg = json::readFile(example("cs1-linear.json"));
   cfg["controllers"] = {{"parent-child", cfg["controllers"]["parent-child"]}};
   cfg["controllers"]["parent-child"]["secondary"]["horizon"] = 11;
   const fs::path dir = tmp("cs1-h11");
   std::ofstream(dir / "h11.json") << cfg.dump(2);
   const Cli r = runCli("sets " + (dir / "h11.json").string() + " -o " + (dir / "out").string());
   ASSERT_EQ(r.rc, 0) << r.out;
-  const Json sets = config::readFile((dir / "out" / "sets.json").string());
+  const Json sets = json::readFile((dir / "out" / "sets.json").string());
   const Json& ep = sets["controllers"]["parent-child"]["levels"][0]["ep_stability"];
   EXPECT_TRUE(ep["shown"].get<bool>()) << ep.dump();
   EXPECT_EQ(ep["vertices_steerable"].get<int>(), 22);
@@ -119,7 +119,7 @@ TEST(ExamplesE2E, ThreeLevelReachesWhereTheBiLevelStackCannotStart) {
   const fs::path out = tmp("three");
   const Cli r = runCli("sets " + example("three-level.json") + " -o " + out.string());
   ASSERT_EQ(r.rc, 0) << r.out;
-  const Json sets = config::readFile((out / "sets.json").string());
+  const Json sets = json::readFile((out / "sets.json").string());
   EXPECT_FALSE(sets["controllers"]["parent-child"]["ray_distance"]["x0_feasible"].get<bool>());
   EXPECT_TRUE(sets["controllers"]["three-level"]["ray_distance"]["x0_feasible"].get<bool>());
 }
@@ -163,7 +163,7 @@ TEST(ExamplesE2E, CaseStudy2NonlinearChildThroughTheCli) {
   // With the robust Child, V^C is the compensated law's input set, and the bound is V^C - 0.0345.
   const Cli sr = runCli("sets " + example("cs2-nonlinear.json") + " -o " + (out / "sets").string());
   ASSERT_EQ(sr.rc, 0) << sr.out;
-  const Json sets = config::readFile((out / "sets" / "sets.json").string());
+  const Json sets = json::readFile((out / "sets" / "sets.json").string());
   const Json& paperLevels = sets["controllers"]["parent-child-paper"]["levels"];
   EXPECT_NEAR(paperLevels[0]["tightened_input_box"]["upper"][0].get<double>(), 0.2155, 1e-3);
   EXPECT_NEAR(paperLevels[0]["tightened_input_box"]["upper"][0].get<double>(), 0.22, 0.005);
@@ -183,7 +183,7 @@ TEST(ExamplesE2E, CaseStudy2NonlinearChildThroughTheCli) {
 
 TEST(ExamplesE2E, CaseStudy2WithTheIpoptChild) {
   // the same file with the Child switched to Ipopt by one key, run through the CLI
-  Json cfg = config::readFile(example("cs2-nonlinear.json"));
+  Json cfg = json::readFile(example("cs2-nonlinear.json"));
   cfg["controllers"] = {{"parent-child", cfg["controllers"]["parent-child"]}};
   cfg["controllers"]["parent-child"]["levels"][1]["solver"] = {{"plugin", "ipopt"}};
   const fs::path dir = tmp("cs2-ipopt");
@@ -197,7 +197,7 @@ TEST(ExamplesE2E, CaseStudy2WithTheIpoptChild) {
 }
 
 TEST(ExamplesE2E, InterruptKeepsTheStepsDoneAndMarksTheSummaryIncomplete) {
-  Json cfg = config::readFile(example("three-level.json"));
+  Json cfg = json::readFile(example("three-level.json"));
   cfg["simulation"]["steps"] = 1000000;  // cannot finish before the signal
   const fs::path dir = tmp("sigint");
   std::ofstream(dir / "long.json") << cfg.dump(2);
@@ -208,7 +208,7 @@ TEST(ExamplesE2E, InterruptKeepsTheStepsDoneAndMarksTheSummaryIncomplete) {
   const fs::path first = dir / "out" / "parent-child";
   ASSERT_TRUE(fs::exists(first / "summary.json"));
   EXPECT_TRUE(fs::exists(first / "trajectory.csv"));
-  const Json j = config::readFile((first / "summary.json").string());
+  const Json j = json::readFile((first / "summary.json").string());
   EXPECT_FALSE(j["complete"].get<bool>());
   EXPECT_LT(j["steps"].get<int>(), 1000000);
 }
@@ -246,7 +246,7 @@ TEST(ExamplesE2E, ExamplesBeyondThePaperRunWithCertifiedTubes) {
     ASSERT_EQ(r.rc, 0) << r.out;
     EXPECT_EQ(r.out.find("guarantees do not hold"), std::string::npos) << r.out;
     EXPECT_EQ(r.out.find("EP_stability"), std::string::npos) << r.out;
-    const Json sets = config::readFile((out / "sets.json").string());
+    const Json sets = json::readFile((out / "sets.json").string());
     const Json& levels = sets["controllers"][c.stack]["levels"];
     ASSERT_EQ(levels.size(), static_cast<size_t>(c.levels));
     for (const auto& lv : levels) {
@@ -280,7 +280,7 @@ TEST(ExamplesE2E, ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes) {
   const Cli r = runCli("run " + example("cart-pole.json") + " -o " + out.string() + " --no-progress");
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_EQ(r.out.find("guarantees do not hold"), std::string::npos) << r.out;
-  const Json sets = config::readFile((out / "sets.json").string());
+  const Json sets = json::readFile((out / "sets.json").string());
   for (const std::string c : {"parent-child", "tmpc"})
     for (const auto& lv : sets["controllers"][c]["levels"]) {
       SCOPED_TRACE(lv["name"].get<std::string>());
@@ -301,7 +301,7 @@ TEST(ExamplesE2E, ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes) {
   EXPECT_FALSE(summary(out, "parent-child")["phase_switch_steps"].empty());
 
   // the same Child tube without its model-error bound: no guarantee, and a warning that says why
-  Json cfg = config::readFile(example("cart-pole.json"));
+  Json cfg = json::readFile(example("cart-pole.json"));
   cfg["controllers"]["parent-child"]["levels"][1]["tube"].erase("model_error");
   cfg["controllers"].erase("tmpc");
   const fs::path file = tmp("cart-pole-no-model-error") / "h.json";
@@ -317,7 +317,7 @@ TEST(ExamplesE2E, SparseAndDenseQpSolversGiveTheSameClosedLoops) {
   std::vector<std::string> names = {"cs1-linear", "three-level", "triple-integrator", "point-mass-2d", "quadrotor-planar"};
   if (pcmpcTestCount(10) < 10) names.resize(2);  // the sanitizer run: the two paper-scale linear examples
   for (const std::string& name : names) {
-    Json base = config::readFile(example(name + ".json"));
+    Json base = json::readFile(example(name + ".json"));
     std::map<std::string, fs::path> outs;
     for (const std::string plugin : {"dense-active-set", "sparse-ipm"}) {
       Json j = base;

@@ -6,10 +6,10 @@
 #include <fstream>
 
 #include "cli_helpers.hpp"
-#include "config/json.hpp"
+#include "json/json.hpp"
 
 using namespace pcmpc;
-using config::Json;
+using json::Json;
 using e2e::contains;
 using e2e::runCli;
 namespace fs = std::filesystem;
@@ -18,7 +18,7 @@ namespace {
 
 // Case study 2's extended TMPC (a nonlinear, NLP-solved level) on the faulty model, 12 steps.
 Json faultyCs2(const std::string& fault, const std::string& in, long after) {
-  Json cfg = config::readFile(e2e::example("cs2-nonlinear.json"));
+  Json cfg = json::readFile(e2e::example("cs2-nonlinear.json"));
   cfg["controllers"] = {{"tmpc-extended", cfg["controllers"]["tmpc-extended"]}};
   cfg["plugin_paths"] = {PCMPC_FAULT_PLUGIN_DIR};
   cfg["system"]["model"] = {{"plugin", "faulty"}, {"options", {{"fault", fault}, {"in", in}, {"after_calls", after}}}};
@@ -27,7 +27,7 @@ Json faultyCs2(const std::string& fault, const std::string& in, long after) {
 }
 
 Json summaryOf(const fs::path& out, const std::string& controller) {
-  return config::readFile((out / controller / "summary.json").string());
+  return json::readFile((out / controller / "summary.json").string());
 }
 
 struct Outcome {
@@ -82,7 +82,7 @@ TEST(Faults, ModelPluginThrowingInTheSolveFallsBackToTheWarmStart) {
 }
 
 TEST(Faults, QpSolverIterationLimitIsAFallbackWithItsStatusLogged) {
-  Json cfg = config::readFile(e2e::example("cs1-linear.json"));
+  Json cfg = json::readFile(e2e::example("cs1-linear.json"));
   cfg["controllers"].erase("parent-child");
   cfg["controllers"]["tmpc"]["solver"]["options"] = {{"max_iterations", 1}};
   cfg["simulation"]["steps"] = 5;
@@ -104,7 +104,7 @@ TEST(Faults, NlpSolverTimeLimitIsAFallbackWithItsStatusLogged) {
 }
 
 TEST(Faults, InitialStateOutsideEveryFeasibleRegionSaysHowFarOutside) {
-  Json cfg = config::readFile(e2e::example("cs1-linear.json"));
+  Json cfg = json::readFile(e2e::example("cs1-linear.json"));
   cfg["simulation"]["x0"] = {9000, 0};
   const Outcome o = run("x0-outside", cfg);
   EXPECT_EQ(o.cli.rc, 1) << o.cli.out;
@@ -119,7 +119,7 @@ TEST(Faults, InitialStateOutsideEveryFeasibleRegionSaysHowFarOutside) {
 namespace {
 // Case study 1 with its disturbance read from a CSV file holding `csv`; returns the CLI's outcome.
 e2e::Cli runWithDisturbanceFile(const std::string& name, const std::string& csv, fs::path& file) {
-  Json cfg = config::readFile(e2e::example("cs1-linear.json"));
+  Json cfg = json::readFile(e2e::example("cs1-linear.json"));
   const fs::path dir = e2e::scratch(name);
   file = dir / "w.csv";
   std::ofstream(file) << csv;
@@ -154,7 +154,7 @@ TEST(Faults, OutputFolderThatCannotBeCreated) {
 }
 
 TEST(Faults, SigtermDuringARunKeepsTheStepsAndMarksTheSummaryIncomplete) {
-  Json cfg = config::readFile(e2e::example("cs1-linear.json"));
+  Json cfg = json::readFile(e2e::example("cs1-linear.json"));
   cfg["controllers"].erase("parent-child");
   cfg["simulation"]["steps"] = 200000;  // cannot finish before the signal
   const fs::path dir = e2e::scratch("sigterm");

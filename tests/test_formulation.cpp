@@ -66,8 +66,8 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-config::Json example(const std::string& file) {
-  return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/" + file);
+json::Json example(const std::string& file) {
+  return json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/" + file);
 }
 
 double magnitude(const hierarchy::Plan& p) {

@@ -4,9 +4,11 @@
 #include <cmath>
 #include <limits>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
 
-using namespace pcmpc::config;
+using namespace pcmpc::json;
+using pcmpc::ConfigError;
+using pcmpc::ptr;
 
 namespace {
 std::string pointerOf(const Json& v, const Json& schema) {

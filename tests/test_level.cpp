@@ -13,7 +13,7 @@ using namespace pcmpc;
 using Eigen::VectorXd;
 
 namespace {
-config::Json cs1() { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
+json::Json cs1() { return json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
 // cs1's Parent twice: with its own solver, and with Ipopt as the independent second solver.
 struct TwoParents {
   config::Setup sa, sb;
@@ -21,7 +21,7 @@ struct TwoParents {
   hierarchy::Level ipopt() const { return sb.controllers[0].controller->level(1); }
 };
 TwoParents twoParents() {
-  config::Json b = cs1();
+  json::Json b = cs1();
   b["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}}}};
   return {config::loadSetup(cs1(), "", {"parent-child"}), config::loadSetup(b, "", {"parent-child"})};
 }
@@ -110,7 +110,7 @@ TEST(Level, Theorem2WarmStartOfTheChildIsFeasible) {
 TEST(Level, CompensatedAncillaryLawMakesTheChildErrorDynamicsLinear) {
   // case study 2's Child: u = v + K e - B^+ (g(x) - g(z)) with K = [-1, 0] around the linearisation
   // A = [0 1; 1 0], so e+ = [0 1; 0 0] e + w exactly, whatever x, z, v (the independent number)
-  auto s = config::loadSetup(config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json"), "",
+  auto s = config::loadSetup(json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json"), "",
                              {"parent-child"});
   hierarchy::Level child = s.controllers[0].controller->level(0);
   ASSERT_TRUE(child.spec().compensate);
@@ -137,7 +137,7 @@ TEST(Level, CompensatedAncillaryLawMakesTheChildErrorDynamicsLinear) {
 TEST(Level, RowScreeningGivesTheOptimumOfEveryRow) {
   // the three-level intermediate level: 121 steps x 94 corridor facets, about 12 000 rows; solved
   // by constraint generation (a working set, grown by the violated rows) and with every row
-  config::Json c = config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/three-level.json");
+  json::Json c = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/three-level.json");
   c["controllers"]["three-level"]["levels"][1]["solver"] = {{"plugin", "dense-active-set"}};
   auto s = config::loadSetup(c, "", {"three-level"});
   auto& stack = *s.controllers[0].controller;

@@ -12,7 +12,7 @@
 #include "test_config.hpp"
 
 using namespace pcmpc;
-using config::Json;
+using json::Json;
 
 namespace {
 
@@ -44,7 +44,7 @@ Failure createError(const std::string& plugin, const Json& options, const std::s
   Failure f;
   try {
     registry().create<model::Model>(plugin, options, pointer);
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     f = {true, true, e.pointer(), e.what()};
   } catch (const Error& e) {
     f = {true, false, "", e.what()};
@@ -57,7 +57,7 @@ Failure loadError(const Json& cfg) {
   Failure f;
   try {
     config::loadSetup(cfg, "");
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     f = {true, true, e.pointer(), e.what()};
   } catch (const Error& e) {
     f = {true, false, "", e.what()};
@@ -78,7 +78,7 @@ void expectAt(const Failure& f, const std::string& pointer, std::initializer_lis
 
 Json linear(const Json& A, const Json& B) { return {{"A", A}, {"B", B}}; }
 
-Json caseStudy1() { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
+Json caseStudy1() { return json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"); }
 
 }  // namespace
 

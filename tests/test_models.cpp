@@ -5,7 +5,7 @@
 #include <random>
 
 #include "model/model.hpp"
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "plugin/registry.hpp"
 
 using Eigen::MatrixXd;
@@ -56,7 +56,7 @@ TEST(Models, LinearModelRejectsWrongShapesWithPointer) {
   try {
     load("linear", {{"A", {{1, 2}, {3, 4}}}, {"B", {{1}, {0}, {2}}}});
     FAIL();
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     EXPECT_EQ(e.pointer(), "/B");
     EXPECT_NE(std::string(e.what()).find("expected a 2x1 matrix (2 rows, any number of columns), got 3x1"), std::string::npos) << e.what();
   }

@@ -10,18 +10,18 @@
 #include <iostream>
 
 #include "cli_helpers.hpp"
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "sim/montecarlo.hpp"
 
 using namespace pcmpc;
-using config::Json;
+using json::Json;
 using e2e::contains;
 using e2e::runCli;
 namespace fs = std::filesystem;
 
 namespace {
 
-Json report(const fs::path& dir) { return config::readFile((dir / "report.json").string()); }
+Json report(const fs::path& dir) { return json::readFile((dir / "report.json").string()); }
 
 // run records without the timing field, sorted by (run, controller)
 std::vector<Json> records(const fs::path& dir) {
@@ -35,7 +35,7 @@ std::vector<Json> records(const fs::path& dir) {
 }
 
 std::string cs1Short(const fs::path& dir, int steps) {
-  Json cfg = config::readFile(e2e::example("cs1-linear.json"));
+  Json cfg = json::readFile(e2e::example("cs1-linear.json"));
   cfg["simulation"]["steps"] = steps;
   return e2e::writeConfig(dir, cfg);
 }
@@ -129,13 +129,13 @@ TEST(MonteCarlo, ReplayReproducesOneRunWithItsTrajectories) {
   ASSERT_EQ(r.rc, 0) << r.out;
   for (const auto& rec : records(dir / "c")) {
     if (rec["run"] != 3) continue;
-    const Json s = config::readFile((dir / "c" / "run-3" / rec["controller"].get<std::string>() / "summary.json").string());
+    const Json s = json::readFile((dir / "c" / "run-3" / rec["controller"].get<std::string>() / "summary.json").string());
     EXPECT_EQ(s["total_cost"], rec["total_cost"]) << rec["controller"];
   }
 }
 
 TEST(MonteCarlo, RunsThatFailAreRecordedWithTheirErrorAndTheCampaignGoesOn) {
-  Json cfg = config::readFile(e2e::example("cs2-nonlinear.json"));
+  Json cfg = json::readFile(e2e::example("cs2-nonlinear.json"));
   cfg["controllers"] = {{"tmpc-extended", cfg["controllers"]["tmpc-extended"]}};
   cfg["plugin_paths"] = {PCMPC_FAULT_PLUGIN_DIR};
   cfg["system"]["model"] = {{"plugin", "faulty"}, {"options", {{"fault", "throw"}, {"in", "calc"}, {"after_calls", 300}}}};
@@ -201,7 +201,7 @@ namespace {
 // tube in either; the cost given up is printed.
 void deadlineCampaign(const std::string& example, const std::vector<std::string>& mayExit) {
   const fs::path dir = e2e::scratch("mc-deadline-" + example);
-  Json cfg = config::readFile(e2e::example(example));
+  Json cfg = json::readFile(e2e::example(example));
   Json pc = cfg["controllers"]["parent-child"];
   Json cut = pc, some = pc;
   cut["levels"].back()["deadline_ms"] = 1e-6;
@@ -249,7 +249,7 @@ namespace {
 // to the synchronous stack is printed (fixing z^P_0 gives up the Parent's re-anchoring freedom).
 void asyncCampaign(const std::string& example, const std::vector<std::string>& mayExit, int steps) {
   const fs::path dir = e2e::scratch("mc-async-" + example);
-  Json cfg = config::readFile(e2e::example(example));
+  Json cfg = json::readFile(e2e::example(example));
   Json pc = cfg["controllers"]["parent-child"];
   Json full = pc, one = pc;
   const int M = pc["levels"][0].value("update_every", 1);

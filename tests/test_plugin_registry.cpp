@@ -7,7 +7,7 @@
 #include <fstream>
 #include <iterator>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
 #include "solver/qp.hpp"
@@ -183,14 +183,14 @@ TEST_F(RegistryTest, OptionsViolatingTheSchemaNameTheJsonPointer) {
   try {
     reg.create<model::Model>("scalar", {{"a", 5.0}}, "/system/model/options");
     FAIL();
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     EXPECT_EQ(e.pointer(), "/system/model/options/a");
     EXPECT_NE(std::string(e.what()).find("must be <= 2"), std::string::npos) << e.what();
   }
   try {
     reg.create<model::Model>("scalar", {{"b", 1.0}}, "/m");
     FAIL();
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     EXPECT_EQ(e.pointer(), "/m/b");
     EXPECT_NE(std::string(e.what()).find("unknown key"), std::string::npos) << e.what();
   }

@@ -10,11 +10,11 @@
 #include "test_config.hpp"
 
 using namespace pcmpc;
-using config::Json;
+using json::Json;
 using Eigen::VectorXd;
 
 namespace {
-Json file(const std::string& rel) { return config::readFile(std::string(PCMPC_SOURCE_DIR) + "/" + rel); }
+Json file(const std::string& rel) { return json::readFile(std::string(PCMPC_SOURCE_DIR) + "/" + rel); }
 
 double planCost(const hierarchy::LevelSpec& s, const hierarchy::Plan& p) {
   double c = 0;

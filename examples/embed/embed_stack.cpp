@@ -27,9 +27,9 @@ int main(int argc, char** argv) {
   try {
     const std::string path = argv[1];
     const std::string name = argc > 2 ? argv[2] : "parent-child";
-    // 1. Set up once. Errors name their JSON pointer (pcmpc::config::ConfigError).
+    // 1. Set up once. Errors name their JSON pointer (pcmpc::ConfigError).
     const std::string dir = std::filesystem::path(path).parent_path().string();
-    pcmpc::config::Setup setup = pcmpc::config::loadSetup(pcmpc::config::readFile(path), dir, {name});
+    pcmpc::config::Setup setup = pcmpc::config::loadSetup(pcmpc::json::readFile(path), dir, {name});
     pcmpc::hierarchy::StackController& controller = *setup.controllers.front().controller;
     const pcmpc::config::System& sys = setup.system;
     std::unique_ptr<pcmpc::model::ModelData> plant = sys.model->createData();

@@ -351,13 +351,13 @@ template <class F>
 auto inFile(const std::string& file, F&& f) {
   try {
     return f();
-  } catch (const config::ConfigError& e) {
+  } catch (const pcmpc::ConfigError& e) {
     throw Error(file + ": " + e.what());
   }
 }
 
 config::Setup load(const Args& a) {
-  const config::Json cfg = config::readFile(a.config);
+  const json::Json cfg = json::readFile(a.config);
   const std::string base = fs::path(a.config).parent_path().string();
   return inFile(a.config, [&] { return config::loadSetup(cfg, base, a.controllers); });
 }
@@ -368,13 +368,13 @@ std::string outDir(const Args& a, const config::Setup& s) {
   return "out/" + fs::path(a.config).stem().string();
 }
 
-config::Json setsReport(const config::Setup& s) {
-  config::Json j = {{"controllers", config::Json::object()}, {"warnings", s.warnings}};
+json::Json setsReport(const config::Setup& s) {
+  json::Json j = {{"controllers", json::Json::object()}, {"warnings", s.warnings}};
   for (const auto& c : s.controllers) j["controllers"][c.name] = c.sets;
   j["x0"] = std::vector<double>(s.simulation.x0.data(), s.simulation.x0.data() + s.simulation.x0.size());
   auto box = [](const sets::Polytope& P) {
     const auto bb = P.boundingBox();  // infinite bounds are written as null
-    return config::Json{{"lower", std::vector<double>(bb.first.data(), bb.first.data() + bb.first.size())},
+    return json::Json{{"lower", std::vector<double>(bb.first.data(), bb.first.data() + bb.first.size())},
                         {"upper", std::vector<double>(bb.second.data(), bb.second.data() + bb.second.size())}};
   };
   j["system"] = {{"state_names", s.system.stateNames}, {"input_names", s.system.inputNames},
@@ -402,7 +402,7 @@ int cmdRun(const Args& a) {
   }
   // the sets each controller was built with (the full report is DIR/sets.json)
   std::printf("%-16s %-24s %-26s %-34s %s\n", "controller", "level", "tube max|e|, max|Ke|", "tightened state box", "input box");
-  auto fmt = [](const config::Json& v) {
+  auto fmt = [](const json::Json& v) {
     std::string t;
     for (const auto& x : v) {
       char b[32];
@@ -429,7 +429,7 @@ int cmdRun(const Args& a) {
   }
   std::printf("\n");
   const bool bar = a.progress && isatty(STDERR_FILENO);
-  std::vector<config::Json> summaries;
+  std::vector<json::Json> summaries;
   std::vector<std::string> failures;
   for (auto& c : s.controllers) {
     auto progress = [&](int k) {
@@ -483,10 +483,10 @@ int cmdBench(const Args& a) {
   config::Setup s = load(a);
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   const int reps = a.repeat;
-  config::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", config::Json::object()}};
+  json::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", json::Json::object()}};
   std::printf("%-16s %-28s %10s %10s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "p99_ms", "mean_ms",
               "max_ms", "solves", "iter_med", "iter_p95");
-  const config::Json& ref = s.reference;
+  const json::Json& ref = s.reference;
   const std::string source = ref.value("source", std::string());
   const double tsMs = 1e3 * s.system.model->samplingTime();
   for (auto& c : s.controllers) {
@@ -505,8 +505,8 @@ int cmdBench(const Args& a) {
         itLevel[l].insert(itLevel[l].end(), st.iterations.begin(), st.iterations.end());
       }
     }
-    config::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", config::Json::object()}, {"total_cost", cost}};
-    auto row = [&](const std::string& level, const config::Json& t, const config::Json* it) {
+    json::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", json::Json::object()}, {"total_cost", cost}};
+    auto row = [&](const std::string& level, const json::Json& t, const json::Json* it) {
       std::printf("%-16s %-28s %10.4f %10.4f %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
                   t["p95"].get<double>(), t["p99"].get<double>(), t["mean"].get<double>(), t["max"].get<double>(), t["count"].get<int>());
       if (it) std::printf(" %9.0f %8.0f", (*it)["median"].get<double>(), (*it)["p95"].get<double>());
@@ -586,17 +586,17 @@ int cmdBench(const Args& a) {
 
 // Smallest horizon from which a one-level controller's problem is feasible at x0.
 int cmdHorizon(const Args& a) {
-  const config::Json cfg = config::readFile(a.config);
+  const json::Json cfg = json::readFile(a.config);
   const std::string name = a.controllers.front();
   if (!cfg.is_object() || !cfg.contains("controllers") || !cfg["controllers"].is_object() || !cfg["controllers"].contains(name))
     throw Error(a.config + ": horizon: no controller '" + name + "'");
   if (!cfg["controllers"][name].is_object())
-    throw Error(a.config + ": " + config::ptr("/controllers", name) + ": expected object, got " + cfg["controllers"][name].type_name());
-  const config::Json& own = cfg["controllers"][name].value("horizon", config::Json(1));
+    throw Error(a.config + ": " + pcmpc::ptr("/controllers", name) + ": expected object, got " + cfg["controllers"][name].type_name());
+  const json::Json& own = cfg["controllers"][name].value("horizon", json::Json(1));
   const int first = own.is_number_integer() && own.get<long>() >= 1 && own.get<long>() <= a.maxHorizon ? own.get<int>() : 1;
   const std::string base = fs::path(a.config).parent_path().string();
   for (int N = first; N <= a.maxHorizon; ++N) {
-    config::Json c = cfg;
+    json::Json c = cfg;
     c["controllers"][name]["horizon"] = N;
     config::Setup s = inFile(a.config, [&] { return config::loadSetup(c, base, {name}); });
     auto& ctl = *s.controllers.front().controller;
@@ -617,17 +617,17 @@ int cmdHorizon(const Args& a) {
 int cmdCheckModel(const Args& a) {
   auto parseArg = [](const std::string& what, const std::string& text) {
     try {
-      return config::parseText(text, what);
+      return json::parseText(text, what);
     } catch (const Error& e) {
       throw UsageError(e.what());  // "--options:1:2: not valid JSON: ..."
     }
   };
-  const config::Json opts = a.options.empty() ? config::Json::object() : parseArg("--options", a.options);
-  const config::Json boxArg = a.box.empty() ? config::Json() : parseArg("--box", a.box);
+  const json::Json opts = a.options.empty() ? json::Json::object() : parseArg("--options", a.options);
+  const json::Json boxArg = a.box.empty() ? json::Json() : parseArg("--box", a.box);
   const plugin::Registry reg;
   const auto m = reg.create<model::Model>(a.config, opts, "/options");
   const Eigen::Index n = m->nx(), nu = m->nu();
-  const Eigen::VectorXd box = a.box.empty() ? Eigen::VectorXd::Ones(n) : config::readVector(boxArg, "--box", n);
+  const Eigen::VectorXd box = a.box.empty() ? Eigen::VectorXd::Ones(n) : json::readVector(boxArg, "--box", n);
   std::printf("model %s: %ld states, %ld inputs, Jacobians: %s, sampling time %g s\n", m->name().c_str(), static_cast<long>(n),
               static_cast<long>(nu), model::toString(m->jacobianKind()), m->samplingTime());
   auto d = m->createData();
@@ -686,7 +686,7 @@ int cmdCheckModel(const Args& a) {
 }
 
 // Whether any "plugin" key of a configuration names `name`.
-bool usesPlugin(const config::Json& j, const std::string& name) {
+bool usesPlugin(const json::Json& j, const std::string& name) {
   if (j.is_object() && j.contains("plugin") && j["plugin"] == name) return true;
   if (j.is_structured())
     for (const auto& v : j)
@@ -694,7 +694,7 @@ bool usesPlugin(const config::Json& j, const std::string& name) {
   return false;
 }
 
-void printCampaign(const config::Json& report) {
+void printCampaign(const json::Json& report) {
   std::printf("%-16s %5s %6s %9s %9s %7s %7s %7s %7s %6s %12s %12s %12s\n", "controller", "runs", "failed", "viol_runs",
               "viol_stp", "tube_v", "tube_r", "infeas", "fallb", "conv", "cost_median", "cost_p5", "cost_p95");
   for (const auto& [name, c] : report["controllers"].items()) {
@@ -721,7 +721,7 @@ int cmdMonteCarlo(const Args& a) {
   } catch (const Error& e) {
     throw UsageError(e.what());
   }
-  const config::Json cfg = config::readFile(a.config);
+  const json::Json cfg = json::readFile(a.config);
   config::Setup first = load(a);  // validates and reports errors before any thread starts
   for (const auto& w : config::checkInitialState(first)) spdlog::warn("{}", w);
   std::vector<std::string> names;
@@ -731,7 +731,7 @@ int cmdMonteCarlo(const Args& a) {
                              ("run-" + std::to_string(a.replay)))
                                 .string();
     sim::ensureOutputDirectory(dir);
-    const config::Json dist = sim::runDisturbance(a.seed, a.replay);
+    const json::Json dist = sim::runDisturbance(a.seed, a.replay);
     const Eigen::MatrixXd w = sim::makeDisturbance(dist, first.system.W, first.simulation.steps, first.baseDirectory);
     std::printf("run %d of seed %llu: %s disturbance, seed %s\n", a.replay, static_cast<unsigned long long>(a.seed),
                 dist["kind"].get<std::string>().c_str(), dist["seed"].dump().c_str());
@@ -754,13 +754,13 @@ int cmdMonteCarlo(const Args& a) {
     spdlog::warn("montecarlo: Ipopt solves are serialised across the {} threads (MUMPS in Debian 12 is not thread-safe)", spec.jobs);
   const std::string dir = a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out;
   sim::ensureOutputDirectory(dir);
-  const config::Json identity = sim::campaignIdentity(cfg, spec, names, first.simulation.steps);
+  const json::Json identity = sim::campaignIdentity(cfg, spec, names, first.simulation.steps);
   const bool bar = gTerminal && gTerminal->active();
   auto progress = [&](int done, int total) { gTerminal->runs("montecarlo", done, total); };
   const auto tc = std::chrono::steady_clock::now();
   const sim::CampaignOutcome o = sim::runCampaign(first, identity, spec, dir, &gInterrupted, bar ? progress : std::function<void(int, int)>{});
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
-  const config::Json& report = o.report;
+  const json::Json& report = o.report;
   std::printf("campaign: %d runs, seed %llu, shard %s, %d thread(s); %d runs done now in %.1f s (%.2f runs/s, every controller)\n",
               spec.runs, static_cast<unsigned long long>(spec.seed), a.shard.c_str(), spec.jobs, o.ranNow, secs,
               secs > 0 ? o.ranNow / secs : 0.0);
@@ -778,10 +778,10 @@ int cmdMerge(const Args& a) {
   std::vector<std::string> dirs;
   if (!a.config.empty()) dirs.push_back(a.config);
   dirs.insert(dirs.end(), a.extra.begin(), a.extra.end());
-  config::Json report;
+  json::Json report;
   try {
     report = sim::mergeCampaigns(dirs, a.out);
-  } catch (const config::Json::exception& e) {  // a hand-edited or foreign campaign.json / runs.jsonl
+  } catch (const json::Json::exception& e) {  // a hand-edited or foreign campaign.json / runs.jsonl
     throw Error("merge: a campaign file has an unexpected structure: " + std::string(e.what()));
   }
   std::printf("merged %zu folder(s), shards %s\n", dirs.size(), report["merged_shards"].dump().c_str());
@@ -793,7 +793,7 @@ int cmdMerge(const Args& a) {
 
 int cmdValidate(const Args& a) {
   if (a.noSets) {
-    const config::Json cfg = config::readFile(a.config);
+    const json::Json cfg = json::readFile(a.config);
     const std::string base = fs::path(a.config).parent_path().string();
     const config::CheckResult r = inFile(a.config, [&] { return config::checkHierarchy(cfg, base, a.controllers); });
     std::printf("%s: valid except for the sets (not built: --no-sets); %zu controller(s):", a.config.c_str(), r.controllers.size());

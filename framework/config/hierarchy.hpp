@@ -5,7 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
+#include "design/choices.hpp"
+#include "design/report.hpp"
 #include "hierarchy/stack.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
@@ -13,10 +15,10 @@
 
 namespace pcmpc::config {
 
-struct System {
-  std::shared_ptr<model::Model> model;
-  sets::Polytope X, U, W;
-  Eigen::MatrixXd Q, R;
+using json::Json;
+
+/// The plant, its sets and the cost (design::System), with names and units.
+struct System : design::System {
   /// For tables and plots: `system.state_names`, `input_names`, `units` (defaults x1.., u1.., "").
   std::vector<std::string> stateNames, inputNames, stateUnits, inputUnits;
 };
@@ -30,7 +32,8 @@ struct Simulation {
 struct ControllerSetup {
   std::string name;
   std::unique_ptr<hierarchy::StackController> controller;
-  Json sets;  ///< tubes, tightened sets, terminal sets, checks, ray-shooting distance
+  Json sets;  ///< `report` as JSON (io::toJson), written to sets.json
+  design::ControllerReport report;  ///< tubes, tightened sets, terminal sets, checks, ray-shooting distance
 };
 
 struct Setup {

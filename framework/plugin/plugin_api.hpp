@@ -14,7 +14,7 @@
 namespace pcmpc::plugin {
 
 /// Bumped whenever an interface class or PluginInfo changes layout.
-inline constexpr int kAbiVersion = 4;
+inline constexpr int kAbiVersion = 5;
 
 struct PluginInfo {
   int abiVersion;

@@ -9,7 +9,7 @@
 #include <mutex>
 #include <sstream>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
 
 #ifndef PCMPC_BUILD_PLUGIN_DIR
 #define PCMPC_BUILD_PLUGIN_DIR ""
@@ -143,8 +143,8 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
     }
     const nlohmann::json& schema = optionsSchema(l.info->optionsSchema);
     const nlohmann::json opts = options.is_null() ? nlohmann::json::object() : options;
-    config::validate(opts, schema, pointer);  // ConfigError names the bad key
-    const nlohmann::json filled = config::applyDefaults(opts, schema);
+    json::validate(opts, schema, pointer);  // ConfigError names the bad key
+    const nlohmann::json filled = json::applyDefaults(opts, schema);
     const std::string who = std::string(toString(f)) + " plugin '" + name + "'";
     void* obj = nullptr;
     // What the factory throws is copied into an exception made here, while the library is still
@@ -153,10 +153,10 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
     // plugin's ConfigError are relative to its options ("/A") and become full ones here.
     try {
       obj = l.lib->get_alias<CreateFn>("pcmpc_plugin_create")(filled);
-    } catch (const config::ConfigError& e) {
+    } catch (const pcmpc::ConfigError& e) {
       throw e.under(pointer);
     } catch (const Error& e) {
-      throw config::ConfigError(pointer, e.what());
+      throw pcmpc::ConfigError(pointer, e.what());
     } catch (const std::exception& e) {
       throw PluginError(who + " failed to create its object from the options at " + (pointer.empty() ? "/" : pointer) + ": " + e.what());
     } catch (...) {

@@ -179,7 +179,7 @@ CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, co
   const json mine = campaignFile(identity, spec);
   CampaignOutcome outcome;
   if (fs::exists(campaignPath)) {
-    const json theirs = config::readFile(campaignPath.string());
+    const json theirs = pcmpc::json::readFile(campaignPath.string());
     if (theirs != mine)
       throw Error("'" + dir + "' holds another campaign (" + campaignPath.string() +
                   " differs: other configuration, runs, seed, shard or controllers); choose another folder or remove it");
@@ -388,7 +388,7 @@ json mergeCampaigns(const std::vector<std::string>& dirs, const std::string& out
   for (const auto& d : dirs) {
     const fs::path cp = fs::path(d) / "campaign.json";
     if (!fs::exists(cp)) throw Error("merge: '" + d + "' is not a campaign folder (no campaign.json)");
-    const json c = config::readFile(cp.string());
+    const json c = pcmpc::json::readFile(cp.string());
     if (!c.contains("identity") || !c.contains("shard")) throw Error("merge: " + cp.string() + " lacks identity or shard");
     if (identity.is_null()) identity = c["identity"];
     requireSame(identity, c["identity"], "merge: '" + d + "' does not belong to the campaign of '" + dirs.front() + "'");

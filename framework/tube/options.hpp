@@ -2,7 +2,7 @@
 // Options shared by tube designer plugins.
 #include <optional>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "sets/polytope.hpp"
 
 namespace pcmpc::tube {
@@ -12,8 +12,8 @@ namespace pcmpc::tube {
 inline std::optional<sets::Polytope> disturbanceOption(const nlohmann::json& options, Eigen::Index n) {
   if (!options.contains("disturbance")) return std::nullopt;
   const auto& d = options["disturbance"];
-  return sets::Polytope::box(config::readVector(d.at("lower"), "/disturbance/lower", n),
-                             config::readVector(d.at("upper"), "/disturbance/upper", n));
+  return sets::Polytope::box(json::readVector(d.at("lower"), "/disturbance/lower", n),
+                             json::readVector(d.at("upper"), "/disturbance/upper", n));
 }
 
 }  // namespace pcmpc::tube

@@ -1,11 +1,12 @@
 #pragma once
 // Tube designers (plugin family "tube_designer") produce a level's tube cross section E.
 #include <Eigen/Core>
+#include <cstdint>
+#include <map>
 #include <memory>
-#include <nlohmann/json.hpp>
-#include <string>
-
 #include <optional>
+#include <string>
+#include <variant>
 
 #include "plugin/family.hpp"
 #include "sets/polytope.hpp"
@@ -20,10 +21,40 @@ struct TubeContext {
   sets::Polytope W;
 };
 
+/// One entry of a designer's report: a flag, a count, a number or a text.
+using ReportValue = std::variant<bool, long long, double, std::string>;
+
+/// The sampled model-error bound a tube was designed for (Tube::modelErrorBounded).
+struct ModelErrorReport {
+  bool child = false;   ///< Child: Jacobian deviation over X x U; Parent: difference to the model below
+  int samples = 0;
+  std::uint64_t seed = 0;
+  double margin = 1.0;
+  int designs = 0;      ///< designs of E until the bound settled
+  Eigen::VectorXd halfWidths;         ///< of the box R added to W
+  Eigen::MatrixXd jacobianDeviation;  ///< M >= |J - [A B]| (nonlinear Childs; empty otherwise)
+};
+
+/// What a designer and the framework tell about a tube (written to sets.json under "tube").
+struct TubeReport {
+  /// The designer's own entries (e.g. "designer", "s", "alpha", "facets", "seconds").
+  std::map<std::string, ReportValue> entries;
+  std::optional<ModelErrorReport> modelError;
+  std::string designedFor;  ///< the level the tube was designed for
+  std::string sameAs;       ///< set when the tube is another level's design, reused
+  void set(const std::string& key, bool v) { entries[key] = v; }
+  void set(const std::string& key, int v) { entries[key] = static_cast<long long>(v); }
+  void set(const std::string& key, long v) { entries[key] = static_cast<long long>(v); }
+  void set(const std::string& key, long long v) { entries[key] = v; }
+  void set(const std::string& key, double v) { entries[key] = v; }
+  void set(const std::string& key, const char* v) { entries[key] = std::string(v); }
+  void set(const std::string& key, std::string v) { entries[key] = std::move(v); }
+};
+
 struct Tube {
   sets::Polytope polytope;                    ///< explicit E (halfspaces), used in constraints
   std::shared_ptr<const sets::SupportSet> support;  ///< used for tightening (may be tighter than `polytope`)
-  nlohmann::json report;                      ///< what the designer wants to tell (s, alpha, facets, ...)
+  TubeReport report;                          ///< what the designer wants to tell (s, alpha, facets, ...)
   /// The disturbance the designer made E robust against when it is not the context's W (e.g. a
   /// Parent's model-error bound W^P given in its options); the certificate is checked against it.
   std::optional<sets::Polytope> disturbance;

@@ -1,7 +1,7 @@
 // model plugin "linear": x+ = A x + B u with A, B from JSON.
 // Errors name pointers relative to the options ("/A"); the registry puts the options' own pointer
 // in front ("/system/model/options/A").
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "util/shape.hpp"
 #include "model/model.hpp"
 #include "plugin/plugin_api.hpp"
@@ -9,8 +9,8 @@
 namespace {
 std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
   using pcmpc::shapeString;
-  using pcmpc::config::ConfigError;
-  using pcmpc::config::readMatrix;
+  using pcmpc::ConfigError;
+  using pcmpc::json::readMatrix;
   const Eigen::MatrixXd A = readMatrix(o.at("A"), "/A");
   if (A.rows() != A.cols())
     throw ConfigError("/A", "A must be square (n x n, one row and column per state): expected a " +

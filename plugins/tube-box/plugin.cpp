@@ -1,6 +1,6 @@
 // tube_designer plugin "box": a given box |e_i| <= half_widths_i (a design choice checked
 // empirically, e.g. case study 2's Child tube, for which no fixed tube is robustly invariant).
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "plugin/plugin_api.hpp"
 #include "tube/tube_designer.hpp"
 
@@ -11,7 +11,7 @@ class BoxDesigner final : public pcmpc::tube::TubeDesigner {
   explicit BoxDesigner(const nlohmann::json& o) : o_(o) {}
   std::string name() const override { return "box"; }
   pcmpc::tube::Tube design(const pcmpc::tube::TubeContext& c) const override {
-    const Eigen::VectorXd hw = pcmpc::config::readVector(o_.at("half_widths"), "/half_widths", c.A.rows());
+    const Eigen::VectorXd hw = pcmpc::json::readVector(o_.at("half_widths"), "/half_widths", c.A.rows());
     pcmpc::tube::Tube t;
     t.polytope = pcmpc::sets::Polytope::symmetricBox(hw);
     t.support = std::make_shared<pcmpc::sets::Polytope>(t.polytope);
@@ -22,7 +22,9 @@ class BoxDesigner final : public pcmpc::tube::TubeDesigner {
       const Eigen::VectorXd hi = t.polytope.H().row(i).transpose();
       invariant = invariant && t.polytope.support(AK.transpose() * hi) + c.W.support(hi) <= t.polytope.h()(i) + 1e-9;
     }
-    t.report = {{"designer", "box"}, {"facets", t.polytope.numConstraints()}, {"robustly_invariant", invariant}};
+    t.report.set("designer", "box");
+    t.report.set("facets", t.polytope.numConstraints());
+    t.report.set("robustly_invariant", invariant);
     return t;
   }
 

@@ -1,7 +1,7 @@
 // tube_designer plugin "max-invariant": the largest positively invariant set of e+ = (A + B K) e
 // inside |e_i| <= box_i and |K e|_j <= input_j -- a deliberately large Parent tube for a level
 // without model error (paper, section Designing the modelling error tube; case study 1).
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "plugin/plugin_api.hpp"
 #include "sets/invariant.hpp"
 #include "tube/tube_designer.hpp"
@@ -14,8 +14,8 @@ class MaxInvariantDesigner final : public pcmpc::tube::TubeDesigner {
   std::string name() const override { return "max-invariant"; }
   pcmpc::tube::Tube design(const pcmpc::tube::TubeContext& c) const override {
     using pcmpc::sets::Polytope;
-    const Eigen::VectorXd box = pcmpc::config::readVector(o_.at("box"), "/box", c.A.rows());
-    const Eigen::VectorXd input = pcmpc::config::readVector(o_.at("input"), "/input", c.B.cols());
+    const Eigen::VectorXd box = pcmpc::json::readVector(o_.at("box"), "/box", c.A.rows());
+    const Eigen::VectorXd input = pcmpc::json::readVector(o_.at("input"), "/input", c.B.cols());
     const Polytope C = pcmpc::sets::feedbackAdmissible(Polytope::symmetricBox(box), Polytope::symmetricBox(input), c.K);
     pcmpc::sets::InvariantOptions io;
     io.maxIterations = o_.at("max_iterations").get<int>();
@@ -23,7 +23,9 @@ class MaxInvariantDesigner final : public pcmpc::tube::TubeDesigner {
     pcmpc::tube::Tube t;
     t.polytope = r.set;
     t.support = std::make_shared<Polytope>(r.set);
-    t.report = {{"designer", "max-invariant"}, {"determinedness", r.determinedness}, {"facets", r.set.numConstraints()}};
+    t.report.set("designer", "max-invariant");
+    t.report.set("determinedness", r.determinedness);
+    t.report.set("facets", r.set.numConstraints());
     return t;
   }
 

@@ -3,7 +3,7 @@
 // the options give one (e.g. a Parent's model-error bound W^P).
 #include <chrono>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "plugin/plugin_api.hpp"
 #include "sets/mrpi.hpp"
 #include "tube/options.hpp"
@@ -29,9 +29,13 @@ class MrpiOuterDesigner final : public pcmpc::tube::TubeDesigner {
     t.disturbance = given;
     t.polytope = F->polytope().removeRedundant();
     t.support = F;
-    t.report = {{"designer", "mrpi-outer"}, {"s", F->terms()}, {"alpha", F->alpha()}, {"epsilon", F->epsilon()},
-                {"inflation", F->inflation()}, {"facets", t.polytope.numConstraints()},
-                {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+    t.report.set("designer", "mrpi-outer");
+    t.report.set("s", F->terms());
+    t.report.set("alpha", F->alpha());
+    t.report.set("epsilon", F->epsilon());
+    t.report.set("inflation", F->inflation());
+    t.report.set("facets", t.polytope.numConstraints());
+    t.report.set("seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return t;
   }
 

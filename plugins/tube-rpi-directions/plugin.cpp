@@ -3,7 +3,7 @@
 // (sets/template_rpi.hpp), so that a corridor's row count is bounded by design in any dimension.
 #include <chrono>
 
-#include "config/json.hpp"
+#include "json/json.hpp"
 #include "plugin/plugin_api.hpp"
 #include "sets/template_rpi.hpp"
 #include "tube/options.hpp"
@@ -26,8 +26,8 @@ class RpiDirectionsDesigner final : public pcmpc::tube::TubeDesigner {
     Eigen::MatrixXd C;
     if (o_.contains("directions")) {
       const auto& d = o_["directions"];
-      if (!d.is_array() || d.empty()) throw pcmpc::config::ConfigError("/directions", "must be a non-empty array of rows");
-      C = pcmpc::config::readMatrix(d, "/directions", static_cast<Eigen::Index>(d.size()), n);
+      if (!d.is_array() || d.empty()) throw pcmpc::ConfigError("/directions", "must be a non-empty array of rows");
+      C = pcmpc::json::readMatrix(d, "/directions", static_cast<Eigen::Index>(d.size()), n);
     } else {
       C = pcmpc::sets::defaultTemplate(AK, o_.at("powers").get<int>(), o_.at("eigen").get<bool>());
     }
@@ -37,9 +37,12 @@ class RpiDirectionsDesigner final : public pcmpc::tube::TubeDesigner {
     const auto r = pcmpc::sets::templateRpi(AK, W, C, to);
     t.polytope = r.set.removeRedundant();
     t.support = std::make_shared<Polytope>(t.polytope);
-    t.report = {{"designer", "rpi-directions"}, {"directions", C.rows()}, {"iterations", r.iterations},
-                {"margin", to.margin}, {"facets", t.polytope.numConstraints()},
-                {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+    t.report.set("designer", "rpi-directions");
+    t.report.set("directions", C.rows());
+    t.report.set("iterations", r.iterations);
+    t.report.set("margin", to.margin);
+    t.report.set("facets", t.polytope.numConstraints());
+    t.report.set("seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return t;
   }
 

@@ -1,5 +1,5 @@
 #pragma once
-// JSON helpers: typed reads with errors that name the JSON pointer, and a small JSON-Schema
+// JSON helpers (the SDK of plugin options and the config loader): typed reads with errors that name the JSON pointer, and a small JSON-Schema
 // subset validator (type, properties, required, additionalProperties, items, minItems, maxItems,
 // minimum, maximum, exclusiveMinimum, enum, default) used for plugin options and configs.
 #include <Eigen/Core>
@@ -8,33 +8,9 @@
 
 #include "util/error.hpp"
 
-namespace pcmpc::config {
+namespace pcmpc::json {
 
 using Json = nlohmann::json;
-
-/// A configuration error at a JSON pointer, e.g. "/levels/1/horizon: expected an integer >= 1".
-class ConfigError : public Error {
- public:
-  ConfigError(std::string pointer, const std::string& message)
-      : Error((pointer.empty() ? std::string("/") : pointer) + ": " + message), pointer_(std::move(pointer)) {}
-  const std::string& pointer() const { return pointer_; }
-  /// The message without the leading "pointer: ".
-  std::string message() const {
-    const std::string w = what();
-    const size_t k = (pointer_.empty() ? 1 : pointer_.size()) + 2;
-    return w.size() >= k ? w.substr(k) : w;
-  }
-  /// The same error below `prefix`: a plugin reports pointers relative to its options object
-  /// ("/A"), the host knows where that object is ("/system/model/options").
-  ConfigError under(const std::string& prefix) const { return ConfigError(prefix + pointer_, message()); }
-
- private:
-  std::string pointer_;
-};
-
-/// Pointer to a child: ptr("/a", "b") == "/a/b" (escapes '~' and '/').
-std::string ptr(const std::string& parent, const std::string& key);
-std::string ptr(const std::string& parent, size_t index);
 
 /// Validates `value` against `schema`; throws ConfigError naming the first bad key. An "integer"
 /// is a whole number (a float only up to 2^53), within [INT_MIN, INT_MAX] unless the schema gives
@@ -60,4 +36,4 @@ Json parseText(const std::string& text, const std::string& source);
 /// Reads a JSON file; errors name the file, line and column.
 Json readFile(const std::string& path);
 
-}  // namespace pcmpc::config
+}  // namespace pcmpc::json

@@ -1,4 +1,4 @@
-#include "config/json.hpp"
+#include "json/json.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -7,22 +7,7 @@
 
 #include "util/shape.hpp"
 
-namespace pcmpc::config {
-
-std::string ptr(const std::string& parent, const std::string& key) {
-  std::string k;
-  for (char c : key) {
-    if (c == '~')
-      k += "~0";
-    else if (c == '/')
-      k += "~1";
-    else
-      k += c;
-  }
-  return parent + "/" + k;
-}
-
-std::string ptr(const std::string& parent, size_t index) { return parent + "/" + std::to_string(index); }
+namespace pcmpc::json {
 
 namespace {
 std::string typeName(const Json& v) {
@@ -288,4 +273,4 @@ Json readFile(const std::string& path) {
   return parseText(ss.str(), path);
 }
 
-}  // namespace pcmpc::config
+}  // namespace pcmpc::json

@@ -1,38 +1,66 @@
-add_library(pcmpc_framework SHARED
-  control/lqr.cpp
-  control/condensing.cpp
-  sets/lp.cpp
-  sets/polytope.cpp
-  sets/mrpi.cpp
-  sets/invariant.cpp
-  sets/controllable.cpp
-  sets/zonotope.cpp
-  sets/template_rpi.cpp
-  tube/certificate.cpp
-  tube/model_error.cpp
-  util/error.cpp
-  util/progress.cpp
-  json/json.cpp
-  plugin/registry.cpp
-  model/model.cpp
-  model/checked_model.cpp
-  model/continuous.cpp
-  solver/qp.cpp
-  solver/ocp_qp.cpp
-  hierarchy/level.cpp
-  hierarchy/stack.cpp
-  design/designer.cpp
-  io/report_json.cpp
-  config/hierarchy.cpp
-  sim/closed_loop.cpp
-  sim/montecarlo.cpp
-)
+# The framework's layers, lowest first (docs/architecture.md, "Layers"). Each layer is a target of
+# its own and sees only its own headers and those of the layers below it: its include directory is
+# a view (build/framework/layers/<layer>) holding links to exactly those folders, so a layer that
+# includes a higher one fails to compile ("No such file or directory"). The layers below `json` in
+# the dependency order that must not see nlohmann::json get a stand-in <nlohmann/json.hpp> that
+# stops the build. The shared library libpcmpc is all layers' objects.
+set(PCMPC_LAYERS util json plugin control sets model solver tube hierarchy design io config sim)
+set(PCMPC_JSON_FREE_LAYERS util control sets model solver tube hierarchy design)
+
+set(pcmpc_util_SOURCES util/error.cpp util/progress.cpp)
+set(pcmpc_json_SOURCES json/json.cpp)
+set(pcmpc_plugin_SOURCES plugin/registry.cpp)
+set(pcmpc_control_SOURCES control/lqr.cpp control/condensing.cpp)
+set(pcmpc_sets_SOURCES sets/lp.cpp sets/polytope.cpp sets/mrpi.cpp sets/invariant.cpp sets/controllable.cpp sets/zonotope.cpp
+    sets/template_rpi.cpp)
+set(pcmpc_model_SOURCES model/model.cpp model/checked_model.cpp model/continuous.cpp)
+set(pcmpc_solver_SOURCES solver/qp.cpp solver/ocp_qp.cpp)
+set(pcmpc_tube_SOURCES tube/certificate.cpp tube/model_error.cpp)
+set(pcmpc_hierarchy_SOURCES hierarchy/level.cpp hierarchy/stack.cpp)
+set(pcmpc_design_SOURCES design/designer.cpp)
+set(pcmpc_io_SOURCES io/report_json.cpp)
+set(pcmpc_config_SOURCES config/hierarchy.cpp)
+set(pcmpc_sim_SOURCES sim/closed_loop.cpp sim/montecarlo.cpp)
+
+# third-party headers and libraries per layer (Eigen everywhere)
+set(pcmpc_sets_DEPS pcmpc_glpk pcmpc_cdd)
+set(pcmpc_plugin_DEPS Boost::headers Boost::filesystem)
+set(pcmpc_model_DEPS SUNDIALS::cvodes)
+set(pcmpc_sim_DEPS pcmpc_glpk)
+
+set(poison ${CMAKE_CURRENT_BINARY_DIR}/layers/no-json)
+file(MAKE_DIRECTORY ${poison}/nlohmann)
+foreach(h json.hpp json_fwd.hpp)
+  file(WRITE ${poison}/nlohmann/${h}
+       "#error \"this layer of pcmpc must not use nlohmann::json (framework/CMakeLists.txt, PCMPC_JSON_FREE_LAYERS)\"\n")
+endforeach()
+
+set(below "")
+set(pcmpc_layer_objects "")
+foreach(layer ${PCMPC_LAYERS})
+  set(view ${CMAKE_CURRENT_BINARY_DIR}/layers/${layer})
+  file(REMOVE_RECURSE ${view})
+  file(MAKE_DIRECTORY ${view})
+  foreach(folder ${below} ${layer})
+    file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/${folder} ${view}/${folder} SYMBOLIC)
+  endforeach()
+  add_library(pcmpc_${layer} OBJECT ${pcmpc_${layer}_SOURCES})
+  set_target_properties(pcmpc_${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  if(layer IN_LIST PCMPC_JSON_FREE_LAYERS)
+    target_include_directories(pcmpc_${layer} BEFORE PRIVATE ${poison})
+  endif()
+  target_include_directories(pcmpc_${layer} PRIVATE ${view})
+  target_link_libraries(pcmpc_${layer} PRIVATE Eigen3::Eigen spdlog::spdlog ${pcmpc_${layer}_DEPS})
+  if(PCMPC_FUZZ)
+    target_compile_options(pcmpc_${layer} PRIVATE -fsanitize=fuzzer-no-link ${PCMPC_FUZZ_COVERAGE_FLAGS})
+    set_source_files_properties(${pcmpc_${layer}_SOURCES} PROPERTIES OBJECT_DEPENDS ${PCMPC_FUZZ_COVERAGE_IGNORELIST})
+  endif()
+  list(APPEND pcmpc_layer_objects $<TARGET_OBJECTS:pcmpc_${layer}>)
+  list(APPEND below ${layer})
+endforeach()
+
+add_library(pcmpc_framework SHARED ${pcmpc_layer_objects})
 add_library(pcmpc::framework ALIAS pcmpc_framework)
-if(PCMPC_FUZZ)
-  target_compile_options(pcmpc_framework PRIVATE -fsanitize=fuzzer-no-link ${PCMPC_FUZZ_COVERAGE_FLAGS})
-  get_target_property(pcmpc_framework_sources pcmpc_framework SOURCES)
-  set_source_files_properties(${pcmpc_framework_sources} PROPERTIES OBJECT_DEPENDS ${PCMPC_FUZZ_COVERAGE_IGNORELIST})
-endif()
 target_include_directories(pcmpc_framework PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include/pcmpc>)

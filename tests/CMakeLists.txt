@@ -36,6 +36,7 @@ pcmpc_test(test_model_error)
 pcmpc_test(test_config_errors)
 pcmpc_test(test_model_options)
 pcmpc_test(test_level)
+pcmpc_test(test_design)
 if(NOT PCMPC_SANITIZE)  # it replaces malloc, which the sanitizers own
   pcmpc_test(test_allocations)
   target_link_libraries(test_allocations PRIVATE dl)
@@ -72,3 +73,17 @@ if(PCMPC_FUZZ)
     add_dependencies(${target} ${PCMPC_FUZZ_PLUGINS})
   endforeach()
 endif()
+
+# The layers (framework/CMakeLists.txt): an upward include and nlohmann::json below the json line
+# fail to compile, with the messages that say why; the same view compiles the layer's own headers.
+get_target_property(pcmpc_eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+set(pcmpc_hierarchy_view -std=c++17 -fsyntax-only -I${PROJECT_BINARY_DIR}/framework/layers/no-json
+    -I${PROJECT_BINARY_DIR}/framework/layers/hierarchy -I${pcmpc_eigen_includes})
+add_test(NAME Layers.HierarchyCompilesInItsView
+         COMMAND ${CMAKE_CXX_COMPILER} ${pcmpc_hierarchy_view} ${CMAKE_CURRENT_SOURCE_DIR}/layers/hierarchy_ok.cpp)
+add_test(NAME Layers.AnUpwardIncludeFailsToCompile
+         COMMAND ${CMAKE_CXX_COMPILER} ${pcmpc_hierarchy_view} ${CMAKE_CURRENT_SOURCE_DIR}/layers/upward_include.cpp)
+set_tests_properties(Layers.AnUpwardIncludeFailsToCompile PROPERTIES PASS_REGULAR_EXPRESSION "config/hierarchy.hpp: No such file or directory;'config/hierarchy.hpp' file not found")
+add_test(NAME Layers.NlohmannJsonIsRefusedInHierarchy
+         COMMAND ${CMAKE_CXX_COMPILER} ${pcmpc_hierarchy_view} ${CMAKE_CURRENT_SOURCE_DIR}/layers/json_in_hierarchy.cpp)
+set_tests_properties(Layers.NlohmannJsonIsRefusedInHierarchy PROPERTIES PASS_REGULAR_EXPRESSION "must not use nlohmann::json")

@@ -1,0 +1,203 @@
+// Unit: framework/design -- case study 1's bi-level stack designed from C++ values, without a
+// file: its tubes and sets against DESIGN.md's reference values, and against the same design made
+// by the JSON loader from examples/cs1-linear.json (the same numbers, and the same closed loop).
+#include <gtest/gtest.h>
+
+#include "config/hierarchy.hpp"
+#include "design/designer.hpp"
+#include "plugin/registry.hpp"
+#include "test_config.hpp"
+
+using namespace pcmpc;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using sets::Polytope;
+
+namespace {
+
+const MatrixXd kA = (MatrixXd(2, 2) << 1, 1, 0, 1).finished();
+const MatrixXd kB = (MatrixXd(2, 1) << 0, 1).finished();
+const MatrixXd kChildK = (MatrixXd(1, 2) << -0.2054, -0.7835).finished();
+const MatrixXd kParentK = (MatrixXd(1, 2) << -0.0057, -0.11).finished();
+
+design::System cs1System() {
+  design::System s;
+  s.model = std::make_shared<model::LinearModel>(kA, kB, "double integrator");
+  s.X = Polytope::box((VectorXd(2) << -50, -1e4).finished(), (VectorXd(2) << 1e4, 1e4).finished());
+  s.U = Polytope::box(VectorXd::Constant(1, -5), VectorXd::Constant(1, 5));
+  s.W = Polytope::box(VectorXd::Constant(2, -1), VectorXd::Constant(2, 1));
+  s.Q = MatrixXd::Identity(2, 2);
+  s.R = MatrixXd::Identity(1, 1);
+  return s;
+}
+
+// A linear level on the system's model, its solver and tube designer made from plugins by name.
+design::LevelChoice level(const design::System& sys, plugin::Registry& reg, const std::string& name, int horizon, const MatrixXd& K,
+                          const std::string& designer, const nlohmann::json& designerOptions) {
+  design::LevelChoice c;
+  hierarchy::LevelSpec& s = c.spec;
+  s.name = name;
+  s.model = sys.model;
+  s.linear = true;
+  s.A = c.A = kA;
+  s.B = c.B = kB;
+  s.horizon = horizon;
+  s.target = VectorXd::Zero(2);
+  s.vss = design::steadyInput(*s.model, s.target, "");
+  s.Q = sys.Q;
+  s.R = sys.R;
+  s.qp = reg.create<solver::QpSolver>("dense-active-set", nlohmann::json::object());
+  c.ancillary.K = K;
+  c.designer = reg.create<tube::TubeDesigner>(designer, designerOptions);
+  c.designerName = designer;
+  c.designerKey = designer + designerOptions.dump();
+  return c;
+}
+
+// examples/cs1-linear.json's "parent-child", written as values.
+design::ControllerChoice cs1Stack(const design::System& sys, plugin::Registry& reg) {
+  design::ControllerChoice c;
+  c.name = "parent-child";
+  c.type = design::ControllerType::Stack;
+  design::LevelChoice child = level(sys, reg, "parent-child/child", 12, kChildK, "mrpi-outer", {{"epsilon", 0.01}});
+  child.isChild = true;
+  design::LevelChoice parent =
+      level(sys, reg, "parent-child/parent 1", 120, kParentK, "max-invariant", {{"box", {76.77, 11.55}}, {"input", {0.86}}});
+  parent.needTerminal = true;
+  parent.spec.blocking = 4;
+  parent.spec.updateEvery = 6;
+  parent.spec.target = (VectorXd(2) << 40, 0).finished();
+  parent.spec.vss = design::steadyInput(*parent.spec.model, parent.spec.target, "");
+  parent.terminal = design::TerminalKind::MaxInvariant;
+  parent.terminalGain = design::Gain{kParentK, {}, {}, "", "the terminal gain"};
+  design::LevelChoice secondary = level(sys, reg, "parent-child/secondary", 10, kChildK, "mrpi-outer", {{"epsilon", 0.01}});
+  secondary.isChild = secondary.needTerminal = true;
+  secondary.terminal = design::TerminalKind::MaxInvariant;
+  secondary.terminalSymmetric = true;
+  secondary.terminalGain = design::Gain{std::nullopt, sys.Q, sys.R, "", "the terminal gain"};
+  c.levels.push_back(std::move(child));
+  c.levels.push_back(std::move(parent));
+  c.secondary = std::move(secondary);
+  return c;
+}
+
+void expectSameBox(const design::Box& a, const design::Box& b, const std::string& what) {
+  ASSERT_EQ(a.empty, b.empty) << what;
+  EXPECT_EQ(a.facets, b.facets) << what;
+  EXPECT_LT((a.lower - b.lower).lpNorm<Eigen::Infinity>(), 1e-9 * (1 + a.lower.lpNorm<Eigen::Infinity>())) << what;
+  EXPECT_LT((a.upper - b.upper).lpNorm<Eigen::Infinity>(), 1e-9 * (1 + a.upper.lpNorm<Eigen::Infinity>())) << what;
+}
+
+}  // namespace
+
+TEST(Design, CaseStudy1FromValuesMatchesDesignReferenceValues) {
+  plugin::Registry reg;
+  const design::System sys = cs1System();
+  design::ControllerChoice choice = cs1Stack(sys, reg);
+  design::checkStack(choice);
+  design::Designer designer(sys, (VectorXd(2) << 2700, 0).finished());
+  const design::ControllerDesign d = designer.design(choice);
+  ASSERT_EQ(d.report.levels.size(), 2u);  // top first
+  const design::LevelReport& child = d.report.levels[1];
+  // DESIGN.md: the minimal RPI set has max |e1| = 9.1172, max |e2| = 3.5371, max |K e| = 2.0932;
+  // the epsilon-outer approximation is about 1-2 % larger, and the paper's tightened bounds are
+  // z1 >= -40.77, |v| <= 2.86
+  EXPECT_GE(child.maxAbsE(0), 9.1172 - 1e-4);
+  EXPECT_LE(child.maxAbsE(0), 9.1172 * 1.02);
+  EXPECT_GE(child.maxAbsE(1), 3.5371 - 1e-4);
+  EXPECT_LE(child.maxAbsE(1), 3.5371 * 1.02);
+  EXPECT_GE(child.maxAbsKe(0), 2.0932 - 1e-4);
+  EXPECT_LE(child.maxAbsKe(0), 2.0932 * 1.02);
+  // X (-) E and U (-) K E of boxes: the bounds move by the tube's extent (paper eqs. state, input);
+  // the paper's -40.77 and 2.86 lie between the exact mRPI's and ours (its approximation is coarser)
+  EXPECT_NEAR(child.tightenedState.lower(0), -50 + child.maxAbsE(0), 1e-9);
+  EXPECT_NEAR(child.tightenedInput.upper(0), 5 - child.maxAbsKe(0), 1e-9);
+  EXPECT_LE(child.tightenedState.lower(0), -40.77);
+  EXPECT_GE(child.tightenedInput.upper(0), 2.86);
+  EXPECT_TRUE(child.tube.guaranteed) << child.tube.guaranteeNote;
+  EXPECT_TRUE(d.report.levels[0].tube.certificate.robustlyInvariant);
+  // the secondary's tube is the Child's (the same designer, options, model, gain and W): designed once
+  ASSERT_TRUE(d.report.secondary);
+  EXPECT_EQ(d.report.secondary->tube.report.sameAs, "parent-child/child");
+  // EP_stability: 16 of the 22 vertices of r (+) E_P are steerable by the secondary (N = 10) into
+  // its terminal set (docs/results.md; with N = 11 all 22), and x0 lies in the Parent's feasible region
+  ASSERT_TRUE(d.report.levels[0].epStability);
+  const design::EpStability& ep = *d.report.levels[0].epStability;
+  EXPECT_EQ(ep.checkedAgainst, "parent-child/secondary");
+  EXPECT_EQ(ep.verticesChecked, 22);
+  EXPECT_EQ(ep.verticesSteerable, 16);
+  EXPECT_EQ(ep.verticesNotSteerable.size(), 6u);
+  EXPECT_FALSE(ep.shown);
+  EXPECT_EQ(designer.warnings().size(), 1u);
+  ASSERT_TRUE(d.report.ray);
+  EXPECT_TRUE(d.report.ray->x0Feasible);
+  EXPECT_TRUE(design::checkInitialState({&d.report}, (VectorXd(2) << 2700, 0).finished()).empty());
+}
+
+TEST(Design, FromValuesEqualsTheLoadersDesignOfTheExampleFile) {
+  plugin::Registry reg;
+  const design::System sys = cs1System();
+  design::ControllerChoice choice = cs1Stack(sys, reg);
+  design::Designer designer(sys, (VectorXd(2) << 2700, 0).finished());
+  design::ControllerDesign d = designer.design(choice);
+  config::Setup s = config::loadSetup(json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json"), "", {"parent-child"});
+  const design::ControllerReport& f = s.controllers.at(0).report;
+  ASSERT_EQ(f.levels.size(), d.report.levels.size());
+  for (size_t l = 0; l < f.levels.size(); ++l) {
+    const auto& a = f.levels[l];
+    const auto& b = d.report.levels[l];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.K, b.K);
+    EXPECT_EQ(a.Kf, b.Kf);
+    EXPECT_LT((a.P - b.P).lpNorm<Eigen::Infinity>(), 1e-9 * a.P.lpNorm<Eigen::Infinity>());
+    expectSameBox(a.tubeBox, b.tubeBox, a.name + " tube");
+    expectSameBox(a.tightenedState, b.tightenedState, a.name + " X");
+    expectSameBox(a.tightenedInput, b.tightenedInput, a.name + " V");
+    ASSERT_EQ(a.terminalBox.has_value(), b.terminalBox.has_value()) << a.name;
+    if (a.terminalBox) expectSameBox(*a.terminalBox, *b.terminalBox, a.name + " terminal set");
+  }
+  ASSERT_TRUE(f.secondary && d.report.secondary);
+  expectSameBox(*f.secondary->terminalBox, *d.report.secondary->terminalBox, "secondary terminal set");
+  EXPECT_NEAR(f.ray->distance, d.report.ray->distance, 1e-6 * f.ray->distance);
+  // the same closed loop: the same inputs from the same states for 20 steps (no disturbance)
+  hierarchy::StackController& ca = *s.controllers.at(0).controller;
+  hierarchy::StackController& cb = *d.controller;
+  VectorXd x = s.simulation.x0;
+  for (long k = 0; k < 20; ++k) {
+    const hierarchy::StepRecord ra = ca.step(k, x), rb = cb.step(k, x);
+    ASSERT_EQ(ra.phase, rb.phase) << "k = " << k;
+    ASSERT_LT((ra.u - rb.u).lpNorm<Eigen::Infinity>(), 1e-9) << "k = " << k;
+    x = kA * x + kB * ra.u;
+  }
+}
+
+TEST(Design, ALongerSecondaryShowsTheHandOverCondition) {
+  plugin::Registry reg;
+  const design::System sys = cs1System();
+  design::ControllerChoice choice = cs1Stack(sys, reg);
+  choice.secondary->spec.horizon = 11;
+  design::Designer designer(sys, (VectorXd(2) << 2700, 0).finished());
+  const design::ControllerDesign d = designer.design(choice);
+  const design::EpStability& ep = *d.report.levels[0].epStability;
+  EXPECT_TRUE(ep.shown) << ep.reason;
+  EXPECT_EQ(ep.verticesSteerable, 22);
+  EXPECT_TRUE(designer.warnings().empty());
+}
+
+TEST(Design, StackRulesNameTheLevelThatBreaksThem) {
+  plugin::Registry reg;
+  const design::System sys = cs1System();
+  design::ControllerChoice choice = cs1Stack(sys, reg);
+  choice.levels[1].pointer = "/my/parent";
+  choice.levels[1].spec.updateEvery = 108;  // M_P must be below N_P - N_C = 120 - 12
+  try {
+    design::checkStack(choice);
+    FAIL() << "update_every = 108 accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.pointer(), "/my/parent/update_every");
+    EXPECT_NE(std::string(e.what()).find("120 - 12 = 108"), std::string::npos) << e.what();
+  }
+  choice.levels[1].spec.updateEvery = 5;
+  choice.levels[0].spec.updateEvery = 2;  // 5 is not a multiple of the Child's 2
+  EXPECT_THROW(design::checkStack(choice), ConfigError);
+}

@@ -5,7 +5,7 @@
 #include <chrono>
 #include <vector>
 
-#include "../qp-dense-active-set/goldfarb_idnani.hpp"
+#include "goldfarb_idnani.hpp"  // pcmpc_goldfarb_idnani (plugins/qp-dense-active-set)
 #include "solver/nlp.hpp"
 
 namespace pcmpc::plugins {

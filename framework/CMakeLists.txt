@@ -7,7 +7,7 @@
 set(PCMPC_LAYERS util json plugin control sets model solver tube hierarchy design io config sim)
 set(PCMPC_JSON_FREE_LAYERS util control sets model solver tube hierarchy design)
 
-set(pcmpc_util_SOURCES util/error.cpp util/progress.cpp)
+set(pcmpc_util_SOURCES util/error.cpp util/progress.cpp util/shape.cpp)
 set(pcmpc_json_SOURCES json/json.cpp)
 set(pcmpc_plugin_SOURCES plugin/registry.cpp)
 set(pcmpc_control_SOURCES control/lqr.cpp control/condensing.cpp)

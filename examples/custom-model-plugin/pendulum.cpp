@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "model/autodiff_model.hpp"
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 
 namespace {
@@ -29,19 +30,20 @@ class Pendulum final : public pcmpc::model::AutoDiffModel<Pendulum, 2, 1> {
   double dt_, w2_, c_;
 };
 
-std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
-  return std::make_unique<Pendulum>(o.at("dt").get<double>(), o.at("g_over_l").get<double>(), o.at("damping").get<double>());
-}
+// The options, declared once: the schema the options are checked against, their defaults,
+// `pcmpc plugins` and the typed struct the factory gets all come from this list.
+struct Options {
+  double dt, gOverL, damping;
+};
 
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "dt": {"type": "number", "exclusiveMinimum": 0, "default": 0.1, "description": "step [s]"},
-    "g_over_l": {"type": "number", "exclusiveMinimum": 0, "default": 1.0, "description": "g / l [1/s^2]"},
-    "damping": {"type": "number", "minimum": 0, "default": 0.1, "description": "viscous damping [1/s]"}
-  }
-})JSON";
+const pcmpc::plugin::OptionList<Options> kOptions =
+    pcmpc::plugin::OptionList<Options>()
+        .number("dt", &Options::dt, 0.1, "step [s]", pcmpc::plugin::above(0))
+        .number("g_over_l", &Options::gOverL, 1.0, "g / l [1/s^2]", pcmpc::plugin::above(0))
+        .number("damping", &Options::damping, 0.1, "viscous damping [1/s]", pcmpc::plugin::atLeast(0));
+
+std::unique_ptr<pcmpc::model::Model> create(const Options& o) { return std::make_unique<Pendulum>(o.dt, o.gOverL, o.damping); }
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "pendulum", "0.1.0", "torque-driven pendulum (user plugin template)", kSchema, create)
+PCMPC_MODEL_PLUGIN("pendulum", "0.1.0", "torque-driven pendulum (user plugin template)", kOptions, create)

@@ -200,14 +200,16 @@ const std::vector<Command>& commands() {
        "  -o, --output OUT     also write OUT/runs.jsonl and OUT/report.json\n"
        "writes: stdout, and OUT/{runs.jsonl,report.json} with -o.\n",
        {"-o"}},
-      {"plugins", "plugins", "list the plugins on the search path with their options",
+      {"plugins", "plugins [--markdown]", "list the plugins on the search path with their options",
        "Lists the plugin search path and every plugin found on it (family, name, version,\n"
        "description) with its options, types and defaults; libraries that cannot be loaded are\n"
        "listed with the reason. The search path: the hierarchy file's plugin_paths (not used here),\n"
        "$PCMPC_PLUGIN_PATH, the build tree's or the install prefix's plugin folder.\n"
        "\n"
+       "options:\n"
+       "  --markdown           the option tables of docs/plugin-options.md instead\n"
        "writes: stdout only.\n",
-       {}},
+       {"--markdown"}},
       {"plot", "plot DIR", "draw the figures of a run folder (python3 + matplotlib)",
        "Draws the figures of a folder written by `pcmpc run` (or `montecarlo --replay`) with\n"
        "scripts/plot.py (python3 and matplotlib; $PCMPC_PLOT_SCRIPT overrides the script).\n"
@@ -252,7 +254,7 @@ std::string commandHelp(const Command& c) {
 struct Args {
   std::string command, config, out;
   std::vector<std::string> controllers, extra;  ///< extra: further positional arguments (merge, help)
-  bool progress = true, strict = false, noSets = false, help = false, version = false;
+  bool progress = true, strict = false, noSets = false, help = false, version = false, markdown = false;
   int runs = 200, jobs = 1, replay = -1;
   std::uint64_t seed = 0;
   std::string shard = "1/1";
@@ -293,6 +295,9 @@ Args parse(const std::vector<std::string>& a) {
       r.help = true;
     } else if (s == "--version") {
       r.version = true;
+    } else if (s == "--markdown") {
+      given.push_back(s);
+      r.markdown = true;
     } else if (s == "--strict") {
       given.push_back(s);
       r.strict = true;
@@ -828,10 +833,15 @@ int cmdSets(const Args& a) {
   return 0;
 }
 
-int cmdPlugins() {
+int cmdPlugins(const Args& a) {
   const plugin::Registry reg;
   std::vector<std::string> problems;
   const auto all = reg.list(&problems);
+  if (a.markdown) {
+    std::fputs(plugin::optionsMarkdown(all).c_str(), stdout);
+    for (const auto& p : problems) std::fprintf(stderr, "not loadable: %s\n", p.c_str());
+    return problems.empty() ? 0 : 1;
+  }
   std::printf("search path:\n");
   for (const auto& p : reg.searchPath()) std::printf("  %s\n", p.c_str());
   std::printf("\n%-14s %-20s %-8s %s\n", "family", "name", "version", "description");
@@ -902,7 +912,7 @@ int main(int argc, char** argv) {
     if (a.command == "horizon") return cmdHorizon(a);
     if (a.command == "check-model") return cmdCheckModel(a);
     if (a.command == "sets") return cmdSets(a);
-    if (a.command == "plugins") return cmdPlugins();
+    if (a.command == "plugins") return cmdPlugins(a);
     if (a.command == "plot") return cmdPlot(a);
     throw std::logic_error("command '" + a.command + "' is in the table but has no implementation");
   } catch (const UsageError& e) {

@@ -152,21 +152,16 @@ Eigen::VectorXd readVectorImpl(const Json& j, const std::string& pointer, bool b
   return v;
 }
 
-Eigen::VectorXd requireSize(Eigen::VectorXd v, const std::string& pointer, Eigen::Index size) {
-  if (v.size() != size)
-    throw ConfigError(pointer, "expected a vector of size " + std::to_string(size) + ", got size " + std::to_string(v.size()));
-  return v;
-}
 }  // namespace
 
 Eigen::VectorXd readVector(const Json& j, const std::string& pointer) { return readVectorImpl(j, pointer, false); }
 
 Eigen::VectorXd readVector(const Json& j, const std::string& pointer, Eigen::Index size) {
-  return requireSize(readVectorImpl(j, pointer, false), pointer, size);
+  return sizedAt(readVectorImpl(j, pointer, false), pointer, size);
 }
 
 Eigen::VectorXd readBoundVector(const Json& j, const std::string& pointer, Eigen::Index size) {
-  return requireSize(readVectorImpl(j, pointer, true), pointer, size);
+  return sizedAt(readVectorImpl(j, pointer, true), pointer, size);
 }
 
 Eigen::MatrixXd readMatrix(const Json& j, const std::string& pointer) {
@@ -190,16 +185,9 @@ Eigen::MatrixXd readMatrix(const Json& j, const std::string& pointer) {
 }
 
 Eigen::MatrixXd readMatrix(const Json& j, const std::string& pointer, Eigen::Index rows, Eigen::Index cols) {
-  Eigen::MatrixXd M = readMatrix(j, pointer);
-  if ((rows >= 0 && M.rows() != rows) || (cols >= 0 && M.cols() != cols)) {
-    // a free dimension is shown as the one given: "expected a 2x1 matrix (2 rows, any number of columns)"
-    std::string what = "expected a " + shapeString(rows >= 0 ? rows : M.rows(), cols >= 0 ? cols : M.cols()) + " matrix";
-    if (rows < 0) what += " (" + std::to_string(cols) + " columns, any number of rows)";
-    if (cols < 0) what += " (" + std::to_string(rows) + " rows, any number of columns)";
-    throw ConfigError(pointer, what + ", got " + shapeString(M.rows(), M.cols()));
-  }
-  return M;
+  return shapedAt(readMatrix(j, pointer), pointer, rows, cols);
 }
+
 
 namespace {
 // Records where the parser stopped (a byte offset), for errors whose exception carries no position.

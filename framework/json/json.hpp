@@ -7,6 +7,7 @@
 #include <string>
 
 #include "util/error.hpp"
+#include "util/shape.hpp"
 
 namespace pcmpc::json {
 

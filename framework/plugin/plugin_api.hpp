@@ -4,10 +4,17 @@
 // exporting (through BOOST_DLL_ALIAS) two symbols:
 //   pcmpc_plugin_info     : const PluginInfo* ()           -- name, family, version, ABI, schema
 //   pcmpc_plugin_create   : void* (const nlohmann::json&)  -- a new object of the family's interface
-// Use PCMPC_PLUGIN(...) below rather than writing them by hand.
+// Register a plugin with one line, by family (the options declared once, plugin/options.hpp):
+//   PCMPC_QP_SOLVER_PLUGIN(Class, "name", "1.0.0", "what it does", kOptions)
+//   PCMPC_NLP_SOLVER_PLUGIN(Class, ...)   PCMPC_TUBE_DESIGNER_PLUGIN(Class, ...)
+//   PCMPC_MODEL_PLUGIN("name", "1.0.0", "what it is", kOptions, factory)
+// where Class derives from the family's interface and is constructed from the typed options, and a
+// model's factory is `std::unique_ptr<pcmpc::model::Model>(const Options&)`. PCMPC_PLUGIN is the
+// low-level form they expand to.
 #include <boost/dll/alias.hpp>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <type_traits>
 
 #include "plugin/family.hpp"
 
@@ -44,3 +51,38 @@ using CreateFn = void*(const nlohmann::json&);
   }                                                                                                   \
   BOOST_DLL_ALIAS(pcmpcPluginInfo, pcmpc_plugin_info)                                                 \
   BOOST_DLL_ALIAS(pcmpcPluginCreate, pcmpc_plugin_create)
+
+// Typed registration (plugin/options.hpp): the schema is the option list's, and the factory gets
+// the typed options read from the validated, default-filled options object.
+#define PCMPC_PLUGIN_FACTORY_(FAMILY, INTERFACE, NAME, VERSION, DESCRIPTION, OPTIONS, FACTORY)           \
+  namespace {                                                                                           \
+  std::unique_ptr<INTERFACE> pcmpcCreateTyped(const nlohmann::json& options) {                          \
+    return std::unique_ptr<INTERFACE>(FACTORY((OPTIONS).read(options)));                                \
+  }                                                                                                     \
+  }                                                                                                     \
+  PCMPC_PLUGIN(FAMILY, NAME, VERSION, DESCRIPTION, (OPTIONS).schema(), pcmpcCreateTyped)
+
+#define PCMPC_PLUGIN_CLASS_(FAMILY, INTERFACE, CLASS, NAME, VERSION, DESCRIPTION, OPTIONS)               \
+  static_assert(std::is_base_of_v<INTERFACE, CLASS>, #CLASS " must derive from " #INTERFACE);           \
+  namespace {                                                                                           \
+  template <class O>                                                                                    \
+  std::unique_ptr<INTERFACE> pcmpcMakeClass(const O& o) {                                               \
+    return std::make_unique<CLASS>(o);                                                                  \
+  }                                                                                                     \
+  }                                                                                                     \
+  PCMPC_PLUGIN_FACTORY_(FAMILY, INTERFACE, NAME, VERSION, DESCRIPTION, OPTIONS, pcmpcMakeClass)
+
+/// A QP solver: CLASS derives from pcmpc::solver::QpSolver and is constructed from the typed options.
+#define PCMPC_QP_SOLVER_PLUGIN(CLASS, NAME, VERSION, DESCRIPTION, OPTIONS) \
+  PCMPC_PLUGIN_CLASS_(::pcmpc::plugin::Family::QpSolver, ::pcmpc::solver::QpSolver, CLASS, NAME, VERSION, DESCRIPTION, OPTIONS)
+/// An NLP solver: CLASS derives from pcmpc::solver::NlpSolver.
+#define PCMPC_NLP_SOLVER_PLUGIN(CLASS, NAME, VERSION, DESCRIPTION, OPTIONS) \
+  PCMPC_PLUGIN_CLASS_(::pcmpc::plugin::Family::NlpSolver, ::pcmpc::solver::NlpSolver, CLASS, NAME, VERSION, DESCRIPTION, OPTIONS)
+/// A tube designer: CLASS derives from pcmpc::tube::TubeDesigner.
+#define PCMPC_TUBE_DESIGNER_PLUGIN(CLASS, NAME, VERSION, DESCRIPTION, OPTIONS)                                                  \
+  PCMPC_PLUGIN_CLASS_(::pcmpc::plugin::Family::TubeDesigner, ::pcmpc::tube::TubeDesigner, CLASS, NAME, VERSION, DESCRIPTION, \
+                      OPTIONS)
+/// A model: FACTORY is `std::unique_ptr<pcmpc::model::Model>(const Options&)` (it may choose the
+/// class from the options, e.g. the integrator).
+#define PCMPC_MODEL_PLUGIN(NAME, VERSION, DESCRIPTION, OPTIONS, FACTORY) \
+  PCMPC_PLUGIN_FACTORY_(::pcmpc::plugin::Family::Model, ::pcmpc::model::Model, NAME, VERSION, DESCRIPTION, OPTIONS, FACTORY)

@@ -3,6 +3,7 @@
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/dll/shared_library.hpp>
 #include <algorithm>
+#include <cmath>
 #include <boost/filesystem.hpp>
 #include <cstdlib>
 #include <map>
@@ -199,6 +200,63 @@ std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems
     }
   }
   return out;
+}
+
+namespace {
+// "number > 0", "integer in [0, 20]", "one of `a`, `b`", "array", "object"
+std::string typeText(const nlohmann::json& o) {
+  auto num = [](const nlohmann::json& v) {  // 0.0 as "0"
+    const double x = v.get<double>();
+    return x == std::floor(x) && std::abs(x) < 1e15 ? std::to_string(static_cast<long long>(x)) : v.dump();
+  };
+  if (o.contains("enum")) {
+    std::string t = "one of ";
+    for (size_t i = 0; i < o["enum"].size(); ++i) t += (i ? ", `" : "`") + o["enum"][i].get<std::string>() + "`";
+    return t;
+  }
+  std::string t = o.value("type", std::string("any"));
+  if (o.contains("minimum") && o.contains("maximum")) return t + " in [" + num(o["minimum"]) + ", " + num(o["maximum"]) + "]";
+  if (o.contains("exclusiveMinimum")) t += " > " + num(o["exclusiveMinimum"]);
+  if (o.contains("minimum")) t += " >= " + num(o["minimum"]);
+  if (o.contains("maximum")) t += " <= " + num(o["maximum"]);
+  if (t == "object" && o.contains("properties")) {
+    std::string keys;
+    for (auto it = o["properties"].begin(); it != o["properties"].end(); ++it) keys += (keys.empty() ? "" : ", ") + std::string("`") + it.key() + "`";
+    t += " {" + keys + "}";
+  }
+  return t;
+}
+std::string cell(std::string s) {  // a Markdown table cell: '|' escaped
+  std::string out;
+  for (char c : s) out += c == '|' ? std::string("\\|") : std::string(1, c);
+  return out;
+}
+}  // namespace
+
+std::string optionsMarkdown(const std::vector<PluginDescription>& plugins) {
+  std::ostringstream os;
+  os << "# Plugin options\n\n"
+        "Every option of every plugin that comes with pcmpc: its type and bounds, its default and what it does. The\n"
+        "tables are generated from each plugin's option declaration (`plugin::OptionList`, the one place the options are\n"
+        "written) by `pcmpc plugins --markdown > docs/plugin-options.md`; a test fails when this file and the plugins\n"
+        "disagree. Options go in the `\"options\"` object next to the plugin's name (docs/json-reference.md).\n";
+  for (const auto& d : plugins) {
+    os << "\n## " << toString(d.family) << " `" << d.name << "` (" << d.version << ")\n\n" << d.description << "\n\n";
+    const nlohmann::json props = d.optionsSchema.value("properties", nlohmann::json::object());
+    if (props.empty()) {
+      os << "No options.\n";
+      continue;
+    }
+    const nlohmann::json required = d.optionsSchema.value("required", nlohmann::json::array());
+    os << "| option | type | default | description |\n|---|---|---|---|\n";
+    for (auto it = props.begin(); it != props.end(); ++it) {
+      const nlohmann::json& o = it.value();
+      const bool req = std::find(required.begin(), required.end(), it.key()) != required.end();
+      const std::string def = o.contains("default") ? "`" + o["default"].dump() + "`" : (req ? "required" : "none");
+      os << "| `" << it.key() << "` | " << cell(typeText(o)) << " | " << def << " | " << cell(o.value("description", "")) << " |\n";
+    }
+  }
+  return os.str();
 }
 
 }  // namespace pcmpc::plugin

@@ -28,6 +28,10 @@ struct PluginDescription {
   nlohmann::json optionsSchema;
 };
 
+/// The option tables of docs/plugin-options.md (`pcmpc plugins --markdown`): per plugin, every
+/// option's key, type and bounds, default and description, from its declaration (plugin/options.hpp).
+std::string optionsMarkdown(const std::vector<PluginDescription>& plugins);
+
 class Registry {
  public:
   /// Search path, in order: extraPaths (the config's plugin_paths), $PCMPC_PLUGIN_PATH

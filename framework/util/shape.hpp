@@ -40,4 +40,10 @@ void requireSize(const V& v, Eigen::Index size, const char* what) {
   if (v.size() != size) requireSize(v, size, std::string(what));
 }
 
+/// `v` if it has `size` entries, else ConfigError at `pointer` ("expected a vector of size n, got
+/// size m"): for inputs whose place is known (a JSON pointer, relative to a plugin's options).
+Eigen::VectorXd sizedAt(Eigen::VectorXd v, const std::string& pointer, Eigen::Index size);
+/// `M` if it is rows x cols (a negative count: any), else ConfigError at `pointer` naming both shapes.
+Eigen::MatrixXd shapedAt(Eigen::MatrixXd M, const std::string& pointer, Eigen::Index rows, Eigen::Index cols);
+
 }  // namespace pcmpc

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "model/continuous.hpp"
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 
 namespace {
@@ -28,38 +29,45 @@ class CartPole final : public pcmpc::model::AutoDiffContinuousModel<CartPole, 4,
   double M_, m_, l_, g_;
 };
 
-std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
-  auto ct = std::make_shared<CartPole>(o.at("cart_mass").get<double>(), o.at("pole_mass").get<double>(),
-                                       o.at("pole_length").get<double>(), o.at("gravity").get<double>());
-  const double Ts = o.at("Ts").get<double>();
-  if (o.at("integrator").get<std::string>() == "rk4") return pcmpc::model::makeRk4Model(ct, Ts, o.at("substeps").get<int>());
-  pcmpc::model::CvodesOptions co;
-  co.relTol = o.at("rel_tol").get<double>();
-  co.absTol = o.at("abs_tol").get<double>();
-  co.method = o.at("method").get<std::string>() == "adams" ? pcmpc::model::CvodesOptions::Method::Adams
-                                                             : pcmpc::model::CvodesOptions::Method::Bdf;
-  co.sensitivityErrorControl = o.at("sensitivity_error_control").get<bool>();
-  return pcmpc::model::makeCvodesModel(ct, Ts, co);
-}
+struct Options {
+  double cartMass, poleMass, poleLength, gravity, Ts;
+  bool rk4;
+  int substeps;
+  double relTol, absTol;
+  pcmpc::model::CvodesOptions::Method method;
+  bool sensitivityErrorControl;
+};
 
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "cart_mass": {"type": "number", "exclusiveMinimum": 0, "default": 1.0, "description": "M [kg]"},
-    "pole_mass": {"type": "number", "exclusiveMinimum": 0, "default": 0.1, "description": "m [kg]"},
-    "pole_length": {"type": "number", "exclusiveMinimum": 0, "default": 0.5, "description": "l [m], pivot to centre of mass"},
-    "gravity": {"type": "number", "default": 9.81, "description": "g [m/s^2]"},
-    "Ts": {"type": "number", "exclusiveMinimum": 0, "default": 0.05, "description": "sampling time [s] (zero-order hold)"},
-    "integrator": {"enum": ["cvodes", "rk4"], "default": "cvodes", "description": "CVODES with sensitivities, or fixed-step RK4"},
-    "substeps": {"type": "integer", "minimum": 1, "default": 10, "description": "RK4 steps per sample"},
-    "rel_tol": {"type": "number", "exclusiveMinimum": 0, "default": 1e-10, "description": "CVODES relative tolerance"},
-    "abs_tol": {"type": "number", "exclusiveMinimum": 0, "default": 1e-10, "description": "CVODES absolute tolerance"},
-    "method": {"enum": ["bdf", "adams"], "default": "bdf", "description": "CVODES multistep family: BDF (stiff) or Adams (non-stiff)"},
-    "sensitivity_error_control": {"type": "boolean", "default": true, "description": "CVODES: sensitivities in the local error test"}
-  }
-})JSON";
+using pcmpc::plugin::above;
+using Method = pcmpc::model::CvodesOptions::Method;
+const pcmpc::plugin::OptionList<Options> kOptions =
+    pcmpc::plugin::OptionList<Options>()
+        .number("cart_mass", &Options::cartMass, 1.0, "M [kg]", above(0))
+        .number("pole_mass", &Options::poleMass, 0.1, "m [kg]", above(0))
+        .number("pole_length", &Options::poleLength, 0.5, "l [m], pivot to centre of mass", above(0))
+        .number("gravity", &Options::gravity, 9.81, "g [m/s^2]")
+        .number("Ts", &Options::Ts, 0.05, "sampling time [s] (zero-order hold)", above(0))
+        .choice<bool>("integrator", &Options::rk4, {{"cvodes", false}, {"rk4", true}}, "cvodes",
+                      "CVODES with sensitivities, or fixed-step RK4")
+        .integer("substeps", &Options::substeps, 10, "RK4 steps per sample", pcmpc::plugin::atLeast(1))
+        .number("rel_tol", &Options::relTol, 1e-10, "CVODES relative tolerance", above(0))
+        .number("abs_tol", &Options::absTol, 1e-10, "CVODES absolute tolerance", above(0))
+        .choice<Method>("method", &Options::method, {{"bdf", Method::Bdf}, {"adams", Method::Adams}}, "bdf",
+                        "CVODES multistep family: BDF (stiff) or Adams (non-stiff)")
+        .flag("sensitivity_error_control", &Options::sensitivityErrorControl, true, "CVODES: sensitivities in the local error test");
+
+std::unique_ptr<pcmpc::model::Model> create(const Options& o) {
+  auto ct = std::make_shared<CartPole>(o.cartMass, o.poleMass, o.poleLength, o.gravity);
+  if (o.rk4) return pcmpc::model::makeRk4Model(ct, o.Ts, o.substeps);
+  pcmpc::model::CvodesOptions co;
+  co.relTol = o.relTol;
+  co.absTol = o.absTol;
+  co.method = o.method;
+  co.sensitivityErrorControl = o.sensitivityErrorControl;
+  return pcmpc::model::makeCvodesModel(ct, o.Ts, co);
+}
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "cart-pole", "1.0.0",
-             "continuous-time cart-pole (physical parameters), ZOH by CVODES with sensitivities or RK4", kSchema, create)
+PCMPC_MODEL_PLUGIN("cart-pole", "1.0.0", "continuous-time cart-pole (physical parameters), ZOH by CVODES with sensitivities or RK4",
+                   kOptions, create)

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "model/autodiff_model.hpp"
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 
 namespace {
@@ -32,21 +33,18 @@ class Cs2Sine final : public pcmpc::model::AutoDiffModel<Cs2Sine, 2, 1> {
   double a_, b_, c_;
 };
 
-std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
-  return std::make_unique<Cs2Sine>(o.at("a").get<double>(), o.at("b").get<double>(), o.at("linear_part").get<double>());
-}
+struct Options {
+  double a, b, linearPart;
+};
 
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "a": {"type": "number", "default": 1, "description": "gain of sin(x1)"},
-    "b": {"type": "number", "default": 1, "description": "input gain"},
-    "linear_part": {"type": "number", "default": 0.46,
-                    "description": "c in the structure A = [0 1; c 0], g(x) = [0; a sin(x1) - c x1]"}
-  }
-})JSON";
+const pcmpc::plugin::OptionList<Options> kOptions =
+    pcmpc::plugin::OptionList<Options>()
+        .number("a", &Options::a, 1, "gain of sin(x1)")
+        .number("b", &Options::b, 1, "input gain")
+        .number("linear_part", &Options::linearPart, 0.46, "c in the structure A = [0 1; c 0], g(x) = [0; a sin(x1) - c x1]");
+
+std::unique_ptr<pcmpc::model::Model> create(const Options& o) { return std::make_unique<Cs2Sine>(o.a, o.b, o.linearPart); }
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "cs2-sine", "1.0.0",
-             "case study 2: x1+ = x2, x2+ = a sin(x1) + b u (AutoDiff Jacobians)", kSchema, create)
+PCMPC_MODEL_PLUGIN("cs2-sine", "1.0.0", "case study 2: x1+ = x2, x2+ = a sin(x1) + b u (AutoDiff Jacobians)", kOptions, create)

@@ -19,29 +19,19 @@ using Eigen::VectorXd;
 using Ipopt::Index;
 using Ipopt::Number;
 
-IpoptOptions IpoptOptions::fromJson(const nlohmann::json& o) {
-  IpoptOptions opt;
-  opt.maxIterations = o.at("max_iterations").get<int>();
-  opt.tolerance = o.at("tolerance").get<double>();
-  opt.wallTimeLimit = o.at("time_limit").get<double>();
-  opt.exactHessian = o.at("hessian").get<std::string>() == "exact";
-  opt.printLevel = o.at("print_level").get<int>();
-  return opt;
-}
-
-const char* ipoptOptionsSchema() {
-  return R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "max_iterations": {"type": "integer", "minimum": 1, "default": 3000, "description": "Ipopt max_iter"},
-    "tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-8, "description": "Ipopt tol"},
-    "time_limit": {"type": "number", "minimum": 0, "default": 0, "description": "wall-clock seconds per solve, 0 for none"},
-    "hessian": {"enum": ["exact", "limited-memory"], "default": "exact",
-                "description": "exact Hessian of the Lagrangian, or L-BFGS"},
-    "print_level": {"type": "integer", "minimum": 0, "maximum": 12, "default": 0,
-                    "description": "Ipopt print_level; the output goes to the log at debug level (--verbose)"}
-  }
-})JSON";
+const plugin::OptionList<IpoptOptions>& ipoptOptions() {
+  using plugin::above;
+  using plugin::atLeast;
+  static const plugin::OptionList<IpoptOptions> list =
+      plugin::OptionList<IpoptOptions>()
+          .integer("max_iterations", &IpoptOptions::maxIterations, 3000, "Ipopt max_iter", atLeast(1))
+          .number("tolerance", &IpoptOptions::tolerance, 1e-8, "Ipopt tol", above(0))
+          .number("time_limit", &IpoptOptions::wallTimeLimit, 0, "wall-clock seconds per solve, 0 for none", atLeast(0))
+          .choice<bool>("hessian", &IpoptOptions::exactHessian, {{"exact", true}, {"limited-memory", false}}, "exact",
+                        "exact Hessian of the Lagrangian, or L-BFGS")
+          .integer("print_level", &IpoptOptions::printLevel, 0,
+                   "Ipopt print_level; the output goes to the log at debug level (--verbose)", plugin::between(0, 12));
+  return list;
 }
 
 namespace {

@@ -46,9 +46,8 @@ class QpAsNlp final : public pcmpc::solver::NlpProblem {
 
 class IpoptQp final : public pcmpc::solver::QpSolver {
  public:
-  explicit IpoptQp(const nlohmann::json& o) : runner_(qpOptions(o)) {}
-  static pcmpc::plugins::IpoptOptions qpOptions(const nlohmann::json& o) {
-    auto opt = pcmpc::plugins::IpoptOptions::fromJson(o);
+  explicit IpoptQp(const pcmpc::plugins::IpoptOptions& o) : runner_(qpOptions(o)) {}
+  static pcmpc::plugins::IpoptOptions qpOptions(pcmpc::plugins::IpoptOptions opt) {
     opt.constantDerivatives = true;
     return opt;
   }
@@ -88,9 +87,7 @@ class IpoptQp final : public pcmpc::solver::QpSolver {
   pcmpc::plugins::IpoptRunner runner_;
 };
 
-std::unique_ptr<pcmpc::solver::QpSolver> create(const nlohmann::json& o) { return std::make_unique<IpoptQp>(o); }
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::QpSolver, "ipopt", "1.0.0",
-             "QPs through Ipopt's interior-point method (reference solver; slow per solve)",
-             pcmpc::plugins::ipoptOptionsSchema(), create)
+PCMPC_QP_SOLVER_PLUGIN(IpoptQp, "ipopt", "1.0.0", "QPs through Ipopt's interior-point method (reference solver; slow per solve)",
+                       pcmpc::plugins::ipoptOptions())

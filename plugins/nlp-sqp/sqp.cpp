@@ -25,11 +25,11 @@ double violation(const VectorXd& c, const VectorXd& x, const VectorXd& gl, const
 
 solver::NlpResult Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm) {
   solver::NlpResult res;
-  solve(p, warm, res);
+  solveInto(p, warm, res);
   return res;
 }
 
-void Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, solver::NlpResult& res) {
+void Sqp::solveInto(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, solver::NlpResult& res) {
   const auto t0 = std::chrono::steady_clock::now();
   const Index n = p.numVariables(), m = p.numConstraints();
   VectorXd &xl = xl_, &xu = xu_, &gl = gl_, &gu = gu_;  // member buffers: reused by every solve
@@ -142,7 +142,7 @@ void Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, s
     qpws_.activeSet.reserve(static_cast<size_t>(n));
     qpws_.activeSet = activeSet_;
     solver::QpSolution& s = qps_;
-    qp_.solve(qp, &qpws_, s);
+    qp_.solveInto(qp, &qpws_, s);
     res.iterations = it + 1;
     bool elastic = false;
     if (s.status == solver::QpStatus::Infeasible && nin > 0) {
@@ -164,7 +164,7 @@ void Sqp::solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, s
       eq.bin.resize(nin + 1);
       eq.bin << qp.bin, 0.0;
       solver::QpSolution& se = qpElasticSolution_;
-      qpElastic_.solve(eq, nullptr, se);
+      qpElastic_.solveInto(eq, nullptr, se);
       if (se.ok()) {
         s.status = solver::QpStatus::Optimal;
         s.x = se.x.head(n);

@@ -10,24 +10,30 @@
 
 namespace pcmpc::plugins {
 
+/// The plugin's defaults are in plugin.cpp's option list (the one declaration).
 struct SqpOptions {
-  int maxIterations = 50;       ///< 1 = real-time iteration (one QP, full step)
-  double tolerance = 1e-8;      ///< KKT tolerance (stationarity and feasibility, scaled)
-  double timeLimit = 0.0;       ///< seconds, 0 = none
-  bool exactHessian = false;    ///< false: the objective's Hessian only (Gauss-Newton for quadratic costs)
-  double regularization = 1e-8; ///< added to the Hessian's diagonal (more until it is positive definite)
+  int maxIterations;       ///< 1 = real-time iteration (one QP, full step)
+  double tolerance;        ///< KKT tolerance (stationarity and feasibility, scaled)
+  double timeLimit;        ///< seconds, 0 = none
+  bool exactHessian;       ///< false: the objective's Hessian only (Gauss-Newton for quadratic costs)
+  double regularization;   ///< added to the Hessian's diagonal (more until it is positive definite)
 };
 
-class Sqp {
+/// The "sqp" NLP solver.
+class Sqp final : public solver::NlpSolver {
  public:
-  explicit Sqp(SqpOptions o)
+  explicit Sqp(const SqpOptions& o)
       : opt_(o), qp_({2000, 1e-10, 0.0, 1e-5, 1}), qpElastic_({2000, 1e-10, 0.0, 1e-5, 1}), optionTimeLimit_(o.timeLimit) {}
+  std::string name() const override { return "sqp"; }
   /// A deadline budget in seconds (0: none) on top of the options' time limit.
-  void setTimeLimit(double seconds) { opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
-  solver::NlpResult solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm);
+  bool setTimeLimit(double seconds) override {
+    opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds);
+    return true;
+  }
+  solver::NlpResult solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm) override;
   /// The same into `res` (every buffer reused: no allocation once the sizes have been seen, unless
   /// the QP needs its elastic relaxation).
-  void solve(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, solver::NlpResult& res);
+  void solveInto(const solver::NlpProblem& p, const solver::NlpWarmStart& warm, solver::NlpResult& res) override;
 
  private:
   SqpOptions opt_;

@@ -132,11 +132,11 @@ const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H
 
 QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm) {
   QpSolution out;
-  solve(p, warm, out);
+  solveInto(p, warm, out);
   return out;
 }
 
-void GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out) {
+void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out) {
   solver::checkShapes(p);
   const auto t0 = std::chrono::steady_clock::now();
   out.status = QpStatus::NumericalFailure;

@@ -10,24 +10,31 @@
 
 namespace pcmpc::plugins {
 
+/// The plugin's defaults are in plugin.cpp's option list (the one declaration); the SQP plugin
+/// gives all of them.
 struct GoldfarbIdnaniOptions {
-  int maxIterations = 2000;
-  double tolerance = 1e-11;     ///< primal feasibility, relative to 1 + |b_i| + |x|_inf
-  double timeLimit = 0.0;       ///< seconds, 0 = none
-  double kktTolerance = 1e-6;   ///< the returned point's KKT residual must be below this
+  int maxIterations;
+  double tolerance;             ///< primal feasibility, relative to 1 + |b_i| + |x|_inf
+  double timeLimit;             ///< seconds, 0 = none
+  double kktTolerance;          ///< the returned point's KKT residual must be below this
   /// Distinct Hessians whose factorisation is kept (0: factorise every solve, e.g. an SQP's
   /// changing Hessians).
   size_t keptFactorizations = 8;
 };
 
-class GoldfarbIdnani {
+/// The "dense-active-set" QP solver (a plugin as it stands, and the SQP's QP solver).
+class GoldfarbIdnani final : public solver::QpSolver {
  public:
-  explicit GoldfarbIdnani(GoldfarbIdnaniOptions opt = {}) : opt_(opt), optionTimeLimit_(opt.timeLimit) {}
+  explicit GoldfarbIdnani(const GoldfarbIdnaniOptions& opt) : opt_(opt), optionTimeLimit_(opt.timeLimit) {}
+  std::string name() const override { return "dense-active-set"; }
   /// A deadline budget in seconds (0: none) on top of the options' time limit.
-  void setTimeLimit(double seconds) { opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds); }
-  solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm);
+  bool setTimeLimit(double seconds) override {
+    opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds);
+    return true;
+  }
+  solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm) override;
   /// The same into `out` (its buffers reused: no allocation once the sizes have been seen).
-  void solve(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out);
+  void solveInto(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out) override;
 
  private:
   bool addToFactorization(const Eigen::Ref<const Eigen::VectorXd>& normal);  // false when linearly dependent

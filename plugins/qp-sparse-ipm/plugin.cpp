@@ -4,6 +4,7 @@
 // equalities are eliminated.
 #include <Eigen/Dense>
 
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 #include "riccati_ipm.hpp"
 
@@ -16,9 +17,7 @@ namespace solver = pcmpc::solver;
 
 class SparseIpm final : public solver::QpSolver, public solver::StagedQpSolver {
  public:
-  explicit SparseIpm(const nlohmann::json& o)
-      : ipm_({o.at("max_iterations").get<int>(), o.at("tolerance").get<double>(), o.at("gap_tolerance").get<double>(),
-              o.at("time_limit").get<double>(), o.at("screening").get<bool>(), o.at("screening_rounds").get<int>()}) {}
+  explicit SparseIpm(const pcmpc::plugins::RiccatiIpmOptions& o) : ipm_(o) {}
   std::string name() const override { return "sparse-ipm"; }
   solver::StagedQpSolver* staged() override { return this; }
   bool setTimeLimit(double seconds) override {
@@ -85,29 +84,26 @@ class SparseIpm final : public solver::QpSolver, public solver::StagedQpSolver {
   pcmpc::plugins::RiccatiIpm ipm_;
 };
 
-std::unique_ptr<solver::QpSolver> create(const nlohmann::json& o) { return std::make_unique<SparseIpm>(o); }
-
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "max_iterations": {"type": "integer", "minimum": 1, "default": 100,
-                       "description": "cap on interior-point iterations (each one Riccati factorisation)"},
-    "tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-8,
-                  "description": "stationarity and primal residuals, relative to the data and to the size of their terms"},
-    "gap_tolerance": {"type": "number", "exclusiveMinimum": 0, "default": 1e-10,
-                      "description": "duality gap s'lambda, relative to 1 + |objective|"},
-    "time_limit": {"type": "number", "minimum": 0, "default": 0,
-                   "description": "seconds per solve, 0 for none"},
-    "screening": {"type": "boolean", "default": false,
-                  "description": "experimental: with a warm start, solve first on a working set of rows (nx + nu + 1 nearest per stage, the violated ones, the previous solve's final set), then add the most violated rows of each stage and solve again until every row holds (exact; pays when few rounds are needed)"},
-    "screening_rounds": {"type": "integer", "minimum": 1, "default": 8,
-                         "description": "working-set rounds before every row is taken"}
-  }
-})JSON";
+using Options = pcmpc::plugins::RiccatiIpmOptions;
+using pcmpc::plugin::above;
+using pcmpc::plugin::atLeast;
+const pcmpc::plugin::OptionList<Options> kOptions =
+    pcmpc::plugin::OptionList<Options>()
+        .integer("max_iterations", &Options::maxIterations, 100, "cap on interior-point iterations (each one Riccati factorisation)",
+                 atLeast(1))
+        .number("tolerance", &Options::tolerance, 1e-8,
+                "stationarity and primal residuals, relative to the data and to the size of their terms", above(0))
+        .number("gap_tolerance", &Options::gapTolerance, 1e-10, "duality gap s'lambda, relative to 1 + |objective|", above(0))
+        .number("time_limit", &Options::timeLimit, 0, "seconds per solve, 0 for none", atLeast(0))
+        .flag("screening", &Options::screening, false,
+              "experimental: with a warm start, solve first on a working set of rows (nx + nu + 1 nearest per stage, the violated "
+              "ones, the previous solve's final set), then add the most violated rows of each stage and solve again until every row "
+              "holds (exact; pays when few rounds are needed)")
+        .integer("screening_rounds", &Options::screeningRounds, 8, "working-set rounds before every row is taken", atLeast(1));
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::QpSolver, "sparse-ipm", "1.0.0",
+PCMPC_QP_SOLVER_PLUGIN(SparseIpm, "sparse-ipm", "1.0.0",
              "stage-structured convex QPs by a primal-dual interior-point method with a Riccati recursion per "
              "Newton step (cost linear in the horizon; dense QPs as one stage)",
-             kSchema, create)
+             kOptions)

@@ -13,13 +13,14 @@
 
 namespace pcmpc::plugins {
 
+/// The defaults are in plugin.cpp's option list (the one declaration).
 struct RiccatiIpmOptions {
-  int maxIterations = 100;
-  double tolerance = 1e-8;      ///< KKT residuals relative to the data and the terms' size
-  double gapTolerance = 1e-10;  ///< duality gap s'lambda relative to 1 + |f|
-  double timeLimit = 0.0;   ///< seconds per solve, 0 for none
-  bool screening = false;    ///< solve on a working set of rows first (exact: checked, then grown)
-  int screeningRounds = 8;   ///< working-set rounds before falling back to every row
+  int maxIterations;
+  double tolerance;      ///< KKT residuals relative to the data and the terms' size
+  double gapTolerance;   ///< duality gap s'lambda relative to 1 + |f|
+  double timeLimit;      ///< seconds per solve, 0 for none
+  bool screening;        ///< solve on a working set of rows first (exact: checked, then grown)
+  int screeningRounds;   ///< working-set rounds before falling back to every row
 };
 
 class RiccatiIpm {

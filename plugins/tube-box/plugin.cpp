@@ -1,6 +1,6 @@
 // tube_designer plugin "box": a given box |e_i| <= half_widths_i (a design choice checked
 // empirically, e.g. case study 2's Child tube, for which no fixed tube is robustly invariant).
-#include "json/json.hpp"
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 #include "tube/tube_designer.hpp"
 
@@ -8,10 +8,13 @@ namespace {
 
 class BoxDesigner final : public pcmpc::tube::TubeDesigner {
  public:
-  explicit BoxDesigner(const nlohmann::json& o) : o_(o) {}
+  struct Options {
+    std::optional<Eigen::VectorXd> halfWidths;
+  };
+  explicit BoxDesigner(const Options& o) : o_(o) {}
   std::string name() const override { return "box"; }
   pcmpc::tube::Tube design(const pcmpc::tube::TubeContext& c) const override {
-    const Eigen::VectorXd hw = pcmpc::json::readVector(o_.at("half_widths"), "/half_widths", c.A.rows());
+    const Eigen::VectorXd hw = pcmpc::sizedAt(*o_.halfWidths, "/half_widths", c.A.rows());
     pcmpc::tube::Tube t;
     t.polytope = pcmpc::sets::Polytope::symmetricBox(hw);
     t.support = std::make_shared<pcmpc::sets::Polytope>(t.polytope);
@@ -29,17 +32,12 @@ class BoxDesigner final : public pcmpc::tube::TubeDesigner {
   }
 
  private:
-  nlohmann::json o_;
+  Options o_;
 };
 
-std::unique_ptr<pcmpc::tube::TubeDesigner> create(const nlohmann::json& o) { return std::make_unique<BoxDesigner>(o); }
-
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false, "required": ["half_widths"],
-  "properties": {"half_widths": {"type": "array", "description": "|e_i| <= half_widths_i"}}
-})JSON";
+const pcmpc::plugin::OptionList<BoxDesigner::Options> kOptions = pcmpc::plugin::OptionList<BoxDesigner::Options>().vector(
+    "half_widths", &BoxDesigner::Options::halfWidths, "|e_i| <= half_widths_i", true);
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::TubeDesigner, "box", "1.0.0",
-             "a given box tube (reports whether it is robustly invariant)", kSchema, create)
+PCMPC_TUBE_DESIGNER_PLUGIN(BoxDesigner, "box", "1.0.0", "a given box tube (reports whether it is robustly invariant)", kOptions)

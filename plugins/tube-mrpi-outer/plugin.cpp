@@ -3,7 +3,7 @@
 // the options give one (e.g. a Parent's model-error bound W^P).
 #include <chrono>
 
-#include "json/json.hpp"
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 #include "sets/mrpi.hpp"
 #include "tube/options.hpp"
@@ -13,16 +13,22 @@ namespace {
 
 class MrpiOuterDesigner final : public pcmpc::tube::TubeDesigner {
  public:
-  explicit MrpiOuterDesigner(const nlohmann::json& o) : o_(o) {}
+  struct Options {
+    double epsilon;
+    int maxTerms;
+    long maxFacets;
+    std::optional<pcmpc::plugin::BoxOption> disturbance;
+  };
+  explicit MrpiOuterDesigner(const Options& o) : o_(o) {}
   std::string name() const override { return "mrpi-outer"; }
   pcmpc::tube::Tube design(const pcmpc::tube::TubeContext& c) const override {
     using pcmpc::sets::Polytope;
-    const auto given = pcmpc::tube::disturbanceOption(o_, c.A.rows());
+    const auto given = pcmpc::tube::disturbanceOption(o_.disturbance, c.A.rows());
     const Polytope W = given ? *given : c.W;
     pcmpc::sets::MrpiOptions mo;
-    mo.epsilon = o_.at("epsilon").get<double>();
-    mo.maxTerms = o_.at("max_terms").get<int>();
-    mo.maxFacets = o_.at("max_facets").get<long>();
+    mo.epsilon = o_.epsilon;
+    mo.maxTerms = o_.maxTerms;
+    mo.maxFacets = o_.maxFacets;
     const auto t0 = std::chrono::steady_clock::now();
     auto F = std::make_shared<pcmpc::sets::MrpiOuter>(c.A + c.B * c.K, W, mo);
     pcmpc::tube::Tube t;
@@ -40,27 +46,22 @@ class MrpiOuterDesigner final : public pcmpc::tube::TubeDesigner {
   }
 
  private:
-  nlohmann::json o_;
+  Options o_;
 };
 
-std::unique_ptr<pcmpc::tube::TubeDesigner> create(const nlohmann::json& o) { return std::make_unique<MrpiOuterDesigner>(o); }
-
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "epsilon": {"type": "number", "exclusiveMinimum": 0, "default": 1e-3,
-                "description": "accuracy of the outer approximation (infinity norm)"},
-    "max_terms": {"type": "integer", "minimum": 1, "default": 5000, "description": "cap on the number of Minkowski terms s"},
-    "max_facets": {"type": "integer", "minimum": 4, "default": 20000,
-                   "description": "cap on the explicit tube's facets (dimension >= 3: 2 C(s n, n - 1) before pruning); above it the design fails with a message"},
-    "disturbance": {"type": "object", "additionalProperties": false, "required": ["lower", "upper"],
-                    "properties": {"lower": {"type": "array"}, "upper": {"type": "array"}},
-                    "description": "box W to reject instead of the system's disturbance (a Parent's model error W^P)"}
-  }
-})JSON";
+using Options = MrpiOuterDesigner::Options;
+using pcmpc::plugin::atLeast;
+const pcmpc::plugin::OptionList<Options> kOptions =
+    pcmpc::plugin::OptionList<Options>()
+        .number("epsilon", &Options::epsilon, 1e-3, "accuracy of the outer approximation (infinity norm)", pcmpc::plugin::above(0))
+        .integer("max_terms", &Options::maxTerms, 5000, "cap on the number of Minkowski terms s", atLeast(1))
+        .integer("max_facets", &Options::maxFacets, 20000L,
+                 "cap on the explicit tube's facets (dimension >= 3: 2 C(s n, n - 1) before pruning); above it the design fails with a "
+                 "message",
+                 atLeast(4))
+        .box("disturbance", &Options::disturbance, "box W to reject instead of the system's disturbance (a Parent's model error W^P)");
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::TubeDesigner, "mrpi-outer", "1.0.0",
-             "epsilon-outer approximation of the minimal robust positively invariant set (Rakovic et al. 2005)", kSchema,
-             create)
+PCMPC_TUBE_DESIGNER_PLUGIN(MrpiOuterDesigner, "mrpi-outer", "1.0.0",
+                           "epsilon-outer approximation of the minimal robust positively invariant set (Rakovic et al. 2005)", kOptions)

@@ -3,7 +3,7 @@
 // (sets/template_rpi.hpp), so that a corridor's row count is bounded by design in any dimension.
 #include <chrono>
 
-#include "json/json.hpp"
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 #include "sets/template_rpi.hpp"
 #include "tube/options.hpp"
@@ -13,7 +13,15 @@ namespace {
 
 class RpiDirectionsDesigner final : public pcmpc::tube::TubeDesigner {
  public:
-  explicit RpiDirectionsDesigner(const nlohmann::json& o) : o_(o) {}
+  struct Options {
+    std::optional<Eigen::MatrixXd> directions;
+    int powers;
+    bool eigen;
+    double margin;
+    int maxIterations;
+    std::optional<pcmpc::plugin::BoxOption> disturbance;
+  };
+  explicit RpiDirectionsDesigner(const Options& o) : o_(o) {}
   std::string name() const override { return "rpi-directions"; }
   pcmpc::tube::Tube design(const pcmpc::tube::TubeContext& c) const override {
     using pcmpc::sets::Polytope;
@@ -21,19 +29,17 @@ class RpiDirectionsDesigner final : public pcmpc::tube::TubeDesigner {
     const Eigen::Index n = c.A.rows();
     const Eigen::MatrixXd AK = c.A + c.B * c.K;
     pcmpc::tube::Tube t;
-    t.disturbance = pcmpc::tube::disturbanceOption(o_, n);
+    t.disturbance = pcmpc::tube::disturbanceOption(o_.disturbance, n);
     const Polytope W = t.disturbance ? *t.disturbance : c.W;
     Eigen::MatrixXd C;
-    if (o_.contains("directions")) {
-      const auto& d = o_["directions"];
-      if (!d.is_array() || d.empty()) throw pcmpc::ConfigError("/directions", "must be a non-empty array of rows");
-      C = pcmpc::json::readMatrix(d, "/directions", static_cast<Eigen::Index>(d.size()), n);
+    if (o_.directions) {
+      C = pcmpc::shapedAt(*o_.directions, "/directions", -1, n);
     } else {
-      C = pcmpc::sets::defaultTemplate(AK, o_.at("powers").get<int>(), o_.at("eigen").get<bool>());
+      C = pcmpc::sets::defaultTemplate(AK, o_.powers, o_.eigen);
     }
     pcmpc::sets::TemplateRpiOptions to;
-    to.margin = o_.at("margin").get<double>();
-    to.maxIterations = o_.at("max_iterations").get<int>();
+    to.margin = o_.margin;
+    to.maxIterations = o_.maxIterations;
     const auto r = pcmpc::sets::templateRpi(AK, W, C, to);
     t.polytope = r.set.removeRedundant();
     t.support = std::make_shared<Polytope>(t.polytope);
@@ -47,29 +53,22 @@ class RpiDirectionsDesigner final : public pcmpc::tube::TubeDesigner {
   }
 
  private:
-  nlohmann::json o_;
+  Options o_;
 };
 
-std::unique_ptr<pcmpc::tube::TubeDesigner> create(const nlohmann::json& o) { return std::make_unique<RpiDirectionsDesigner>(o); }
-
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "directions": {"type": "array", "description": "facet normals, one row of n numbers each (default: the template below)"},
-    "powers": {"type": "integer", "minimum": 0, "maximum": 20, "default": 2,
-               "description": "default template: +-e_i' (A + B K)^j for j = 0..powers"},
-    "eigen": {"type": "boolean", "default": true, "description": "default template: also +- the rows of the inverse real eigenvector basis"},
-    "margin": {"type": "number", "exclusiveMinimum": 0, "default": 0.001,
-               "description": "relative inflation of the returned set over the last iterate (its invariance margin)"},
-    "max_iterations": {"type": "integer", "minimum": 1, "default": 5000, "description": "cap on the fixed-point iteration"},
-    "disturbance": {"type": "object", "additionalProperties": false, "required": ["lower", "upper"],
-                    "properties": {"lower": {"type": "array"}, "upper": {"type": "array"}},
-                    "description": "box W to reject instead of the level's disturbance (a Parent's model error W^P)"}
-  }
-})JSON";
+using Options = RpiDirectionsDesigner::Options;
+using pcmpc::plugin::atLeast;
+const pcmpc::plugin::OptionList<Options> kOptions =
+    pcmpc::plugin::OptionList<Options>()
+        .matrix("directions", &Options::directions, "facet normals, one row of n numbers each (default: the template below)")
+        .integer("powers", &Options::powers, 2, "default template: +-e_i' (A + B K)^j for j = 0..powers", pcmpc::plugin::between(0, 20))
+        .flag("eigen", &Options::eigen, true, "default template: also +- the rows of the inverse real eigenvector basis")
+        .number("margin", &Options::margin, 0.001, "relative inflation of the returned set over the last iterate (its invariance margin)",
+                pcmpc::plugin::above(0))
+        .integer("max_iterations", &Options::maxIterations, 5000, "cap on the fixed-point iteration", atLeast(1))
+        .box("disturbance", &Options::disturbance, "box W to reject instead of the level's disturbance (a Parent's model error W^P)");
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::TubeDesigner, "rpi-directions", "1.0.0",
-             "robustly positively invariant polytope with fixed facet directions (fixed-point LPs, any dimension)", kSchema,
-             create)
+PCMPC_TUBE_DESIGNER_PLUGIN(RpiDirectionsDesigner, "rpi-directions", "1.0.0",
+                           "robustly positively invariant polytope with fixed facet directions (fixed-point LPs, any dimension)", kOptions)

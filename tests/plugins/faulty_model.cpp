@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "model/model.hpp"
+#include "plugin/options.hpp"
 #include "plugin/plugin_api.hpp"
 
 namespace {
@@ -47,20 +48,21 @@ class Faulty final : public pcmpc::model::Model {
   mutable std::atomic<long> calls_{0};
 };
 
-std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
-  return std::make_unique<Faulty>(o.at("fault").get<std::string>(), o.at("in").get<std::string>(),
-                                  o.at("after_calls").get<long>());
-}
+struct Options {
+  std::string fault, in;
+  long afterCalls;
+};
 
-constexpr const char* kSchema = R"JSON({
-  "type": "object", "additionalProperties": false,
-  "properties": {
-    "fault": {"enum": ["none", "throw", "nan", "wrong-size"], "default": "none"},
-    "in": {"enum": ["calc", "calcDiff", "both"], "default": "both"},
-    "after_calls": {"type": "integer", "minimum": 0, "default": 0, "description": "calls that still succeed"}
-  }
-})JSON";
+const pcmpc::plugin::OptionList<Options> kOptions =
+    pcmpc::plugin::OptionList<Options>()
+        .choice<std::string>("fault", &Options::fault, {{"none", "none"}, {"throw", "throw"}, {"nan", "nan"}, {"wrong-size", "wrong-size"}},
+                             "none", "the fault to inject")
+        .choice<std::string>("in", &Options::in, {{"calc", "calc"}, {"calcDiff", "calcDiff"}, {"both", "both"}}, "both",
+                             "where the fault is injected")
+        .integer("after_calls", &Options::afterCalls, 0L, "calls that still succeed", pcmpc::plugin::atLeast(0));
+
+std::unique_ptr<pcmpc::model::Model> create(const Options& o) { return std::make_unique<Faulty>(o.fault, o.in, o.afterCalls); }
 
 }  // namespace
 
-PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "faulty", "1.0.0", "test model with injectable faults", kSchema, create)
+PCMPC_MODEL_PLUGIN("faulty", "1.0.0", "test model with injectable faults", kOptions, create)

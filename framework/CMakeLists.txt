@@ -71,7 +71,8 @@ set_source_files_properties(plugin/registry.cpp PROPERTIES COMPILE_DEFINITIONS
   "PCMPC_BUILD_PLUGIN_DIR=\"${PCMPC_PLUGIN_OUTPUT_DIR}\";PCMPC_INSTALL_PLUGIN_DIR=\"${PCMPC_INSTALL_PLUGIN_DIR}\";PCMPC_BUILD_LIB_DIR=\"${CMAKE_CURRENT_BINARY_DIR}\"")
 set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc EXPORT_NAME framework)
 
-add_executable(pcmpc cli/main.cpp cli/terminal_progress.cpp)
+add_executable(pcmpc cli/main.cpp cli/args.cpp cli/common.cpp cli/terminal_progress.cpp cli/run.cpp cli/validate.cpp cli/sets.cpp
+  cli/bench.cpp cli/horizon.cpp cli/check_model.cpp cli/montecarlo.cpp cli/merge.cpp cli/plugins.cpp cli/plot.cpp cli/help.cpp)
 target_link_libraries(pcmpc PRIVATE pcmpc_framework)
 target_compile_definitions(pcmpc PRIVATE PCMPC_VERSION="${PROJECT_VERSION}" PCMPC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot.py"
   PCMPC_INSTALLED_PLOT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/pcmpc/plot.py")

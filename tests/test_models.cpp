@@ -114,3 +114,20 @@ TEST(Models, Cs2ModelErrorBoundsOfDesignNotes) {
   // Lipschitz constant of g: max |cos(x1) - 0.46| = 1.46
   EXPECT_NEAR(big.lipschitz, 1.46, 0.02);
 }
+
+// model::jacobianDisagreement (what `pcmpc check-model` reports): exact Jacobians agree with central
+// differences, and a Jacobian with one wrong entry is found.
+TEST(Models, JacobianDisagreementFindsAWrongEntry) {
+  class WrongJacobian final : public model::LinearModel {
+   public:
+    using LinearModel::LinearModel;
+    void calcDiff(model::ModelData& d, const VectorXd& x, const VectorXd& u) const override {
+      LinearModel::calcDiff(d, x, u);
+      d.Fx(1, 0) += 0.01;  // the truth is A(1, 0) = 0
+    }
+  };
+  const MatrixXd A = (MatrixXd(2, 2) << 1, 1, 0, 1).finished(), B = (MatrixXd(2, 1) << 0, 1).finished();
+  EXPECT_LT(model::jacobianDisagreement(model::LinearModel(A, B), VectorXd::Constant(2, 3.0)), 1e-8);
+  const double wrong = model::jacobianDisagreement(WrongJacobian(A, B), VectorXd::Constant(2, 3.0));
+  EXPECT_NEAR(wrong, 0.01 / (1 + 1), 1e-6);  // |0.01| / (1 + |column 0|_inf), column 0 of A = [1; 0]
+}

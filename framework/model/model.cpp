@@ -124,4 +124,38 @@ void LinearModel::calcDiff(ModelData& d, const VectorXd& x, const VectorXd& u) c
   d.Fu = B_;
 }
 
+double jacobianDisagreement(const Model& m, const Eigen::VectorXd& box, int points) {
+  const Eigen::Index n = m.nx(), nu = m.nu();
+  requireSize(box, n, "jacobianDisagreement: box");
+  auto d = m.createData();
+  unsigned long long seed = 12345;
+  auto rnd = [&] {  // a fixed linear congruential sequence in [-1, 1)
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(seed >> 11) / 9007199254740992.0 * 2 - 1;
+  };
+  double worst = 0;
+  for (int k = 0; k < points; ++k) {
+    Eigen::VectorXd x(n), u(nu);
+    for (Eigen::Index i = 0; i < n; ++i) x(i) = box(i) * rnd();
+    for (Eigen::Index i = 0; i < nu; ++i) u(i) = rnd();
+    m.calcDiff(*d, x, u);
+    const Eigen::MatrixXd Fx = d->Fx, Fu = d->Fu;
+    for (Eigen::Index j = 0; j < n + nu; ++j) {
+      const double h = 1e-6 * std::max(1.0, j < n ? std::abs(x(j)) : std::abs(u(j - n)));
+      Eigen::VectorXd xp = x, xm = x, up = u, um = u;
+      if (j < n) {
+        xp(j) += h;
+        xm(j) -= h;
+      } else {
+        up(j - n) += h;
+        um(j - n) -= h;
+      }
+      const Eigen::VectorXd col = (m.step(xp, up) - m.step(xm, um)) / (2 * h);
+      const Eigen::VectorXd mine = j < n ? Eigen::VectorXd(Fx.col(j)) : Eigen::VectorXd(Fu.col(j - n));
+      worst = std::max(worst, (col - mine).lpNorm<Eigen::Infinity>() / (1.0 + col.lpNorm<Eigen::Infinity>()));
+    }
+  }
+  return worst;
+}
+
 }  // namespace pcmpc::model

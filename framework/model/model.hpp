@@ -64,6 +64,11 @@ struct NonlinearityBound {
   Eigen::VectorXd maxAbs;  ///< per component
   double lipschitz = 0.0;
 };
+/// The model's Jacobians (calcDiff) against central differences of its step at `points` points
+/// spread over the box |x_i| <= box_i, |u_j| <= 1 (a fixed pseudo-random sequence): the largest
+/// |difference|_inf / (1 + |column|_inf) over every column. Below 1e-5 they agree (`pcmpc check-model`).
+double jacobianDisagreement(const Model& m, const Eigen::VectorXd& box, int points = 20);
+
 NonlinearityBound estimateNonlinearity(const Model& m, const Eigen::MatrixXd& A, const Eigen::VectorXd& lower,
                                        const Eigen::VectorXd& upper, int samplesPerAxis = 41);
 

@@ -1,0 +1,154 @@
+// pcmpc bench (cli/command.hpp: the command table, the arguments).
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include "cli/command.hpp"
+#include "config/hierarchy.hpp"
+#include "model/model.hpp"
+#include "plugin/registry.hpp"
+#include "sim/closed_loop.hpp"
+#include "sim/montecarlo.hpp"
+#include "util/error.hpp"
+
+namespace pcmpc::cli {
+
+namespace fs = std::filesystem;
+
+// Times each controller's per-iteration work over repeated closed-loop runs (same disturbance).
+int cmdBench(const Args& a) {
+  config::Setup s = load(a);
+  const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
+  const int reps = a.repeat;
+  json::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", json::Json::object()}};
+  std::printf("%-16s %-28s %10s %10s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "p99_ms", "mean_ms",
+              "max_ms", "solves", "iter_med", "iter_p95");
+  const json::Json& ref = s.reference;
+  const std::string source = ref.value("source", std::string());
+  const double tsMs = 1e3 * s.system.model->samplingTime();
+  for (auto& c : s.controllers) {
+    std::vector<double> perIter;
+    std::vector<std::vector<double>> perLevel(c.controller->stats().size()), itLevel(perLevel.size());
+    double cost = 0, maxAfterFirst = 0, childMax = 0;
+    for (int r = 0; r < reps; ++r) {
+      const sim::RunResult res = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w);
+      cost = res.summary["total_cost"].get<double>();
+      for (const auto& st : res.steps) perIter.push_back(st.totalMs);
+      for (size_t k = 1; k < res.steps.size(); ++k) maxAfterFirst = std::max(maxAfterFirst, res.steps[k].totalMs);
+      for (double ms : c.controller->stats().front().solveMs) childMax = std::max(childMax, ms);
+      for (size_t l = 0; l < perLevel.size(); ++l) {
+        const auto& st = c.controller->stats()[l];
+        perLevel[l].insert(perLevel[l].end(), st.solveMs.begin(), st.solveMs.end());
+        itLevel[l].insert(itLevel[l].end(), st.iterations.begin(), st.iterations.end());
+      }
+    }
+    json::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", json::Json::object()}, {"total_cost", cost}};
+    auto row = [&](const std::string& level, const json::Json& t, const json::Json* it) {
+      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
+                  t["p95"].get<double>(), t["p99"].get<double>(), t["mean"].get<double>(), t["max"].get<double>(), t["count"].get<int>());
+      if (it) std::printf(" %9.0f %8.0f", (*it)["median"].get<double>(), (*it)["p95"].get<double>());
+      std::printf("\n");
+    };
+    row("(per iteration)", cj["per_iteration"], nullptr);
+    for (size_t l = 0; l < perLevel.size(); ++l) {
+      const std::string ln = c.controller->stats()[l].name;
+      cj["levels"][ln] = sim::timeStats(perLevel[l]);
+      cj["levels"][ln]["iterations"] = sim::timeStats(itLevel[l]);
+      if (!perLevel[l].empty()) row(ln, cj["levels"][ln], &cj["levels"][ln]["iterations"]);
+    }
+    std::printf("%-16s %-28s closed-loop cost %.6g; step median %.2f %%, p99 %.2f %% of the sampling time (%g ms)\n", c.name.c_str(),
+                "", cost, 100 * cj["per_iteration"]["median"].get<double>() / tsMs, 100 * cj["per_iteration"]["p99"].get<double>() / tsMs,
+                tsMs);
+    cj["sampling_time_ms"] = tsMs;
+    cj["max_step_after_the_first_ms"] = maxAfterFirst;
+    // published timings ("reference" in the file): the ratio measured in this run
+    if (ref.contains("ms_per_iteration") && ref["ms_per_iteration"].contains(c.name)) {
+      const double paper = ref["ms_per_iteration"][c.name].get<double>();
+      const double mean = cj["per_iteration"]["mean"].get<double>(), median = cj["per_iteration"]["median"].get<double>();
+      std::printf("%-16s %-28s %s: %.3g ms per iteration; here mean %.4f ms (%.1fx faster), median %.4f ms (%.1fx)\n", c.name.c_str(),
+                  "", source.c_str(), paper, mean, paper / mean, median, paper / median);
+      cj["reference"] = {{"ms_per_iteration", paper}, {"speedup_mean", paper / mean}, {"speedup_median", paper / median}};
+    }
+    for (size_t l = 0; l < perLevel.size(); ++l) {
+      const std::string ln = c.controller->stats()[l].name;
+      if (!ref.contains("ms_per_solve") || !ref["ms_per_solve"].contains(ln) || perLevel[l].empty()) continue;
+      const double paper = ref["ms_per_solve"][ln].get<double>();
+      const double mean = cj["levels"][ln]["mean"].get<double>(), median = cj["levels"][ln]["median"].get<double>();
+      std::printf("%-16s %-28s %s: %.3g ms per solve; here mean %.4f ms (%.1fx faster), median %.4f ms (%.1fx)\n", c.name.c_str(),
+                  ln.c_str(), source.c_str(), paper, mean, paper / mean, median, paper / median);
+      cj["levels"][ln]["reference"] = {{"ms_per_solve", paper}, {"speedup_mean", paper / mean}, {"speedup_median", paper / median}};
+    }
+    // an asynchronous Parent: the step latency is the Child's (the first step solves the first plan)
+    if (c.controller->numLevels() == 2 && c.controller->level(1).spec().asyncDelay > 0 && childMax > 0) {
+      std::printf("%-16s %-28s asynchronous Parent: max step latency after the first step %.4f ms = %.2fx the Child's max solve (%.4f ms)\n",
+                  c.name.c_str(), "", maxAfterFirst, maxAfterFirst / childMax, childMax);
+      cj["async_max_step_over_child_max_solve"] = maxAfterFirst / childMax;
+    }
+    report["controllers"][c.name] = cj;
+  }
+  // ratios of every stack to every one-level controller, measured in this run
+  std::printf("\nratios measured in this run (per-iteration time):\n");
+  for (const auto& a1 : s.controllers)
+    for (const auto& b1 : s.controllers) {
+      if (a1.controller->numLevels() < 2 || b1.controller->numLevels() != 1) continue;
+      const auto& ta = report["controllers"][a1.name]["per_iteration"];
+      const auto& tb = report["controllers"][b1.name]["per_iteration"];
+      const double rm = ta["mean"].get<double>() / tb["mean"].get<double>();
+      const double rmed = ta["median"].get<double>() / tb["median"].get<double>();
+      std::printf("  %s / %s: mean %.3f (%.1fx faster), median %.3f (%.1fx faster)\n", a1.name.c_str(), b1.name.c_str(), rm,
+                  1.0 / rm, rmed, 1.0 / rmed);
+      report["ratios"][a1.name + "/" + b1.name] = {{"mean", rm}, {"median", rmed}};
+    }
+  // solver comparisons: a controller "X-ipopt" against "X"
+  for (const auto& c1 : s.controllers) {
+    const std::string suffix = "-ipopt";
+    if (c1.name.size() <= suffix.size() || c1.name.compare(c1.name.size() - suffix.size(), suffix.size(), suffix) != 0) continue;
+    const std::string base = c1.name.substr(0, c1.name.size() - suffix.size());
+    if (!report["controllers"].contains(base)) continue;
+    const auto& ta = report["controllers"][base]["per_iteration"];
+    const auto& tb = report["controllers"][c1.name]["per_iteration"];
+    const double rmed = tb["median"].get<double>() / ta["median"].get<double>();
+    const double rm = tb["mean"].get<double>() / ta["mean"].get<double>();
+    const double dc = report["controllers"][base]["total_cost"].get<double>() - report["controllers"][c1.name]["total_cost"].get<double>();
+    std::printf("  %s is %.1fx faster than %s (median), %.1fx (mean); closed-loop cost difference %.3g\n", base.c_str(), rmed,
+                c1.name.c_str(), rm, dc);
+    report["ratios"][c1.name + "/" + base] = {{"mean", rm}, {"median", rmed}};
+  }
+  if (!a.out.empty()) {
+    sim::ensureOutputDirectory(a.out);
+    sim::writeFileAtomic((fs::path(a.out) / "bench.json").string(), report.dump(2) + "\n");
+  }
+  return 0;
+}
+
+extern const Command kBenchCommand;
+const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--controller NAME]...",
+       "per-iteration and per-level solve times over R closed-loop runs",
+       "Runs every controller of CONFIG R times on the same disturbance and prints per-iteration and\n"
+       "per-level solve times (median, p95, mean) and solver iterations, the ratio of every stack to\n"
+       "every one-level controller, and controller \"X-ipopt\" against \"X\".\n"
+       "\n"
+       "arguments:\n"
+       "  CONFIG               hierarchy file\n"
+       "options:\n"
+       "  --repeat R           closed-loop runs per controller (default 20)\n"
+       "  -o, --output DIR     also write DIR/bench.json\n"
+       "  --controller NAME    only this controller (repeat for several)\n"
+       "writes: stdout, and DIR/bench.json with -o.\n",
+       {"--repeat", "-o", "--controller"},
+    cmdBench};
+
+}  // namespace pcmpc::cli

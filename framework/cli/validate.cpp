@@ -1,0 +1,75 @@
+// pcmpc validate (cli/command.hpp: the command table, the arguments).
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include "cli/command.hpp"
+#include "config/hierarchy.hpp"
+#include "model/model.hpp"
+#include "plugin/registry.hpp"
+#include "sim/closed_loop.hpp"
+#include "sim/montecarlo.hpp"
+#include "util/error.hpp"
+
+namespace pcmpc::cli {
+
+namespace fs = std::filesystem;
+
+int cmdValidate(const Args& a) {
+  if (a.noSets) {
+    const json::Json cfg = json::readFile(a.config);
+    const std::string base = fs::path(a.config).parent_path().string();
+    const config::CheckResult r = inFile(a.config, [&] { return config::checkHierarchy(cfg, base, a.controllers); });
+    std::printf("%s: valid except for the sets (not built: --no-sets); %zu controller(s):", a.config.c_str(), r.controllers.size());
+    for (const auto& c : r.controllers) std::printf(" %s", c.c_str());
+    std::printf("\n");
+    return 0;
+  }
+  config::Setup s = load(a);
+  for (const auto& w : inFile(a.config, [&] { return config::checkInitialState(s); })) s.warnings.push_back(w);
+  if (a.strict && !s.warnings.empty()) {
+    std::string msg = a.config + ": " + std::to_string(s.warnings.size()) + " start-up warning(s), errors with --strict:";
+    for (const auto& w : s.warnings) msg += "\n  " + w;
+    throw Error(msg);
+  }
+  std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
+  for (const auto& c : s.controllers) std::printf(" %s", c.name.c_str());
+  std::printf("\n");
+  for (const auto& w : s.warnings) std::printf("warning: %s\n", w.c_str());
+  return 0;
+}
+
+extern const Command kValidateCommand;
+const Command kValidateCommand = {"validate", "validate CONFIG [--controller NAME]... [--strict | --no-sets]",
+       "check a hierarchy file (and build every controller)",
+       "Checks the hierarchy file CONFIG and builds every controller (plugins, tubes, tightened and\n"
+       "terminal sets, the design conditions), checks that x0 can start, and prints \"valid\" and\n"
+       "the start-up warnings. With --no-sets it checks everything but the designs, in milliseconds.\n"
+       "\n"
+       "arguments:\n"
+       "  CONFIG               hierarchy file (docs/json-reference.md)\n"
+       "options:\n"
+       "  --controller NAME    build only this controller (repeat for several)\n"
+       "  --strict             every start-up warning is an error: exit 1, listing the warnings\n"
+       "  --no-sets            check the schema, every value, shape and size, the gains and the\n"
+       "                       plugins' options, but design nothing: no LQR gain, tube or set (their\n"
+       "                       checks and the start-up warnings are left out)\n"
+       "writes: nothing.\n"
+       "exit: 1 when the file is invalid (the message names the file and the JSON pointer).\n",
+       {"--controller", "--strict", "--no-sets"},
+    cmdValidate};
+
+}  // namespace pcmpc::cli

@@ -87,7 +87,12 @@ endif()
 include(CMakePackageConfigHelpers)
 install(TARGETS pcmpc_framework pcmpc EXPORT pcmpcTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY framework/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pcmpc FILES_MATCHING PATTERN "*.hpp" PATTERN "cli" EXCLUDE)
+# Only the public SDK headers (framework/CMakeLists.txt, PCMPC_SDK_HEADERS): what a plugin author
+# and an embedding user include; the out-of-tree test compiles each one alone against the install.
+foreach(header ${PCMPC_SDK_HEADERS})
+  get_filename_component(dir ${header} DIRECTORY)
+  install(FILES framework/${header} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pcmpc/${dir})
+endforeach()
 install(FILES scripts/plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/pcmpc)
 install(EXPORT pcmpcTargets NAMESPACE pcmpc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcmpc)
 configure_package_config_file(cmake/pcmpcConfig.cmake.in ${CMAKE_BINARY_DIR}/pcmpcConfig.cmake

@@ -59,6 +59,23 @@ foreach(layer ${PCMPC_LAYERS})
   list(APPEND below ${layer})
 endforeach()
 
+# The public SDK (installed; docs/api.md): plugin authors' and embedding users' headers and every
+# header they include. Internal (not installed): cli/, io/, control/condensing, model/checked_model,
+# tube/model_error, util/progress.
+set(PCMPC_SDK_HEADERS
+  util/error.hpp util/shape.hpp json/json.hpp
+  plugin/family.hpp plugin/plugin_api.hpp plugin/options.hpp plugin/box_option.hpp plugin/registry.hpp
+  control/lqr.hpp
+  sets/polytope.hpp sets/lp.hpp sets/mrpi.hpp sets/invariant.hpp sets/controllable.hpp sets/zonotope.hpp sets/template_rpi.hpp
+  model/model.hpp model/autodiff_model.hpp model/continuous.hpp
+  solver/qp.hpp solver/nlp.hpp solver/ocp_qp.hpp
+  tube/tube_designer.hpp tube/certificate.hpp tube/options.hpp
+  hierarchy/level.hpp hierarchy/stack.hpp
+  design/choices.hpp design/report.hpp design/designer.hpp
+  config/hierarchy.hpp
+  sim/closed_loop.hpp sim/montecarlo.hpp
+  PARENT_SCOPE)
+
 add_library(pcmpc_framework SHARED ${pcmpc_layer_objects})
 add_library(pcmpc::framework ALIAS pcmpc_framework)
 target_include_directories(pcmpc_framework PUBLIC

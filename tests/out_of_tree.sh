@@ -9,6 +9,16 @@ cxx=${4:-c++}      # and its compiler (clang's and gcc's ASan runtimes do not mi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cmake --install "$build" --prefix "$work/prefix" >/dev/null
+# every installed header compiles on its own against the installed headers only (the SDK is
+# closed: nothing it includes was left out), and nothing internal was installed
+eigen=$(pkg-config --cflags eigen3)
+for h in $(cd "$work/prefix/include/pcmpc" && find . -name '*.hpp' | sort); do
+  echo "#include \"${h#./}\"" | "$cxx" -std=c++17 -fsyntax-only $eigen -I"$work/prefix/include/pcmpc" -x c++ - ||
+    { echo "installed header ${h#./} does not compile alone against the install" >&2; exit 1; }
+done
+for internal in cli/command.hpp io/report_json.hpp control/condensing.hpp util/progress.hpp; do
+  if [ -e "$work/prefix/include/pcmpc/$internal" ]; then echo "internal header $internal was installed" >&2; exit 1; fi
+done
 cmake -S "$src/examples/custom-model-plugin" -B "$work/plugin" -DCMAKE_PREFIX_PATH="$work/prefix" \
   -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_CXX_FLAGS="$extra_flags" >/dev/null
 cmake --build "$work/plugin" -j2 >/dev/null

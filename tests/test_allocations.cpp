@@ -142,9 +142,9 @@ Count countSteps(const std::string& example, const std::string& controller, int 
     if (warmUp && k >= from) {
       ++out.warmUpSteps;
       gNumSites = sitesBefore;  // the trace shows the counted steps only
-      std::printf("  step %d (%s): a level's first solves, %ld allocations (not counted)\n", k, r.phase.c_str(), gAllocations.load());
+      std::printf("  step %d (%s): a level's first solves, %ld allocations (not counted)\n", k, r.phaseName().c_str(), gAllocations.load());
     } else if (k >= from) {
-      if (gTrace && gAllocations.load()) std::printf("  step %d (%s): %ld\n", k, r.phase.c_str(), gAllocations.load());
+      if (gTrace && gAllocations.load()) std::printf("  step %d (%s): %ld\n", k, r.phaseName().c_str(), gAllocations.load());
       out.allocations += gAllocations.load();
       ++out.steps;
     }

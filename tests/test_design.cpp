@@ -165,7 +165,7 @@ TEST(Design, FromValuesEqualsTheLoadersDesignOfTheExampleFile) {
   VectorXd x = s.simulation.x0;
   for (long k = 0; k < 20; ++k) {
     const hierarchy::StepRecord ra = ca.step(k, x), rb = cb.step(k, x);
-    ASSERT_EQ(ra.phase, rb.phase) << "k = " << k;
+    ASSERT_EQ(ra.phaseName(), rb.phaseName()) << "k = " << k;
     ASSERT_LT((ra.u - rb.u).lpNorm<Eigen::Infinity>(), 1e-9) << "k = " << k;
     x = kA * x + kB * ra.u;
   }

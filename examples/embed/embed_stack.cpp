@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
       Eigen::VectorXd w(x.size());
       for (Eigen::Index i = 0; i < w.size(); ++i) w(i) = wLo(i) + (wHi(i) - wLo(i)) * unit(rng);
       x = plant->xnext + w;
-      if (k % 10 == 0) std::printf("k=%3ld phase %-9s u = %+.4g\n", k, step.phase.c_str(), step.u(0));
+      if (k % 10 == 0) std::printf("k=%3ld phase %-9s u = %+.4g\n", k, step.phaseName().c_str(), step.u(0));
     }
     // What the controller counted (the same counts as summary.json).
     int fallbacks = 0, tubeExits = 0, cut = 0;

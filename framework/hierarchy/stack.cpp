@@ -43,6 +43,27 @@ void countResidual(LevelStats& st, const LevelResult& r) {
   st.maxResidual = std::max(st.maxResidual, r.residual);
   if (r.solved && r.residual > kResidualTolerance * (1.0 + r.plan.z.lpNorm<Eigen::Infinity>())) ++st.inaccurateSolves;
 }
+
+// One solve of a level, counted the same way wherever it ran (a level of the stack, the secondary,
+// the asynchronous Parent's worker): its time, iterations and residual.
+void countSolve(LevelStats& st, const LevelResult& r) {
+  ++st.solves;
+  st.solveMs.push_back(r.solveMs);
+  st.iterations.push_back(r.iterations);
+  countResidual(st, r);
+}
+
+// A solve that did not succeed: a deadline cut (its last iterate counted when it is what is applied)
+// or a fallback (and an infeasible one).
+void countFailure(LevelStats& st, const LevelResult& r, bool iterateApplied) {
+  if (r.deadlineFallback) {
+    ++st.deadlineFallbacks;
+    st.deadlineIterates += r.deadlineIterate && iterateApplied;
+  } else {
+    st.infeasible += r.infeasible;
+    ++st.fallbacks;
+  }
+}
 }  // namespace
 
 // The asynchronous Parent's worker: one thread, started on the first launch, solving one request at
@@ -158,10 +179,7 @@ double StackController::adoptAsync(long k) {
   LevelResult r = w.take();
   const double waited = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tw).count();
   st.asyncMaxWaitMs = std::max(st.asyncMaxWaitMs, waited);
-  ++st.solves;
-  st.solveMs.push_back(r.solveMs);
-  st.iterations.push_back(r.iterations);
-  countResidual(st, r);
+  countSolve(st, r);
   const bool late = ps.asyncBudgetMs > 0 && r.solveMs > ps.asyncBudgetMs;
   if (r.solved && !late) {
     plans_[1] = std::move(r.plan);  // starts at k: z^P_0 = the old plan's z^P_k (DESIGN section 8)
@@ -365,22 +383,16 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     LevelResult& r = secondaryResult_;
     if (!handover) secondary_->solve(secondaryRequest(k, x, secondaryPlan_), r);
     LevelStats& st = stats_.back();
-    ++st.solves;
-    st.solveMs.push_back(r.solveMs);
-    st.iterations.push_back(r.iterations);
-    countResidual(st, r);
+    countSolve(st, r);
     rec.levelMs.back() = r.solveMs;
-    if (!r.solved && r.deadlineFallback) {
-      ++st.deadlineFallbacks;
-      st.deadlineIterates += r.deadlineIterate;
-      spdlog::debug("{}: k={} secondary solve cut by its deadline; applying the shifted plan", name_, k);
-    } else if (!r.solved) {
-      st.infeasible += r.infeasible;
-      ++st.fallbacks;
-      spdlog::info("{}: k={} secondary solve {}; applying the shifted plan", name_, k, r.status);
+    if (!r.solved) {
+      countFailure(st, r, true);
+      spdlog::log(r.deadlineFallback ? spdlog::level::debug : spdlog::level::info, "{}: k={} secondary solve {}; applying the shifted plan",
+                  name_, k, r.deadlineFallback ? "cut by its deadline" : r.status.c_str());
     }
     secondaryPlan_ = r.plan;
-    rec.phase = "secondary";
+    rec.phase = Phase::Secondary;
+    rec.activeParents = 0;
     rec.parentZ.resize(levels_.size() - 1);
     for (auto& pz : rec.parentZ) pz.setConstant(x.size(), std::numeric_limits<double>::quiet_NaN());
     rec.z = secondaryPlan_.state(k);
@@ -449,10 +461,7 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     LevelResult& r = results_[static_cast<size_t>(l)];
     L.solve(req, r);
     LevelStats& st = stats_[static_cast<size_t>(l)];
-    ++st.solves;
-    st.solveMs.push_back(r.solveMs);
-    st.iterations.push_back(r.iterations);
-    countResidual(st, r);
+    countSolve(st, r);
     rec.levelMs[static_cast<size_t>(l)] = r.solveMs;
     if (req.parent) st.maxWarmStartViolation = std::max(st.maxWarmStartViolation, r.warmStartViolation);
     lastSolve_[static_cast<size_t>(l)] = k;
@@ -462,13 +471,7 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     }
     const int belowHorizon = l > 0 ? levels_[static_cast<size_t>(l - 1)].spec().horizon : 0;
     const bool keep = l == top_ && l > 0 && mine.covers(k, belowHorizon);
-    if (r.deadlineFallback) {
-      ++st.deadlineFallbacks;
-      st.deadlineIterates += r.deadlineIterate && !keep;  // counted when applied
-    } else {
-      st.infeasible += r.infeasible;
-      ++st.fallbacks;
-    }
+    countFailure(st, r, !keep);
     const auto lvl = r.deadlineFallback ? spdlog::level::debug : spdlog::level::info;  // deadline cuts are routine
     if (keep) {
       spdlog::log(lvl, "{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, r.status);
@@ -505,12 +508,8 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
       rec.parentZ[l - 1].setConstant(x.size(), std::numeric_limits<double>::quiet_NaN());
   }
   const Plan& cp = plans_.front();
-  if (top_ > 0) {
-    rec.phase = "P";
-    rec.phase += std::to_string(top_);
-  } else {
-    rec.phase = levels_.size() == 1 ? "tmpc" : "child";
-  }
+  rec.activeParents = top_;
+  rec.phase = top_ > 0 ? Phase::Parents : levels_.size() == 1 ? Phase::Tmpc : Phase::Child;
   rec.z = cp.state(k);
   levels_.front().ancillaryInput(cp.input(k), x, rec.z, rec.u);  // u_k = v^C_k + K_0 (x_k - z^C_k) (+ compensation)
 
@@ -530,6 +529,20 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     }
   }
   rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() - rec.asyncWaitMs;
+}
+
+std::string StepRecord::phaseName() const {
+  switch (phase) {
+    case Phase::Parents:
+      return "P" + std::to_string(activeParents);
+    case Phase::Child:
+      return "child";
+    case Phase::Secondary:
+      return "secondary";
+    case Phase::Tmpc:
+      return "tmpc";
+  }
+  return "?";
 }
 
 }  // namespace pcmpc::hierarchy

@@ -51,9 +51,17 @@ struct LevelStats {
   std::vector<double> iterations;  ///< solver iterations per solve
 };
 
+/// What computed a step's input: the Child under active Parents (the paper's phases P_L .. P_1),
+/// the Child alone after every Parent was dropped (stacks without a secondary), the secondary, or
+/// a one-level tube MPC.
+enum class Phase { Parents, Child, Secondary, Tmpc };
+
 struct StepRecord {
   long k = 0;
-  std::string phase;         ///< "P2", "P1", ... (number of active parents) or "secondary" / "tmpc"
+  Phase phase = Phase::Tmpc;
+  int activeParents = 0;     ///< Phase::Parents: how many
+  /// "P2", "P1", ... (the number of active Parents), "child", "secondary" or "tmpc" (trajectory.csv)
+  std::string phaseName() const;
   Eigen::VectorXd u, z;      ///< applied input, the Child's (or secondary's) nominal state
   std::vector<Eigen::VectorXd> parentZ;  ///< nominal state of each Parent (index 0 = parent 1), NaN when inactive
   std::vector<double> levelMs;  ///< per level (index 0 = Child), 0 when not solved this step

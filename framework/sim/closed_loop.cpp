@@ -280,7 +280,7 @@ void writeResults(const std::string& dir, const RunResult& r, const std::vector<
   for (size_t k = 0; k < r.steps.size(); ++k) {
     const auto& s = r.steps[k];
     const VectorXd x = r.x.col(static_cast<Index>(k));
-    csv << s.k << "," << s.phase;
+    csv << s.k << "," << s.phaseName();
     for (Index i = 0; i < n; ++i) csv << "," << x(i);
     for (Index i = 0; i < m; ++i) csv << "," << s.u(i);
     for (Index i = 0; i < n; ++i) csv << "," << s.z(i);

@@ -120,6 +120,8 @@ TEST(Cli, CommandLineMistakesExitTwoWithAMessage) {
   expectUsageError("montecarlo a.json --runs 0", "--runs: expected a whole number >= 1, got 0");
   expectUsageError("montecarlo a.json --seed -1", "--seed: expected a whole number >= 0, got '-1'");
   expectUsageError("montecarlo a.json --shard 3/2", "--shard 3/2: need 1 <= K <= N");
+  expectUsageError("montecarlo a.json --shard 0/8", "--shard 0/8: need 1 <= K <= N");
+  expectUsageError("montecarlo a.json --shard 3-8", "--shard: expected K/N with whole numbers (e.g. 3/8), got '3-8'");
   expectUsageError("bench a.json --repeat 1.5", "--repeat: expected a whole number >= 1, got '1.5'");
   expectUsageError("horizon a.json", "horizon: name one controller with --controller NAME");
   expectUsageError("validate a.json --strict --no-sets", "--strict and --no-sets exclude each other");

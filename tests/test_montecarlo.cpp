@@ -48,10 +48,6 @@ TEST(MonteCarlo, SeedsAreDerivedFromTheCampaignSeedAndTheRunIndexAlone) {
   EXPECT_NE(sim::runDisturbance(5, 3)["seed"], sim::runDisturbance(6, 3)["seed"]);
   EXPECT_EQ(sim::runDisturbance(5, 2)["kind"], "uniform");
   EXPECT_EQ(sim::runDisturbance(5, 3)["kind"], "vertices");
-  EXPECT_EQ(sim::parseShard("3/8"), std::make_pair(2, 8));
-  EXPECT_THROW(sim::parseShard("0/8"), Error);
-  EXPECT_THROW(sim::parseShard("9/8"), Error);
-  EXPECT_THROW(sim::parseShard("3-8"), Error);
 }
 
 TEST(MonteCarlo, QuantilesInterpolateBetweenOrderStatistics) {

@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "cli/command.hpp"
@@ -40,6 +41,23 @@ const char* kExitCodes =
     "run that failed); 2 bad command line; 3 internal error (a bug in pcmpc, please report it);\n"
     "4 horizon: no feasible horizon; 5 check-model: the model failed a check; 130 interrupted\n";
 
+
+// --shard K/N: the K-th of N shards (0-based index, count).
+std::pair<int, int> parseShard(const std::string& text) {
+  const auto slash = text.find('/');
+  int k = 0, n = 0;
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("no slash");
+    size_t p1 = 0, p2 = 0;
+    k = std::stoi(text.substr(0, slash), &p1);
+    n = std::stoi(text.substr(slash + 1), &p2);
+    if (p1 != slash || p2 != text.size() - slash - 1) throw std::invalid_argument("trailing characters");
+  } catch (const std::exception&) {
+    throw UsageError("--shard: expected K/N with whole numbers (e.g. 3/8), got '" + text + "'");
+  }
+  if (n < 1 || k < 1 || k > n) throw UsageError("--shard " + text + ": need 1 <= K <= N");
+  return {k - 1, n};
+}
 
 }  // namespace
 
@@ -122,6 +140,7 @@ Args parse(const std::vector<std::string>& a) {
       r.maxHorizon = static_cast<int>(wholeNumber(s, value("a horizon"), 1, 1000));
     } else if (s == "--shard") {
       r.shard = value("K/N");
+      std::tie(r.shardIndex, r.shardCount) = parseShard(r.shard);
     } else if (s == "--seed") {
       r.seed = wholeNumber(s, value("a value"), 0, ~0ULL);
     } else if (s == "--runs" || s == "--jobs" || s == "--replay") {

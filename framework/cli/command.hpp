@@ -28,6 +28,7 @@ struct Args {
   int runs = 200, jobs = 1, replay = -1;
   std::uint64_t seed = 0;
   std::string shard = "1/1";
+  int shardIndex = 0, shardCount = 1;  ///< --shard K/N, parsed
   int repeat = 20;
   int maxHorizon = 60;
   std::string options, box;

@@ -33,11 +33,8 @@ int cmdMonteCarlo(const Args& a) {
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   sim::CampaignSpec spec;
-  try {
-    std::tie(spec.shardIndex, spec.shardCount) = sim::parseShard(a.shard);
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
+  spec.shardIndex = a.shardIndex;
+  spec.shardCount = a.shardCount;
   const json::Json cfg = json::readFile(a.config);
   config::Setup first = load(a);  // validates and reports errors before any thread starts
   for (const auto& w : config::checkInitialState(first)) spdlog::warn("{}", w);

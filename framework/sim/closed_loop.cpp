@@ -85,7 +85,7 @@ json timeStats(std::vector<double> v) {
   return {{"median", q(0.5)}, {"p95", q(0.95)}, {"p99", q(0.99)}, {"max", v.back()}, {"mean", sum / v.size()}, {"count", v.size()}};
 }
 
-RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys, const VectorXd& x0, const MatrixXd& w,
+RunResult runClosedLoop(hierarchy::StackController& c, const design::System& sys, const VectorXd& x0, const MatrixXd& w,
                         const std::atomic<bool>* interrupted, const std::function<void(int)>& progress) {
   RunResult r;
   r.controller = c.name();

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "config/hierarchy.hpp"
+#include "design/choices.hpp"
 #include "hierarchy/stack.hpp"
 
 namespace pcmpc::sim {
@@ -32,7 +32,7 @@ struct RunResult {
 
 /// Runs `steps` steps; stops early (complete = false) when `interrupted` becomes true or a step
 /// fails with a pcmpc::Error (a model fault, a non-finite state): then `error` says why.
-RunResult runClosedLoop(hierarchy::StackController& c, const config::System& sys, const Eigen::VectorXd& x0,
+RunResult runClosedLoop(hierarchy::StackController& c, const design::System& sys, const Eigen::VectorXd& x0,
                         const Eigen::MatrixXd& w, const std::atomic<bool>* interrupted = nullptr,
                         const std::function<void(int)>& progress = {});
 

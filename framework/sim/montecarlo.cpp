@@ -113,21 +113,6 @@ json runDisturbance(std::uint64_t seed, int index) {
   return {{"kind", index % 2 == 0 ? "uniform" : "vertices"}, {"seed", s}};
 }
 
-std::pair<int, int> parseShard(const std::string& text) {
-  const auto slash = text.find('/');
-  int k = 0, n = 0;
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument("no slash");
-    size_t p1 = 0, p2 = 0;
-    k = std::stoi(text.substr(0, slash), &p1);
-    n = std::stoi(text.substr(slash + 1), &p2);
-    if (p1 != slash || p2 != text.size() - slash - 1) throw std::invalid_argument("trailing characters");
-  } catch (const std::exception&) {
-    throw Error("--shard: expected K/N with whole numbers (e.g. 3/8), got '" + text + "'");
-  }
-  if (n < 1 || k < 1 || k > n) throw Error("--shard " + text + ": need 1 <= K <= N");
-  return {k - 1, n};
-}
 
 json campaignIdentity(const json& config, const CampaignSpec& spec, const std::vector<std::string>& controllers, int steps) {
   return {{"config_hash", fnv1a(config.dump())},

@@ -28,9 +28,6 @@ struct CampaignSpec {
 /// The disturbance specification of run `index` (for makeDisturbance): kind and derived seed.
 nlohmann::json runDisturbance(std::uint64_t seed, int index);
 
-/// Parses "K/N" (1 <= K <= N); throws pcmpc::Error naming the option otherwise.
-std::pair<int, int> parseShard(const std::string& text);
-
 /// Identity of a campaign: what must agree for its slices to be merged or a folder resumed.
 nlohmann::json campaignIdentity(const nlohmann::json& config, const CampaignSpec& spec,
                                 const std::vector<std::string>& controllers, int steps);

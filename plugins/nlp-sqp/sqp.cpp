@@ -11,7 +11,6 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // l1 norm of the constraint violation at (c, x).
 double violation(const VectorXd& c, const VectorXd& x, const VectorXd& gl, const VectorXd& gu, const VectorXd& xl,

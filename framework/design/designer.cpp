@@ -62,94 +62,92 @@ struct Below {  // what a level inherits from the level below (the system for th
   std::shared_ptr<const model::Model> model;  ///< what the nominal below follows (the plant for the Child)
 };
 
-
-
 // A gain's LQR design (a Riccati equation), if the choice asks for one.
 MatrixXd designGain(const Gain& g, const MatrixXd& A, const MatrixXd& B) {
-    if (g.K) return *g.K;
-    MatrixXd K;
-    try {  // a design that fails ((A, B) not stabilisable, (A, Q) not detectable) names its pointer
-      K = control::dlqr(A, B, g.Q, g.R).K;
-    } catch (const Error& e) {
-      throw ConfigError(g.pointer, g.what + ": the LQR design failed: " + e.what());
-    }
-    checkStabilising(K, A, B, g.what, g.pointer);
-    return K;
+  if (g.K) return *g.K;
+  MatrixXd K;
+  try {  // a design that fails ((A, B) not stabilisable, (A, Q) not detectable) names its pointer
+    K = control::dlqr(A, B, g.Q, g.R).K;
+  } catch (const Error& e) {
+    throw ConfigError(g.pointer, g.what + ": the LQR design failed: " + e.what());
   }
+  checkStabilising(K, A, B, g.what, g.pointer);
+  return K;
+}
 
 // Sample points of a box: a grid for n <= 3, random points otherwise (deterministic).
 std::vector<VectorXd> boxSamples(const Polytope& P) {
-    const auto [lo, hi] = P.boundingBox();
-    const Index n = lo.size();
-    std::vector<VectorXd> pts;
-    if (n <= 3) {
-      const int per = n == 1 ? 401 : (n == 2 ? 61 : 15);
-      std::vector<int> idx(static_cast<size_t>(n), 0);
-      for (;;) {
-        VectorXd x(n);
-        for (Index i = 0; i < n; ++i) x(i) = lo(i) + (hi(i) - lo(i)) * idx[static_cast<size_t>(i)] / (per - 1);
-        pts.push_back(x);
-        Index i = 0;
-        while (i < n && ++idx[static_cast<size_t>(i)] == per) idx[static_cast<size_t>(i++)] = 0;
-        if (i == n) break;
-      }
-    } else {
-      std::mt19937_64 rng(7);
-      std::uniform_real_distribution<double> ud(0, 1);
-      for (int k = 0; k < 4000; ++k) {
-        VectorXd x(n);
-        for (Index i = 0; i < n; ++i) x(i) = lo(i) + (hi(i) - lo(i)) * ud(rng);
-        pts.push_back(x);
-      }
+  const auto [lo, hi] = P.boundingBox();
+  const Index n = lo.size();
+  std::vector<VectorXd> pts;
+  if (n <= 3) {
+    const int per = n == 1 ? 401 : (n == 2 ? 61 : 15);
+    std::vector<int> idx(static_cast<size_t>(n), 0);
+    for (;;) {
+      VectorXd x(n);
+      for (Index i = 0; i < n; ++i) x(i) = lo(i) + (hi(i) - lo(i)) * idx[static_cast<size_t>(i)] / (per - 1);
+      pts.push_back(x);
+      Index i = 0;
+      while (i < n && ++idx[static_cast<size_t>(i)] == per) idx[static_cast<size_t>(i++)] = 0;
+      if (i == n) break;
     }
-    return pts;
+  } else {
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> ud(0, 1);
+    for (int k = 0; k < 4000; ++k) {
+      VectorXd x(n);
+      for (Index i = 0; i < n; ++i) x(i) = lo(i) + (hi(i) - lo(i)) * ud(rng);
+      pts.push_back(x);
+    }
   }
+  return pts;
+}
 
-  // The compensated ancillary law needs f(x, u) = f(x, 0) + B u and (I - B B^+) g = const
-  // (the nonlinearity in the range of B): checked on samples of the state set.
+// The compensated ancillary law needs f(x, u) = f(x, 0) + B u and (I - B B^+) g = const
+// (the nonlinearity in the range of B): checked on samples of the state set.
 void checkCompensation(const hierarchy::LevelSpec& s, const MatrixXd& B, const Polytope& X, const std::string& p) {
-    const Index n = s.Ac.rows(), m = s.Bpinv.rows();
-    const MatrixXd Pn = MatrixXd::Identity(n, n) - B * s.Bpinv;
-    const VectorXd g0 = s.model->step(VectorXd::Zero(n), VectorXd::Zero(m));
-    for (const VectorXd& x : boxSamples(X)) {
-      const VectorXd f0 = s.model->step(x, VectorXd::Zero(m));
-      for (Index i = 0; i < m; ++i) {
-        const VectorXd e = VectorXd::Unit(m, i);
-        if ((s.model->step(x, e) - f0 - B * e).lpNorm<Eigen::Infinity>() > 1e-8 * (1 + f0.lpNorm<Eigen::Infinity>())) {
-          std::ostringstream os;
-          os << "needs a model affine in u with the constant B of the linearisation; at x = [" << x.transpose() << "] it is not";
-          throw ConfigError(p, os.str());
-        }
-      }
-      if ((Pn * (f0 - s.Ac * x - g0)).lpNorm<Eigen::Infinity>() > 1e-8 * (1 + f0.lpNorm<Eigen::Infinity>())) {
+  const Index n = s.Ac.rows(), m = s.Bpinv.rows();
+  const MatrixXd Pn = MatrixXd::Identity(n, n) - B * s.Bpinv;
+  const VectorXd g0 = s.model->step(VectorXd::Zero(n), VectorXd::Zero(m));
+  for (const VectorXd& x : boxSamples(X)) {
+    const VectorXd f0 = s.model->step(x, VectorXd::Zero(m));
+    for (Index i = 0; i < m; ++i) {
+      const VectorXd e = VectorXd::Unit(m, i);
+      if ((s.model->step(x, e) - f0 - B * e).lpNorm<Eigen::Infinity>() > 1e-8 * (1 + f0.lpNorm<Eigen::Infinity>())) {
         std::ostringstream os;
-        os << "needs the nonlinearity f(x, 0) - A x in the range of B (matched); at x = [" << x.transpose() << "] it is not";
+        os << "needs a model affine in u with the constant B of the linearisation; at x = [" << x.transpose() << "] it is not";
         throw ConfigError(p, os.str());
       }
     }
-  }
-
-  // Per input: max |K e - B^+ (g(z + e) - g(z))| over about 400 states z spread over X and, for
-  // each, the tube's vertices and every 7th point of a grid of its bounding box inside the tube.
-VectorXd compensationInputBound(const hierarchy::LevelSpec& s, const Polytope& X) {
-    const Index m = s.Bpinv.rows();
-    std::vector<VectorXd> es;
-    const MatrixXd V = s.tube.polytope.vertices();
-    for (Index j = 0; j < V.cols(); ++j) es.push_back(V.col(j));
-    for (const VectorXd& e : boxSamples(s.tube.polytope))
-      if (s.tube.polytope.contains(e, 1e-12)) es.push_back(e);
-    auto g = [&](const VectorXd& y) { return VectorXd(s.model->step(y, VectorXd::Zero(m)) - s.Ac * y); };
-    VectorXd b = VectorXd::Zero(m);
-    const std::vector<VectorXd> zs = boxSamples(X);
-    const size_t stride = std::max<size_t>(1, zs.size() / 400);  // about 400 states spread over the box
-    for (size_t iz = 0; iz < zs.size(); iz += stride) {
-      const VectorXd& z = zs[iz];
-      const VectorXd gz = g(z);
-      for (size_t ie = 0; ie < es.size(); ie += (ie < static_cast<size_t>(V.cols()) ? 1 : 7))
-        b = b.cwiseMax((s.K * es[ie] - s.Bpinv * (g(z + es[ie]) - gz)).cwiseAbs());
+    if ((Pn * (f0 - s.Ac * x - g0)).lpNorm<Eigen::Infinity>() > 1e-8 * (1 + f0.lpNorm<Eigen::Infinity>())) {
+      std::ostringstream os;
+      os << "needs the nonlinearity f(x, 0) - A x in the range of B (matched); at x = [" << x.transpose() << "] it is not";
+      throw ConfigError(p, os.str());
     }
-    return b;
   }
+}
+
+// Per input: max |K e - B^+ (g(z + e) - g(z))| over about 400 states z spread over X and, for
+// each, the tube's vertices and every 7th point of a grid of its bounding box inside the tube.
+VectorXd compensationInputBound(const hierarchy::LevelSpec& s, const Polytope& X) {
+  const Index m = s.Bpinv.rows();
+  std::vector<VectorXd> es;
+  const MatrixXd V = s.tube.polytope.vertices();
+  for (Index j = 0; j < V.cols(); ++j) es.push_back(V.col(j));
+  for (const VectorXd& e : boxSamples(s.tube.polytope))
+    if (s.tube.polytope.contains(e, 1e-12)) es.push_back(e);
+  auto g = [&](const VectorXd& y) { return VectorXd(s.model->step(y, VectorXd::Zero(m)) - s.Ac * y); };
+  VectorXd b = VectorXd::Zero(m);
+  const std::vector<VectorXd> zs = boxSamples(X);
+  const size_t stride = std::max<size_t>(1, zs.size() / 400);  // about 400 states spread over the box
+  for (size_t iz = 0; iz < zs.size(); iz += stride) {
+    const VectorXd& z = zs[iz];
+    const VectorXd gz = g(z);
+    for (size_t ie = 0; ie < es.size(); ie += (ie < static_cast<size_t>(V.cols()) ? 1 : 7))
+      b = b.cwiseMax((s.K * es[ie] - s.Bpinv * (g(z + es[ie]) - gz)).cwiseAbs());
+  }
+  return b;
+}
 
 
 // The MPC problem of a linear level as a top level, for ray shooting and controllable sets.

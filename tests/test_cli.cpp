@@ -8,6 +8,7 @@
 #include <map>
 
 #include "cli_helpers.hpp"
+#include "config/hierarchy.hpp"
 #include "json/json.hpp"
 
 using namespace pcmpc;
@@ -221,4 +222,26 @@ TEST(Cli, ValidateWithoutSetsChecksTheFileButBuildsNoSet) {
   const std::string tf = e2e::writeConfig(e2e::scratch("no-sets-tube"), t);
   EXPECT_EQ(runCli("validate --no-sets " + tf).rc, 0);
   expectUserError(runCli("validate " + tf), {"tightened state set X (-) E is empty"});
+}
+
+// bench compares controllers that are the same but for their solvers (config::solverVariants), by
+// structure, not by name; its ratios go to bench.json.
+TEST(Cli, BenchComparesControllersThatDifferOnlyInTheirSolvers) {
+  const Json cs2 = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/bench/cs2-solvers.json");
+  const auto pairs = config::solverVariants(cs2);
+  ASSERT_EQ(pairs.size(), 2u);
+  EXPECT_EQ(pairs[0], std::make_pair(std::string("parent-child"), std::string("parent-child-ipopt")));
+  EXPECT_EQ(pairs[1], std::make_pair(std::string("tmpc-extended"), std::string("tmpc-extended-ipopt")));
+  Json c = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/point-mass-2d.json");
+  c["simulation"]["steps"] = 10;
+  c["controllers"]["tmpc-ipm"] = c["controllers"]["tmpc"];
+  c["controllers"]["tmpc-ipm"]["solver"] = {{"plugin", "sparse-ipm"}};
+  const fs::path dir = e2e::scratch("bench-variants");
+  std::ofstream(dir / "pm.json") << c.dump(2);
+  const Cli r = runCli("bench " + (dir / "pm.json").string() + " --repeat 1 -o " + (dir / "out").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "tmpc-ipm / tmpc (the same but for the solvers)")) << r.out;
+  const Json b = json::readFile((dir / "out" / "bench.json").string());
+  EXPECT_TRUE(b["ratios"].contains("tmpc-ipm/tmpc")) << b["ratios"].dump();
+  EXPECT_FALSE(b["ratios"].contains("tmpc-ipm/parent-child"));  // the stack differs in more than its solvers
 }

@@ -112,20 +112,17 @@ int cmdBench(const Args& a) {
                   1.0 / rm, rmed, 1.0 / rmed);
       report["ratios"][a1.name + "/" + b1.name] = {{"mean", rm}, {"median", rmed}};
     }
-  // solver comparisons: a controller "X-ipopt" against "X"
-  for (const auto& c1 : s.controllers) {
-    const std::string suffix = "-ipopt";
-    if (c1.name.size() <= suffix.size() || c1.name.compare(c1.name.size() - suffix.size(), suffix.size(), suffix) != 0) continue;
-    const std::string base = c1.name.substr(0, c1.name.size() - suffix.size());
-    if (!report["controllers"].contains(base)) continue;
+  // solver comparisons: controllers that are the same but for their solvers
+  for (const auto& [base, other] : config::solverVariants(json::readFile(a.config))) {
+    if (!report["controllers"].contains(base) || !report["controllers"].contains(other)) continue;  // not run (--controller)
     const auto& ta = report["controllers"][base]["per_iteration"];
-    const auto& tb = report["controllers"][c1.name]["per_iteration"];
+    const auto& tb = report["controllers"][other]["per_iteration"];
     const double rmed = tb["median"].get<double>() / ta["median"].get<double>();
     const double rm = tb["mean"].get<double>() / ta["mean"].get<double>();
-    const double dc = report["controllers"][base]["total_cost"].get<double>() - report["controllers"][c1.name]["total_cost"].get<double>();
-    std::printf("  %s is %.1fx faster than %s (median), %.1fx (mean); closed-loop cost difference %.3g\n", base.c_str(), rmed,
-                c1.name.c_str(), rm, dc);
-    report["ratios"][c1.name + "/" + base] = {{"mean", rm}, {"median", rmed}};
+    const double dc = report["controllers"][base]["total_cost"].get<double>() - report["controllers"][other]["total_cost"].get<double>();
+    std::printf("  %s / %s (the same but for the solvers): median %.3g, mean %.3g; closed-loop cost difference %.3g\n", other.c_str(),
+                base.c_str(), rmed, rm, dc);
+    report["ratios"][other + "/" + base] = {{"mean", rm}, {"median", rmed}};
   }
   if (!a.out.empty()) {
     sim::ensureOutputDirectory(a.out);
@@ -139,7 +136,7 @@ const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--c
        "per-iteration and per-level solve times over R closed-loop runs",
        "Runs every controller of CONFIG R times on the same disturbance and prints per-iteration and\n"
        "per-level solve times (median, p95, mean) and solver iterations, the ratio of every stack to\n"
-       "every one-level controller, and controller \"X-ipopt\" against \"X\".\n"
+       "every one-level controller, and every two controllers that are the same but for their solvers.\n"
        "\n"
        "arguments:\n"
        "  CONFIG               hierarchy file\n"

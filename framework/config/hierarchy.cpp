@@ -498,6 +498,27 @@ CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, co
   return r;
 }
 
+namespace {
+Json withoutSolvers(Json j) {
+  if (j.is_object()) {
+    j.erase("solver");
+    for (auto& [key, value] : j.items()) value = withoutSolvers(value);
+  } else if (j.is_array()) {
+    for (auto& value : j) value = withoutSolvers(value);
+  }
+  return j;
+}
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> solverVariants(const Json& cfg) {
+  std::vector<std::pair<std::string, std::string>> pairs;
+  const Json cs = cfg.value("controllers", Json::object());
+  for (auto a = cs.begin(); a != cs.end(); ++a)
+    for (auto b = std::next(a); b != cs.end(); ++b)
+      if (a.value() != b.value() && withoutSolvers(a.value()) == withoutSolvers(b.value())) pairs.emplace_back(a.key(), b.key());
+  return pairs;
+}
+
 std::vector<std::string> checkInitialState(const Setup& s) {
   std::vector<const design::ControllerReport*> reports;
   for (const auto& c : s.controllers) reports.push_back(&c.report);

@@ -82,6 +82,10 @@ struct CheckResult {
 /// set), EP_stability, x0's feasibility.
 CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {});
 
+/// Pairs of controllers (a, b), a before b in the file's order, that are the same but for their
+/// solvers (every "solver" object set aside, anywhere in them): `pcmpc bench` compares their times.
+std::vector<std::pair<std::string, std::string>> solverVariants(const Json& cfg);
+
 /// Throws pcmpc::Error when x0 lies outside the feasible region of every controller whose region
 /// is known (linear top levels: ray shooting from the origin along x0's direction); the message
 /// says how far outside x0 is for each. Controllers with an unknown region (nonlinear top level)

@@ -49,7 +49,7 @@ struct LevelSpec {
   Eigen::MatrixXd K;     ///< ancillary gain of this level (u = v + K (x - z))
   /// Matched-nonlinearity compensation in the ancillary law: u = v + K (x - z) - Bpinv (g(x) - g(z)),
   /// g(x) = f(x, 0) - Ac x, so that x - z evolves as (Ac + B K) e + w for input-affine models whose
-  /// nonlinearity lies in the range of B (checked by the config loader).
+  /// nonlinearity lies in the range of B (checked by the design, design::Designer).
   bool compensate = false;
   Eigen::MatrixXd Ac, Bpinv;
   Eigen::MatrixXd Kf;    ///< terminal gain (terminal set, terminal cost, warm-start tails)

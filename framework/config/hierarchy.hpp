@@ -32,8 +32,7 @@ struct Simulation {
 struct ControllerSetup {
   std::string name;
   std::unique_ptr<hierarchy::StackController> controller;
-  Json sets;  ///< `report` as JSON (io::toJson), written to sets.json
-  design::ControllerReport report;  ///< tubes, tightened sets, terminal sets, checks, ray-shooting distance
+  design::ControllerReport report;  ///< tubes, tightened sets, terminal sets, checks, ray-shooting distance (sets.json: io::toJson)
 };
 
 struct Setup {
@@ -58,7 +57,7 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
 
 /// A copy of `s` for another thread: system, simulation and the controllers' read-only design are
 /// shared or copied (no set is recomputed); each controller gets fresh solvers and workspaces
-/// (StackController::replica). `s.sets` reports are copied. Cheap next to loadSetup.
+/// (StackController::replica). The design reports are copied. Cheap next to loadSetup.
 Setup replicate(const Setup& s);
 /// What checkHierarchy checked.
 struct CheckResult {

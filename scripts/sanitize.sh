@@ -38,7 +38,9 @@ else
   # The Slurm test (label slurm) checks scripts and a cluster, not new code paths: Release stage only.
   # The cart-pole example designs its tubes to a fixed point (10-30 s in Release, minutes under
   # ASan): its end-to-end test and its replay as a fuzz seed run in the Release stage only.
-  (cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 -LE slurm \
+  # --repeat until-pass:2: LeakSanitizer's exit tracer sometimes crashes ("Tracer caught signal 11")
+  # after a test that loaded Ipopt has passed (docs/robustness.md); a test that really fails, fails twice.
+  (cd "$build_dir" && PCMPC_TEST_QUICK=1 ctest --output-on-failure -j2 --repeat until-pass:2 -LE slurm \
     -E "QpSolvers.BadlyScaledCondensedMpcQpOfCaseStudy1|ExamplesE2E.ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes")
 fi
 export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp"

@@ -11,7 +11,6 @@ namespace {
 class Pendulum final : public pcmpc::model::AutoDiffModel<Pendulum, 2, 1> {
  public:
   Pendulum(double dt, double g_over_l, double damping) : dt_(dt), w2_(g_over_l), c_(damping) {}
-  double samplingTime() const override { return dt_; }  // seconds per step (tables and timing budgets)
   std::string name() const override { return "pendulum"; }
   template <class S>
   void dynamics(const Eigen::Matrix<S, 2, 1>& x, const Eigen::Matrix<S, 1, 1>& u, Eigen::Matrix<S, 2, 1>& xn) const {

@@ -3,7 +3,6 @@
 #include <filesystem>
 
 #include "cli/command.hpp"
-#include "io/report_json.hpp"
 #include "json/json.hpp"
 
 namespace pcmpc::cli {
@@ -28,7 +27,7 @@ std::string outDir(const Args& a, const config::Setup& s) {
 
 json::Json setsReport(const config::Setup& s) {
   json::Json j = {{"controllers", json::Json::object()}, {"warnings", s.warnings}};
-  for (const auto& c : s.controllers) j["controllers"][c.name] = io::toJson(c.report);
+  for (const auto& c : s.controllers) j["controllers"][c.name] = c.sets;
   j["x0"] = std::vector<double>(s.simulation.x0.data(), s.simulation.x0.data() + s.simulation.x0.size());
   auto box = [](const sets::Polytope& P) {
     const auto bb = P.boundingBox();  // infinite bounds are written as null

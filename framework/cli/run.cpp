@@ -47,27 +47,30 @@ int cmdRun(const Args& a) {
   }
   // the sets each controller was built with (the full report is DIR/sets.json)
   std::printf("%-16s %-24s %-26s %-34s %s\n", "controller", "level", "tube max|e|, max|Ke|", "tightened state box", "input box");
-  auto fmt = [](const Eigen::VectorXd& v) {
+  auto fmt = [](const json::Json& v) {
     std::string t;
-    for (Eigen::Index i = 0; i < v.size(); ++i) {
+    for (const auto& x : v) {
       char b[32];
-      std::snprintf(b, sizeof b, "%s%.4g", t.empty() ? "" : ", ", v(i));
+      std::snprintf(b, sizeof b, "%s%.4g", t.empty() ? "" : ", ", x.get<double>());
       t += b;
     }
     return t;
   };
-  auto box = [&](const design::Box& b) { return b.empty ? std::string("empty") : "[" + fmt(b.lower) + "] .. [" + fmt(b.upper) + "]"; };
   for (const auto& c : s.controllers) {
-    for (const design::LevelReport& lv : c.report.levels) {
-      const std::string tube = "[" + fmt(lv.maxAbsE) + "], [" + fmt(lv.maxAbsKe) + "]";
-      std::string ln = lv.name;
+    for (const auto& lv : c.sets["levels"]) {
+      const auto& ts = lv["tube_support"];
+      const auto& xb = lv["tightened_state_box"];
+      const auto& vb = lv["tightened_input_box"];
+      const std::string tube = "[" + fmt(ts["max_abs_e"]) + "], [" + fmt(ts["max_abs_Ke"]) + "]";
+      const std::string xs = xb.contains("lower") ? "[" + fmt(xb["lower"]) + "] .. [" + fmt(xb["upper"]) + "]" : "empty";
+      const std::string vs = vb.contains("lower") ? "[" + fmt(vb["lower"]) + "] .. [" + fmt(vb["upper"]) + "]" : "empty";
+      std::string ln = lv["name"].get<std::string>();
       if (ln.rfind(c.name + "/", 0) == 0) ln = ln.substr(c.name.size() + 1);
-      std::printf("%-16s %-24s %-26s %-34s %s\n", c.name.c_str(), ln.c_str(), tube.c_str(), box(lv.tightenedState).c_str(),
-                  box(lv.tightenedInput).c_str());
+      std::printf("%-16s %-24s %-26s %-34s %s\n", c.name.c_str(), ln.c_str(), tube.c_str(), xs.c_str(), vs.c_str());
     }
-    if (c.report.ray)
-      std::printf("%-16s %-24s largest start along x0's direction: %.4g (x0 at %.4g)\n", c.name.c_str(), "", c.report.ray->distance,
-                  c.report.ray->x0Distance);
+    if (c.sets.contains("ray_distance"))
+      std::printf("%-16s %-24s largest start along x0's direction: %.4g (x0 at %.4g)\n", c.name.c_str(), "",
+                  c.sets["ray_distance"]["distance"].get<double>(), c.sets["ray_distance"]["x0_distance"].get<double>());
   }
   std::printf("\n");
   const bool bar = a.progress && isatty(STDERR_FILENO);

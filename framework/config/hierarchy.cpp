@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "design/designer.hpp"
+#include "io/report_json.hpp"
 #include "model/checked_model.hpp"
 #include "tube/tube_designer.hpp"
 #include "util/error.hpp"
@@ -464,7 +465,8 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
   design::Designer designer(s.system, s.simulation.x0);
   for (design::ControllerChoice& c : choices) {
     design::ControllerDesign d = designer.design(c);
-    s.controllers.push_back({d.name, std::move(d.controller), std::move(d.report)});
+    Json sets = io::toJson(d.report);
+    s.controllers.push_back({d.name, std::move(d.controller), std::move(sets), std::move(d.report)});
   }
   s.warnings.insert(s.warnings.end(), designer.warnings().begin(), designer.warnings().end());
   for (const auto& w : s.warnings) spdlog::warn("{}", w);
@@ -481,7 +483,7 @@ Setup replicate(const Setup& s) {
   r.baseDirectory = s.baseDirectory;
   r.reference = s.reference;
   for (const auto& c : s.controllers)
-    r.controllers.push_back({c.name, std::make_unique<hierarchy::StackController>(c.controller->replica()), c.report});
+    r.controllers.push_back({c.name, std::make_unique<hierarchy::StackController>(c.controller->replica()), c.sets, c.report});
   return r;
 }
 

@@ -32,7 +32,8 @@ struct Simulation {
 struct ControllerSetup {
   std::string name;
   std::unique_ptr<hierarchy::StackController> controller;
-  design::ControllerReport report;  ///< tubes, tightened sets, terminal sets, checks, ray-shooting distance (sets.json: io::toJson)
+  Json sets;  ///< `report` as JSON (io::toJson), written to sets.json
+  design::ControllerReport report;  ///< tubes, tightened sets, terminal sets, checks, ray-shooting distance
 };
 
 struct Setup {
@@ -57,7 +58,7 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
 
 /// A copy of `s` for another thread: system, simulation and the controllers' read-only design are
 /// shared or copied (no set is recomputed); each controller gets fresh solvers and workspaces
-/// (StackController::replica). The design reports are copied. Cheap next to loadSetup.
+/// (StackController::replica). `s.sets` reports are copied. Cheap next to loadSetup.
 Setup replicate(const Setup& s);
 /// What checkHierarchy checked.
 struct CheckResult {

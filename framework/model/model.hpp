@@ -28,7 +28,7 @@ struct ModelData {
 /// Optional structure x+ = A x + g(x) + B u (paper eq. system, without w).
 struct LinearStructure {
   Eigen::MatrixXd A, B;
-  bool linear = false;  ///< g == 0: the model is linear, and its levels solve QPs (else NLPs)
+  bool linear = false;  ///< g == 0
 };
 
 class Model {

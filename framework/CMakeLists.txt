@@ -4,8 +4,8 @@
 # includes a higher one fails to compile ("No such file or directory"). The layers below `json` in
 # the dependency order that must not see nlohmann::json get a stand-in <nlohmann/json.hpp> that
 # stops the build. The shared library libpcmpc is all layers' objects.
-set(PCMPC_LAYERS util json plugin control sets model solver tube hierarchy design io config sim)
-set(PCMPC_JSON_FREE_LAYERS util control sets model solver tube hierarchy design)
+set(PCMPC_LAYERS util json plugin control sets model solver tube hierarchy design sim io config campaign)
+set(PCMPC_JSON_FREE_LAYERS util control sets model solver tube hierarchy design sim)
 
 set(pcmpc_util_SOURCES util/error.cpp util/progress.cpp util/shape.cpp)
 set(pcmpc_json_SOURCES json/json.cpp)
@@ -18,15 +18,16 @@ set(pcmpc_solver_SOURCES solver/qp.cpp solver/ocp_qp.cpp)
 set(pcmpc_tube_SOURCES tube/certificate.cpp tube/model_error.cpp)
 set(pcmpc_hierarchy_SOURCES hierarchy/level.cpp hierarchy/stack.cpp)
 set(pcmpc_design_SOURCES design/designer.cpp)
-set(pcmpc_io_SOURCES io/report_json.cpp)
+set(pcmpc_io_SOURCES io/report_json.cpp io/run_json.cpp io/files.cpp)
 set(pcmpc_config_SOURCES config/hierarchy.cpp)
-set(pcmpc_sim_SOURCES sim/closed_loop.cpp sim/montecarlo.cpp)
+set(pcmpc_sim_SOURCES sim/closed_loop.cpp sim/disturbance.cpp)
+set(pcmpc_campaign_SOURCES campaign/montecarlo.cpp)
 
 # third-party headers and libraries per layer (Eigen everywhere)
 set(pcmpc_sets_DEPS pcmpc_glpk pcmpc_cdd)
 set(pcmpc_plugin_DEPS Boost::headers Boost::filesystem)
 set(pcmpc_model_DEPS SUNDIALS::cvodes)
-set(pcmpc_sim_DEPS pcmpc_glpk)
+set(pcmpc_campaign_DEPS pcmpc_glpk)
 
 set(poison ${CMAKE_CURRENT_BINARY_DIR}/layers/no-json)
 file(MAKE_DIRECTORY ${poison}/nlohmann)
@@ -70,10 +71,11 @@ set(PCMPC_SDK_HEADERS
   model/model.hpp model/autodiff_model.hpp model/continuous.hpp
   solver/qp.hpp solver/nlp.hpp solver/ocp_qp.hpp
   tube/tube_designer.hpp tube/certificate.hpp tube/options.hpp
-  hierarchy/level.hpp hierarchy/stack.hpp
+  hierarchy/controller.hpp hierarchy/level.hpp hierarchy/stack.hpp
   design/choices.hpp design/report.hpp design/designer.hpp
   config/hierarchy.hpp
-  sim/closed_loop.hpp sim/montecarlo.hpp
+  sim/disturbance.hpp sim/summary.hpp sim/closed_loop.hpp
+  campaign/montecarlo.hpp
   PARENT_SCOPE)
 
 add_library(pcmpc_framework SHARED ${pcmpc_layer_objects})
@@ -88,7 +90,7 @@ set_source_files_properties(plugin/registry.cpp PROPERTIES COMPILE_DEFINITIONS
   "PCMPC_BUILD_PLUGIN_DIR=\"${PCMPC_PLUGIN_OUTPUT_DIR}\";PCMPC_INSTALL_PLUGIN_DIR=\"${PCMPC_INSTALL_PLUGIN_DIR}\";PCMPC_BUILD_LIB_DIR=\"${CMAKE_CURRENT_BINARY_DIR}\"")
 set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc EXPORT_NAME framework)
 
-add_executable(pcmpc cli/main.cpp cli/args.cpp cli/common.cpp cli/terminal_progress.cpp cli/run.cpp cli/validate.cpp cli/sets.cpp
+add_executable(pcmpc cli/main.cpp cli/args.cpp cli/common.cpp cli/table.cpp cli/terminal_progress.cpp cli/run.cpp cli/validate.cpp cli/sets.cpp
   cli/bench.cpp cli/horizon.cpp cli/check_model.cpp cli/montecarlo.cpp cli/merge.cpp cli/plugins.cpp cli/plot.cpp cli/help.cpp)
 target_link_libraries(pcmpc PRIVATE pcmpc_framework)
 target_compile_definitions(pcmpc PRIVATE PCMPC_VERSION="${PROJECT_VERSION}" PCMPC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot.py"

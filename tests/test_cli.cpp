@@ -193,6 +193,12 @@ TEST(Cli, StrictValidateTurnsEveryStartUpWarningIntoAnError) {
   const Cli lenient = runCli("validate " + three);
   EXPECT_EQ(lenient.rc, 0) << lenient.out;
   EXPECT_TRUE(contains(lenient.out, "warning: x0 = [20000, 0] is outside the feasible region of parent-child")) << lenient.out;
+  // each warning once (stdout and stderr together): validate prints them, the loader does not log them too
+  for (const std::string w : {"three-level/parent 1: could not show", "x0 = [20000, 0]"}) {
+    size_t n = 0;
+    for (size_t p = lenient.out.find(w); p != std::string::npos; p = lenient.out.find(w, p + 1)) ++n;
+    EXPECT_EQ(n, 1u) << w << " in\n" << lenient.out;
+  }
   const Cli strict = runCli("validate " + three + " --strict");
   // two EP_stability warnings (16 of 22 vertices with the secondary's horizon 10) and x0's
   expectUserError(strict, {three + ": 3 start-up warning(s), errors with --strict:",

@@ -222,6 +222,10 @@ TEST(ExamplesE2E, ValidateAndPluginsCommands) {
   for (const char* name : {"dense-active-set", "ipopt", "sqp", "linear", "double-integrator", "cs2-sine", "cart-pole", "mrpi-outer",
                            "max-invariant", "box"})
     EXPECT_NE(p.out.find(name), std::string::npos) << name;
+  // each option with its type, bounds and default (the declarations, as in docs/plugin-options.md)
+  EXPECT_NE(p.out.find("integer >= 1"), std::string::npos) << p.out;
+  EXPECT_NE(p.out.find("number > 0"), std::string::npos) << p.out;
+  EXPECT_NE(p.out.find("(required)"), std::string::npos) << p.out;
   const fs::path bad = tmp("bad") / "bad.json";
   std::ofstream(bad) << R"({"system": {}})";
   const Cli b = runCli("validate " + bad.string());

@@ -503,7 +503,7 @@ Measured compareWithPaper(hierarchy::Level& level, const hierarchy::LevelRequest
   const PaperProblem pp = paperProblem(s, req);
   const IpoptSolution ip = solveWithIpopt(pp, initialGuess(pp, req));
   const auto ownViol = pp.violation(ip.y);
-  EXPECT_TRUE(res.solved) << "pcmpc: " << res.status << "; Ipopt on the paper's problem: status " << ip.status
+  EXPECT_TRUE(res.solved) << "pcmpc: " << res.describe() << "; Ipopt on the paper's problem: status " << ip.status
                           << ", cost " << pp.cost(ip.y) << ", worst row " << ownViol.second << " by " << ownViol.first;
   EXPECT_TRUE(ip.ok) << "Ipopt status " << ip.status;
   if (!res.solved || !ip.ok) return me;
@@ -578,7 +578,7 @@ TEST(Formulation, Cs1ChildUnderAParentPlanAgreesWithThePaperProblemSolvedWithIpo
   Worst w;
   for (const auto& [k0, x0] : std::vector<std::pair<long, VectorXd>>{{0, vec2(2700, 0)}, {2, vec2(2650, -20)}}) {
     const auto rp = parent.solve(topRequest(k0, x0));
-    ASSERT_TRUE(rp.solved) << rp.status;
+    ASSERT_TRUE(rp.solved) << rp.describe();
     // at k0 from x0 (z^C_0 = x0 is in the corridor by the parent's eq. initi)
     w.take(compareWithPaper(child, childRequest(k0, x0, x0, rp.plan, parent.spec()), "cs1 child at k0"));
     // a parent plan 3 steps old, x != z: z inside the corridor off its centre, x inside E_C off z
@@ -601,7 +601,7 @@ TEST(Formulation, ThreeLevelIntermediateLevelAgreesWithThePaperProblemSolvedWith
   const sets::Polytope& E2 = top.spec().tube.polytope;
   const sets::Polytope& E1 = mid.spec().tube.polytope;
   const auto rp = top.solve(topRequest(0, s.simulation.x0));
-  ASSERT_TRUE(rp.solved) << rp.status;
+  ASSERT_TRUE(rp.solved) << rp.describe();
   Worst w;
   // k = 0 with the start itself; k = 3 (partial block of 4) with a parent plan 3 steps old, the
   // anchor (the Child's prediction) off the centre of both tubes
@@ -645,7 +645,7 @@ TEST(Formulation, Cs2NonlinearChildAgreesWithThePaperProblemSolvedWithIpopt) {
   for (const auto& [k0, x0, childAtK0] :
        std::vector<std::tuple<long, VectorXd, bool>>{{0, (1 - 1e-3) * s.simulation.x0, false}, {1, vec2(1.5, -1.0), true}}) {
     const auto rp = parent.solve(topRequest(k0, x0));
-    ASSERT_TRUE(rp.solved) << rp.status;
+    ASSERT_TRUE(rp.solved) << rp.describe();
     EXPECT_LE(dynamicsResidual(parent.spec(), rp.plan), kLinearDynTol);
     if (childAtK0) w.take(compareWithPaper(child, childRequest(k0, x0, x0, rp.plan, parent.spec()), "cs2 child at k0"));
     for (int j = 0; j < 2; ++j) {
@@ -668,9 +668,9 @@ TEST(Formulation, Theorem2WarmStartSatisfiesEveryPaperRowAfterADisturbanceUnderA
   const MatrixXd Wv = s.system.W.vertices();
   VectorXd x = s.simulation.x0;
   const auto rp = parent.solve(topRequest(0, x));
-  ASSERT_TRUE(rp.solved) << rp.status;
+  ASSERT_TRUE(rp.solved) << rp.describe();
   auto rc = child.solve(childRequest(0, x, x, rp.plan, parent.spec()));
-  ASSERT_TRUE(rc.solved) << rc.status;
+  ASSERT_TRUE(rc.solved) << rc.describe();
   hierarchy::Plan plan = rc.plan;
   for (long k = 1; k <= 4; ++k) {
     SCOPED_TRACE("k = " + std::to_string(k));
@@ -690,7 +690,7 @@ TEST(Formulation, Theorem2WarmStartSatisfiesEveryPaperRowAfterADisturbanceUnderA
                 (x - zPred).lpNorm<Eigen::Infinity>(), viol.second.c_str(), rel);
     EXPECT_LE(rel, 1e-9) << "warm start violates the paper's row " << viol.second << " by " << viol.first;
     rc = child.solve(req);
-    ASSERT_TRUE(rc.solved) << rc.status;
+    ASSERT_TRUE(rc.solved) << rc.describe();
     EXPECT_LE(dynamicsResidual(child.spec(), rc.plan), kLinearDynTol);
     plan = rc.plan;
   }

@@ -35,8 +35,8 @@ TEST(Level, ParentPlanAgreesWithIpoptQp) {
   req.k = 3;  // a partial first block (blocks anchored to absolute time)
   req.anchor = (VectorXd(2) << 2700, -3).finished();
   const auto ra = pa.solve(req), rb = pb.solve(req);
-  ASSERT_TRUE(ra.solved) << ra.status;
-  ASSERT_TRUE(rb.solved) << rb.status;
+  ASSERT_TRUE(ra.solved) << ra.describe();
+  ASSERT_TRUE(rb.solved) << rb.describe();
   EXPECT_LT((ra.plan.z - rb.plan.z).lpNorm<Eigen::Infinity>(), 1e-3 * 2700);
   EXPECT_LT((ra.plan.v - rb.plan.v).lpNorm<Eigen::Infinity>(), 1e-3);
   EXPECT_LE(pa.violation(req, ra.plan), 1e-7);
@@ -56,7 +56,7 @@ TEST(Level, AFixedInitialStateIsAnEqualityThatIpoptAgreesWith) {
   hierarchy::LevelRequest first;
   first.anchor = two.sa.simulation.x0;
   const auto r0 = pa.solve(first);
-  ASSERT_TRUE(r0.solved) << r0.status;
+  ASSERT_TRUE(r0.solved) << r0.describe();
   hierarchy::LevelRequest req;  // the plan for k = 6 (launched at k = 3 with a delay of 3)
   req.k = 6;
   req.anchor = r0.plan.state(req.k);
@@ -66,9 +66,9 @@ TEST(Level, AFixedInitialStateIsAnEqualityThatIpoptAgreesWith) {
   hierarchy::LevelRequest freeReq = req;
   freeReq.fixInitialState = false;  // anchor in {z_0} (+) E: z_0 free within the tube
   const auto ra = pa.solve(req), rb = pb.solve(req), rf = pa.solve(freeReq);
-  ASSERT_TRUE(ra.solved) << ra.status;
-  ASSERT_TRUE(rb.solved) << rb.status;
-  ASSERT_TRUE(rf.solved) << rf.status;
+  ASSERT_TRUE(ra.solved) << ra.describe();
+  ASSERT_TRUE(rb.solved) << rb.describe();
+  ASSERT_TRUE(rf.solved) << rf.describe();
   EXPECT_LT((ra.plan.state(req.k) - req.anchor).lpNorm<Eigen::Infinity>(), 1e-9 * (1 + req.anchor.lpNorm<Eigen::Infinity>()));
   EXPECT_LT((rb.plan.state(req.k) - req.anchor).lpNorm<Eigen::Infinity>(), 1e-6 * (1 + req.anchor.lpNorm<Eigen::Infinity>()));
   EXPECT_LT((ra.plan.z - rb.plan.z).lpNorm<Eigen::Infinity>(), 1e-3 * (1 + req.anchor.lpNorm<Eigen::Infinity>()));
@@ -102,7 +102,7 @@ TEST(Level, Theorem2WarmStartOfTheChildIsFeasible) {
     cr.parentSpec = &parent.spec();
     const auto rc = child.solve(cr);
     EXPECT_LE(rc.warmStartViolation, 1e-7) << "vertex " << j;
-    EXPECT_TRUE(rc.solved) << rc.status;
+    EXPECT_TRUE(rc.solved) << rc.describe();
     EXPECT_LE(child.violation(cr, rc.plan), 1e-7);
   }
 }
@@ -151,7 +151,7 @@ TEST(Level, RowScreeningGivesTheOptimumOfEveryRow) {
   tr.k = 0;
   tr.anchor = s.simulation.x0;
   const auto rp = top.solve(tr);
-  ASSERT_TRUE(rp.solved) << rp.status;
+  ASSERT_TRUE(rp.solved) << rp.describe();
   const Eigen::MatrixXd E = top.spec().tube.polytope.vertices();
   const hierarchy::LevelSpec& sp = screened.spec();
   auto cost = [&](const hierarchy::Plan& p) {  // paper eq. (cost_fun)

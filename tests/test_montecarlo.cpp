@@ -11,7 +11,7 @@
 
 #include "cli_helpers.hpp"
 #include "json/json.hpp"
-#include "sim/montecarlo.hpp"
+#include "campaign/montecarlo.hpp"
 
 using namespace pcmpc;
 using json::Json;
@@ -25,12 +25,12 @@ Json report(const fs::path& dir) { return json::readFile((dir / "report.json").s
 
 // run records without the timing field, sorted by (run, controller)
 std::vector<Json> records(const fs::path& dir) {
-  std::vector<Json> r = sim::readRecords(dir.string());
+  std::vector<Json> r = campaign::readRecords(dir.string());
   for (auto& j : r) {  // timing (not reproducible)
     j.erase("ms_per_iteration_mean");
     j.erase("ms_step_latency_max");
   }
-  sim::sortRecords(r);
+  campaign::sortRecords(r);
   return r;
 }
 
@@ -43,17 +43,18 @@ std::string cs1Short(const fs::path& dir, int steps) {
 }  // namespace
 
 TEST(MonteCarlo, SeedsAreDerivedFromTheCampaignSeedAndTheRunIndexAlone) {
-  EXPECT_EQ(sim::runDisturbance(5, 3), sim::runDisturbance(5, 3));
-  EXPECT_NE(sim::runDisturbance(5, 3)["seed"], sim::runDisturbance(5, 4)["seed"]);
-  EXPECT_NE(sim::runDisturbance(5, 3)["seed"], sim::runDisturbance(6, 3)["seed"]);
-  EXPECT_EQ(sim::runDisturbance(5, 2)["kind"], "uniform");
-  EXPECT_EQ(sim::runDisturbance(5, 3)["kind"], "vertices");
+  using Kind = sim::DisturbanceSpec::Kind;
+  EXPECT_EQ(campaign::runDisturbance(5, 3).seed, campaign::runDisturbance(5, 3).seed);
+  EXPECT_NE(campaign::runDisturbance(5, 3).seed, campaign::runDisturbance(5, 4).seed);
+  EXPECT_NE(campaign::runDisturbance(5, 3).seed, campaign::runDisturbance(6, 3).seed);
+  EXPECT_EQ(campaign::runDisturbance(5, 2).kind, Kind::Uniform);
+  EXPECT_EQ(campaign::runDisturbance(5, 3).kind, Kind::Vertices);
 }
 
 TEST(MonteCarlo, QuantilesInterpolateBetweenOrderStatistics) {
-  EXPECT_DOUBLE_EQ(sim::quantile({3, 1, 2}, 0.5), 2.0);
-  EXPECT_DOUBLE_EQ(sim::quantile({0, 10}, 0.05), 0.5);
-  EXPECT_DOUBLE_EQ(sim::quantile({0, 10, 20, 30, 40}, 0.95), 38.0);
+  EXPECT_DOUBLE_EQ(campaign::quantile({3, 1, 2}, 0.5), 2.0);
+  EXPECT_DOUBLE_EQ(campaign::quantile({0, 10}, 0.05), 0.5);
+  EXPECT_DOUBLE_EQ(campaign::quantile({0, 10, 20, 30, 40}, 0.95), 38.0);
 }
 
 TEST(MonteCarlo, MergedShardsEqualTheUnsplitCampaignWhateverTheThreads) {

@@ -61,7 +61,7 @@ std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json& o) {
 const char* kSchema = R"J({"type": "object", "additionalProperties": false,
   "properties": {"a": {"type": "number", "default": 0.5, "maximum": 2}}})J";
 }
-PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "scalar", "0.1.0", "test scalar model", kSchema, create)
+PCMPC_PLUGIN(pcmpc::model::Model, "scalar", "0.1.0", "test scalar model", kSchema, create)
 )";
 
 const char* kWrongAbi = R"(
@@ -110,7 +110,7 @@ class Bad final : public pcmpc::model::Model {
 };
 std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json&) { return std::make_unique<Bad>(); }
 }
-PCMPC_PLUGIN(pcmpc::plugin::Family::Model, "badjac", "0.1.0", "wrong Jacobian", "{}", create)
+PCMPC_PLUGIN(pcmpc::model::Model, "badjac", "0.1.0", "wrong Jacobian", "{}", create)
 )";
 
 std::string runCli(const std::string& args, int& rc) {

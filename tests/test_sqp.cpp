@@ -57,7 +57,7 @@ void compare(Json cfg, const std::string& controller, const VectorXd& halfBox, d
       ++sqpOnlyFailed;  // SQP reports infeasible where Ipopt finds a point (elastic mode should prevent it)
       ADD_FAILURE() << "only SQP reported infeasibility at " << req.anchor.transpose();
     } else {
-      ADD_FAILURE() << "solvers disagree at " << req.anchor.transpose() << ": sqp " << ra.status << ", ipopt " << rb.status;
+      ADD_FAILURE() << "solvers disagree at " << req.anchor.transpose() << ": sqp " << ra.describe() << ", ipopt " << rb.describe();
     }
   }
   EXPECT_GT(bothSolved, states / 4);
@@ -85,7 +85,7 @@ TEST(Sqp, RealTimeIterationKeepsCaseStudy2Feasible) {
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, "");
   const auto r = sim::runClosedLoop(*s.controllers[0].controller, s.system, s.simulation.x0, w);
   EXPECT_TRUE(r.complete);
-  EXPECT_EQ(r.summary["max_constraint_violation"].get<double>(), 0.0);
-  EXPECT_EQ(r.summary["input_saturations"].get<int>(), 0);
-  EXPECT_TRUE(r.summary["converged"].get<bool>());
+  EXPECT_EQ(r.summary.maxConstraintViolation(), 0.0);
+  EXPECT_EQ(r.summary.inputSaturations, 0);
+  EXPECT_TRUE(r.summary.converged);
 }

@@ -17,11 +17,13 @@
 #include <vector>
 
 #include "cli/command.hpp"
+#include "cli/table.hpp"
+#include "io/files.hpp"
+#include "io/run_json.hpp"
+#include "sim/closed_loop.hpp"
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -34,8 +36,9 @@ int cmdBench(const Args& a) {
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   const int reps = a.repeat;
   json::Json report = {{"config", a.config}, {"repetitions", reps}, {"controllers", json::Json::object()}};
-  std::printf("%-16s %-28s %10s %10s %10s %10s %10s %8s %9s %8s\n", "controller", "level", "median_ms", "p95_ms", "p99_ms", "mean_ms",
-              "max_ms", "solves", "iter_med", "iter_p95");
+  const Table table({{"controller", 16, true}, {"level", 28, true}, {"median_ms", 10}, {"p95_ms", 10}, {"p99_ms", 10}, {"mean_ms", 10},
+                     {"max_ms", 10}, {"solves", 8}, {"iter_med", 9}, {"iter_p95", 8}});
+  table.header();
   const json::Json& ref = s.reference;
   const std::string source = ref.value("source", std::string());
   const double tsMs = 1e3 * s.system.model->samplingTime();
@@ -45,7 +48,7 @@ int cmdBench(const Args& a) {
     double cost = 0, maxAfterFirst = 0, childMax = 0;
     for (int r = 0; r < reps; ++r) {
       const sim::RunResult res = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w);
-      cost = res.summary["total_cost"].get<double>();
+      cost = res.summary.totalCost;
       for (const auto& st : res.steps) perIter.push_back(st.totalMs);
       for (size_t k = 1; k < res.steps.size(); ++k) maxAfterFirst = std::max(maxAfterFirst, res.steps[k].totalMs);
       for (double ms : c.controller->stats().front().solveMs) childMax = std::max(childMax, ms);
@@ -55,19 +58,21 @@ int cmdBench(const Args& a) {
         itLevel[l].insert(itLevel[l].end(), st.iterations.begin(), st.iterations.end());
       }
     }
-    json::Json cj = {{"per_iteration", sim::timeStats(perIter)}, {"levels", json::Json::object()}, {"total_cost", cost}};
-    auto row = [&](const std::string& level, const json::Json& t, const json::Json* it) {
-      std::printf("%-16s %-28s %10.4f %10.4f %10.4f %10.4f %10.4f %8d", c.name.c_str(), level.c_str(), t["median"].get<double>(),
-                  t["p95"].get<double>(), t["p99"].get<double>(), t["mean"].get<double>(), t["max"].get<double>(), t["count"].get<int>());
-      if (it) std::printf(" %9.0f %8.0f", (*it)["median"].get<double>(), (*it)["p95"].get<double>());
-      std::printf("\n");
+    const sim::TimeStats iter = sim::timeStats(perIter);
+    json::Json cj = {{"per_iteration", io::toJson(iter)}, {"levels", json::Json::object()}, {"total_cost", cost}};
+    auto row = [&](const std::string& level, const sim::TimeStats& t, const sim::TimeStats* it) {
+      std::vector<std::string> cells = {c.name, level, cell("%.4f", t.median), cell("%.4f", t.p95), cell("%.4f", t.p99),
+                                        cell("%.4f", t.mean), cell("%.4f", t.max), cell(static_cast<int>(t.count))};
+      if (it) cells.insert(cells.end(), {cell("%.0f", it->median), cell("%.0f", it->p95)});
+      table.row(cells);
     };
-    row("(per iteration)", cj["per_iteration"], nullptr);
+    row("(per iteration)", iter, nullptr);
     for (size_t l = 0; l < perLevel.size(); ++l) {
       const std::string ln = c.controller->stats()[l].name;
-      cj["levels"][ln] = sim::timeStats(perLevel[l]);
-      cj["levels"][ln]["iterations"] = sim::timeStats(itLevel[l]);
-      if (!perLevel[l].empty()) row(ln, cj["levels"][ln], &cj["levels"][ln]["iterations"]);
+      const sim::TimeStats solves = sim::timeStats(perLevel[l]), iterations = sim::timeStats(itLevel[l]);
+      cj["levels"][ln] = io::toJson(solves);
+      cj["levels"][ln]["iterations"] = io::toJson(iterations);
+      if (!perLevel[l].empty()) row(ln, solves, &iterations);
     }
     std::printf("%-16s %-28s closed-loop cost %.6g; step median %.2f %%, p99 %.2f %% of the sampling time (%g ms)\n", c.name.c_str(),
                 "", cost, 100 * cj["per_iteration"]["median"].get<double>() / tsMs, 100 * cj["per_iteration"]["p99"].get<double>() / tsMs,
@@ -125,8 +130,8 @@ int cmdBench(const Args& a) {
     report["ratios"][other + "/" + base] = {{"mean", rm}, {"median", rmed}};
   }
   if (!a.out.empty()) {
-    sim::ensureOutputDirectory(a.out);
-    sim::writeFileAtomic((fs::path(a.out) / "bench.json").string(), report.dump(2) + "\n");
+    io::ensureOutputDirectory(a.out);
+    io::writeFileAtomic((fs::path(a.out) / "bench.json").string(), report.dump(2) + "\n");
   }
   return 0;
 }

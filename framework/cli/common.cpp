@@ -3,6 +3,8 @@
 #include <filesystem>
 
 #include "cli/command.hpp"
+#include "cli/table.hpp"
+#include "io/report_json.hpp"
 #include "json/json.hpp"
 
 namespace pcmpc::cli {
@@ -27,7 +29,7 @@ std::string outDir(const Args& a, const config::Setup& s) {
 
 json::Json setsReport(const config::Setup& s) {
   json::Json j = {{"controllers", json::Json::object()}, {"warnings", s.warnings}};
-  for (const auto& c : s.controllers) j["controllers"][c.name] = c.sets;
+  for (const auto& c : s.controllers) j["controllers"][c.name] = io::toJson(c.report);
   j["x0"] = std::vector<double>(s.simulation.x0.data(), s.simulation.x0.data() + s.simulation.x0.size());
   auto box = [](const sets::Polytope& P) {
     const auto bb = P.boundingBox();  // infinite bounds are written as null
@@ -50,16 +52,16 @@ bool usesPlugin(const json::Json& j, const std::string& name) {
 }
 
 void printCampaign(const json::Json& report) {
-  std::printf("%-16s %5s %6s %9s %9s %7s %7s %7s %7s %6s %12s %12s %12s\n", "controller", "runs", "failed", "viol_runs",
-              "viol_stp", "tube_v", "tube_r", "infeas", "fallb", "conv", "cost_median", "cost_p5", "cost_p95");
+  const Table t({{"controller", 16, true}, {"runs", 5}, {"failed", 6}, {"viol_runs", 9}, {"viol_stp", 9}, {"tube_v", 7}, {"tube_r", 7},
+                 {"infeas", 7}, {"fallb", 7}, {"conv", 6}, {"cost_median", 12}, {"cost_p5", 12}, {"cost_p95", 12}});
+  t.header();
   for (const auto& [name, c] : report["controllers"].items()) {
     const bool cost = c.contains("cost");
-    std::printf("%-16s %5d %6d %9d %9d %7d %7d %7d %7d %5.1f%% %12.6g %12.6g %12.6g\n", name.c_str(), c["runs"].get<int>(),
-                c["failed_runs"].get<int>(), c["runs_with_constraint_violations"].get<int>(),
-                c["constraint_violation_steps"].get<int>(), c["tube_violations"].get<int>(),
-                c["runs_with_tube_violations"].get<int>(), c["infeasible_solves"].get<int>(), c["fallbacks"].get<int>(),
-                100.0 * c["convergence_rate"].get<double>(), cost ? c["cost"]["median"].get<double>() : 0.0,
-                cost ? c["cost"]["p5"].get<double>() : 0.0, cost ? c["cost"]["p95"].get<double>() : 0.0);
+    auto count = [&](const char* key) { return cell(c[key].get<int>()); };
+    auto costAt = [&](const char* q) { return cell("%.6g", cost ? c["cost"][q].get<double>() : 0.0); };
+    t.row({name, count("runs"), count("failed_runs"), count("runs_with_constraint_violations"), count("constraint_violation_steps"),
+           count("tube_violations"), count("runs_with_tube_violations"), count("infeasible_solves"), count("fallbacks"),
+           cell("%.1f%%", 100.0 * c["convergence_rate"].get<double>()), costAt("median"), costAt("p5"), costAt("p95")});
   }
   const int runs = report["identity"]["runs"].get<int>();
   std::printf("%d of %d runs done%s\n", report["runs_done"].get<int>(), runs,

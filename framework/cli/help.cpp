@@ -20,8 +20,6 @@
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {

@@ -17,11 +17,10 @@
 #include <vector>
 
 #include "cli/command.hpp"
+#include "campaign/montecarlo.hpp"
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -34,7 +33,7 @@ int cmdMerge(const Args& a) {
   dirs.insert(dirs.end(), a.extra.begin(), a.extra.end());
   json::Json report;
   try {
-    report = sim::mergeCampaigns(dirs, a.out);
+    report = campaign::mergeCampaigns(dirs, a.out);
   } catch (const json::Json::exception& e) {  // a hand-edited or foreign campaign.json / runs.jsonl
     throw Error("merge: a campaign file has an unexpected structure: " + std::string(e.what()));
   }

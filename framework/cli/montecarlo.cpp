@@ -17,11 +17,13 @@
 #include <vector>
 
 #include "cli/command.hpp"
+#include "campaign/montecarlo.hpp"
+#include "io/files.hpp"
+#include "io/run_json.hpp"
+#include "sim/closed_loop.hpp"
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -32,7 +34,7 @@ namespace fs = std::filesystem;
 int cmdMonteCarlo(const Args& a) {
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
-  sim::CampaignSpec spec;
+  campaign::CampaignSpec spec;
   spec.shardIndex = a.shardIndex;
   spec.shardCount = a.shardCount;
   const json::Json cfg = json::readFile(a.config);
@@ -44,19 +46,18 @@ int cmdMonteCarlo(const Args& a) {
     const std::string dir = (fs::path(a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out) /
                              ("run-" + std::to_string(a.replay)))
                                 .string();
-    sim::ensureOutputDirectory(dir);
-    const json::Json dist = sim::runDisturbance(a.seed, a.replay);
+    io::ensureOutputDirectory(dir);
+    const sim::DisturbanceSpec dist = campaign::runDisturbance(a.seed, a.replay);
     const Eigen::MatrixXd w = sim::makeDisturbance(dist, first.system.W, first.simulation.steps, first.baseDirectory);
     std::printf("run %d of seed %llu: %s disturbance, seed %s\n", a.replay, static_cast<unsigned long long>(a.seed),
-                dist["kind"].get<std::string>().c_str(), dist["seed"].dump().c_str());
+                sim::toString(dist.kind), std::to_string(dist.seed).c_str());
     for (auto& c : first.controllers) {
       const sim::RunResult r = sim::runClosedLoop(*c.controller, first.system, first.simulation.x0, w, &gInterrupted);
       std::vector<std::string> levels;
       for (const auto& st : c.controller->stats()) levels.push_back(st.name);
-      sim::writeResults(dir, r, levels);
+      io::writeResults(dir, r, levels);
       std::printf("  %-16s cost %.6g, constraint-violation steps %d, fallbacks %d\n", c.name.c_str(),
-                  r.summary["total_cost"].get<double>(), r.summary["constraint_violation_steps"].get<int>(),
-                  r.summary["fallbacks"].get<int>());
+                  r.summary.totalCost, r.summary.constraintViolationSteps, r.summary.fallbacks);
     }
     std::printf("results in %s\n", dir.c_str());
     return gInterrupted ? 130 : 0;
@@ -67,12 +68,12 @@ int cmdMonteCarlo(const Args& a) {
   if (spec.jobs > 1 && usesPlugin(cfg, "ipopt"))
     spdlog::warn("montecarlo: Ipopt solves are serialised across the {} threads (MUMPS in Debian 12 is not thread-safe)", spec.jobs);
   const std::string dir = a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-montecarlo" : a.out;
-  sim::ensureOutputDirectory(dir);
-  const json::Json identity = sim::campaignIdentity(cfg, spec, names, first.simulation.steps);
+  io::ensureOutputDirectory(dir);
+  const json::Json identity = campaign::campaignIdentity(cfg, spec, names, first.simulation.steps);
   const bool bar = gTerminal && gTerminal->active();
   auto progress = [&](int done, int total) { gTerminal->runs("montecarlo", done, total); };
   const auto tc = std::chrono::steady_clock::now();
-  const sim::CampaignOutcome o = sim::runCampaign(first, identity, spec, dir, &gInterrupted, bar ? progress : std::function<void(int, int)>{});
+  const campaign::CampaignOutcome o = campaign::runCampaign(first, identity, spec, dir, &gInterrupted, bar ? progress : std::function<void(int, int)>{});
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
   const json::Json& report = o.report;
   std::printf("campaign: %d runs, seed %llu, shard %s, %d thread(s); %d runs done now in %.1f s (%.2f runs/s, every controller)\n",

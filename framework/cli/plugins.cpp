@@ -17,11 +17,10 @@
 #include <vector>
 
 #include "cli/command.hpp"
+#include "cli/table.hpp"
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -39,16 +38,20 @@ int cmdPlugins(const Args& a) {
   }
   std::printf("search path:\n");
   for (const auto& p : reg.searchPath()) std::printf("  %s\n", p.c_str());
-  std::printf("\n%-14s %-20s %-8s %s\n", "family", "name", "version", "description");
+  std::printf("\n");
+  const Table plugins({{"family", 14, true}, {"name", 20, true}, {"version", 8, true}, {"description", 0, true}});
+  const Table options({{"", 3}, {"option", 18, true}, {"type and bounds", 30, true}, {"default", 12, true}, {"description", 0, true}});
+  plugins.header();
   for (const auto& d : all) {
-    std::printf("%-14s %-20s %-8s %s\n", plugin::toString(d.family), d.name.c_str(), d.version.c_str(), d.description.c_str());
-    if (d.optionsSchema.contains("properties"))
-      for (auto it = d.optionsSchema["properties"].begin(); it != d.optionsSchema["properties"].end(); ++it) {
-        const auto& o = it.value();
-        const std::string type = o.contains("type") ? o["type"].dump() : (o.contains("enum") ? o["enum"].dump() : "any");
-        const std::string def = o.contains("default") ? " = " + o["default"].dump() : " (required)";
-        std::printf("    %-18s %-10s%s  %s\n", it.key().c_str(), type.c_str(), def.c_str(), o.value("description", "").c_str());
-      }
+    plugins.row({plugin::toString(d.family), d.name, d.version, d.description});
+    if (!d.optionsSchema.contains("properties")) continue;
+    const json::Json required = d.optionsSchema.value("required", json::Json::array());
+    for (auto it = d.optionsSchema["properties"].begin(); it != d.optionsSchema["properties"].end(); ++it) {
+      const auto& o = it.value();
+      const bool req = std::find(required.begin(), required.end(), it.key()) != required.end();
+      const std::string def = o.contains("default") ? "= " + o["default"].dump() : req ? "(required)" : "(none)";
+      options.row({"", it.key(), plugin::optionTypeText(o), def, o.value("description", "")});
+    }
   }
   for (const auto& p : problems) std::printf("not loadable: %s\n", p.c_str());
   return 0;

@@ -17,11 +17,13 @@
 #include <vector>
 
 #include "cli/command.hpp"
+#include "cli/table.hpp"
+#include "io/files.hpp"
+#include "io/run_json.hpp"
+#include "sim/closed_loop.hpp"
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -34,8 +36,8 @@ int cmdRun(const Args& a) {
   config::Setup s = load(a);
   for (const auto& w : config::checkInitialState(s)) spdlog::warn("{}", w);
   const std::string dir = outDir(a, s);
-  sim::ensureOutputDirectory(dir);
-  sim::writeFileAtomic((fs::path(dir) / "sets.json").string(), setsReport(s).dump(2) + "\n");
+  io::ensureOutputDirectory(dir);
+  io::writeFileAtomic((fs::path(dir) / "sets.json").string(), setsReport(s).dump(2) + "\n");
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   {
     std::string csv;
@@ -43,38 +45,27 @@ int cmdRun(const Args& a) {
       for (int i = 0; i < w.rows(); ++i) csv += (i ? "," : "") + std::to_string(w(i, k));
       csv += "\n";
     }
-    sim::writeFileAtomic((fs::path(dir) / "disturbance.csv").string(), csv);
+    io::writeFileAtomic((fs::path(dir) / "disturbance.csv").string(), csv);
   }
   // the sets each controller was built with (the full report is DIR/sets.json)
-  std::printf("%-16s %-24s %-26s %-34s %s\n", "controller", "level", "tube max|e|, max|Ke|", "tightened state box", "input box");
-  auto fmt = [](const json::Json& v) {
-    std::string t;
-    for (const auto& x : v) {
-      char b[32];
-      std::snprintf(b, sizeof b, "%s%.4g", t.empty() ? "" : ", ", x.get<double>());
-      t += b;
-    }
-    return t;
-  };
+  const Table sets({{"controller", 16, true}, {"level", 24, true}, {"tube max|e|, max|Ke|", 26, true},
+                    {"tightened state box", 34, true}, {"input box", 0, true}});
+  sets.header();
+  auto vec = [](const Eigen::VectorXd& v) { return cellList("%.4g", std::vector<double>(v.data(), v.data() + v.size())); };
+  auto box = [&](const design::Box& b) { return b.empty ? std::string("empty") : "[" + vec(b.lower) + "] .. [" + vec(b.upper) + "]"; };
   for (const auto& c : s.controllers) {
-    for (const auto& lv : c.sets["levels"]) {
-      const auto& ts = lv["tube_support"];
-      const auto& xb = lv["tightened_state_box"];
-      const auto& vb = lv["tightened_input_box"];
-      const std::string tube = "[" + fmt(ts["max_abs_e"]) + "], [" + fmt(ts["max_abs_Ke"]) + "]";
-      const std::string xs = xb.contains("lower") ? "[" + fmt(xb["lower"]) + "] .. [" + fmt(xb["upper"]) + "]" : "empty";
-      const std::string vs = vb.contains("lower") ? "[" + fmt(vb["lower"]) + "] .. [" + fmt(vb["upper"]) + "]" : "empty";
-      std::string ln = lv["name"].get<std::string>();
+    for (const auto& lv : c.report.levels) {
+      std::string ln = lv.name;
       if (ln.rfind(c.name + "/", 0) == 0) ln = ln.substr(c.name.size() + 1);
-      std::printf("%-16s %-24s %-26s %-34s %s\n", c.name.c_str(), ln.c_str(), tube.c_str(), xs.c_str(), vs.c_str());
+      sets.row({c.name, ln, "[" + vec(lv.maxAbsE) + "], [" + vec(lv.maxAbsKe) + "]", box(lv.tightenedState), box(lv.tightenedInput)});
     }
-    if (c.sets.contains("ray_distance"))
-      std::printf("%-16s %-24s largest start along x0's direction: %.4g (x0 at %.4g)\n", c.name.c_str(), "",
-                  c.sets["ray_distance"]["distance"].get<double>(), c.sets["ray_distance"]["x0_distance"].get<double>());
+    if (c.report.ray)
+      sets.row({c.name, "", "largest start along x0's direction: " + cell("%.4g", c.report.ray->distance) + " (x0 at " +
+                                cell("%.4g", c.report.ray->x0Distance) + ")"});
   }
   std::printf("\n");
   const bool bar = a.progress && isatty(STDERR_FILENO);
-  std::vector<json::Json> summaries;
+  std::vector<sim::RunSummary> summaries;
   std::vector<std::string> failures;
   for (auto& c : s.controllers) {
     auto progress = [&](int k) {
@@ -87,7 +78,7 @@ int cmdRun(const Args& a) {
     sim::RunResult r = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w, &gInterrupted, progress);
     std::vector<std::string> names;
     for (const auto& st : c.controller->stats()) names.push_back(st.name);
-    sim::writeResults(dir, r, names);
+    io::writeResults(dir, r, names);
     summaries.push_back(r.summary);
     if (!r.error.empty()) {
       if (bar) std::fprintf(stderr, "\n");
@@ -99,19 +90,17 @@ int cmdRun(const Args& a) {
       break;
     }
   }
-  std::printf("\n%-16s %5s %12s %5s %9s %6s %6s %6s %-10s %9s %9s\n", "controller", "steps", "total_cost", "conv",
-              "max_viol", "tube_v", "infeas", "fallb", "switches", "ms_median", "ms_p95");
+  std::printf("\n");
+  const Table runs({{"controller", 16, true}, {"steps", 5}, {"total_cost", 12}, {"conv", 5}, {"max_viol", 9}, {"tube_v", 6},
+                    {"infeas", 6}, {"fallb", 6}, {"switches", 10, true}, {"ms_median", 9}, {"ms_p95", 9}});
+  runs.header();
   for (const auto& j : summaries) {
-    int tube = 0;
-    for (auto& [k, v] : j["tube_violations"].items()) tube += v.get<int>(), (void)k;
     std::string sw;
-    for (const auto& x : j["phase_switch_steps"]) sw += (sw.empty() ? "" : ",") + std::to_string(x.get<long>());
-    std::printf("%-16s %5d %12.2f %5s %9.2e %6d %6d %6d %-10s %9.3f %9.3f%s\n", j["controller"].get<std::string>().c_str(),
-                j["steps"].get<int>(), j["total_cost"].get<double>(), j["converged"].get<bool>() ? "yes" : "no",
-                j["max_constraint_violation"].get<double>(), tube, j["infeasible_solves"].get<int>(),
-                j["fallbacks"].get<int>(), sw.empty() ? "-" : sw.c_str(),
-                j["solve_time_ms"]["per_iteration"]["median"].get<double>(),
-                j["solve_time_ms"]["per_iteration"]["p95"].get<double>(), j["complete"].get<bool>() ? "" : (j["error"].is_null() ? "  (incomplete)" : "  (failed)"));
+    for (const long x : j.phaseSwitchSteps) sw += (sw.empty() ? "" : ",") + std::to_string(x);
+    runs.row({j.controller, cell(j.steps), cell("%.2f", j.totalCost), j.converged ? "yes" : "no", cell("%.2e", j.maxConstraintViolation()),
+              cell(j.tubeViolations()), cell(j.infeasibleSolves), cell(j.fallbacks), sw.empty() ? "-" : sw,
+              cell("%.3f", j.perIteration.median), cell("%.3f", j.perIteration.p95)},
+             j.complete ? "" : (j.error.empty() ? "  (incomplete)" : "  (failed)"));
   }
   std::printf("\nresults in %s\n", dir.c_str());
   for (const auto& f : failures) std::fprintf(stderr, "pcmpc: error: %s\n", f.c_str());

@@ -17,11 +17,10 @@
 #include <vector>
 
 #include "cli/command.hpp"
+#include "io/files.hpp"
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -34,8 +33,8 @@ int cmdSets(const Args& a) {
   if (a.out.empty()) {
     std::fputs(text.c_str(), stdout);
   } else {
-    sim::ensureOutputDirectory(a.out);
-    sim::writeFileAtomic((fs::path(a.out) / "sets.json").string(), text);
+    io::ensureOutputDirectory(a.out);
+    io::writeFileAtomic((fs::path(a.out) / "sets.json").string(), text);
     std::printf("wrote %s\n", (fs::path(a.out) / "sets.json").c_str());
   }
   return 0;

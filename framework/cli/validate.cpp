@@ -20,8 +20,6 @@
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
-#include "sim/closed_loop.hpp"
-#include "sim/montecarlo.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -38,7 +36,18 @@ int cmdValidate(const Args& a) {
     std::printf("\n");
     return 0;
   }
-  config::Setup s = load(a);
+  config::Setup s = [&] {
+    // the start-up warnings are this command's output (stdout, below): loadSetup does not also log
+    // them to stderr, unless --verbose asked for every log line
+    struct Quiet {
+      spdlog::level::level_enum before = spdlog::get_level();
+      Quiet() {
+        if (before >= spdlog::level::warn) spdlog::set_level(spdlog::level::err);
+      }
+      ~Quiet() { spdlog::set_level(before); }
+    } quiet;
+    return load(a);
+  }();
   for (const auto& w : inFile(a.config, [&] { return config::checkInitialState(s); })) s.warnings.push_back(w);
   if (a.strict && !s.warnings.empty()) {
     std::string msg = a.config + ": " + std::to_string(s.warnings.size()) + " start-up warning(s), errors with --strict:";

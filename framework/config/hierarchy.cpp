@@ -12,7 +12,6 @@
 #include <sstream>
 
 #include "design/designer.hpp"
-#include "io/report_json.hpp"
 #include "model/checked_model.hpp"
 #include "tube/tube_designer.hpp"
 #include "util/error.hpp"
@@ -448,9 +447,17 @@ void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
   s.system.stateUnits = names(units.value("states", Json()), "/system/units/states", n, "", "state");
   s.system.inputUnits = names(units.value("inputs", Json()), "/system/units/inputs", m, "", "input");
   s.simulation.steps = readInt(sim["steps"], "/simulation/steps", 1);
-  s.simulation.disturbance = sim.value("disturbance", Json{{"kind", "uniform"}, {"seed", 0}});
-  if (s.simulation.disturbance.value("kind", "uniform") == "file" && !s.simulation.disturbance.contains("file"))
-    throw ConfigError("/simulation/disturbance/file", "required when kind is \"file\"");
+  {  // /simulation/disturbance (its kinds and the seed's range are checked by the schema)
+    const Json d = sim.value("disturbance", Json::object());
+    const std::string kind = d.value("kind", "uniform");
+    using Kind = pcmpc::sim::DisturbanceSpec::Kind;
+    auto& spec = s.simulation.disturbance;
+    spec.kind = kind == "vertices" ? Kind::Vertices : kind == "zero" ? Kind::Zero : kind == "file" ? Kind::File : Kind::Uniform;
+    spec.seed = d.value("seed", std::uint64_t{0});
+    if (spec.kind == Kind::File && !d.contains("file"))
+      throw ConfigError("/simulation/disturbance/file", "required when kind is \"file\"");
+    spec.file = d.value("file", "");
+  }
   if (!s.system.X.contains(s.simulation.x0)) throw ConfigError("/simulation/x0", "the initial state violates the state bounds");
   s.outputDirectory = cfg.value("output", Json::object()).value("directory", "");
 }
@@ -465,8 +472,7 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
   design::Designer designer(s.system, s.simulation.x0);
   for (design::ControllerChoice& c : choices) {
     design::ControllerDesign d = designer.design(c);
-    Json sets = io::toJson(d.report);
-    s.controllers.push_back({d.name, std::move(d.controller), std::move(sets), std::move(d.report)});
+    s.controllers.push_back({d.name, std::move(d.controller), std::move(d.report)});
   }
   s.warnings.insert(s.warnings.end(), designer.warnings().begin(), designer.warnings().end());
   for (const auto& w : s.warnings) spdlog::warn("{}", w);
@@ -483,7 +489,7 @@ Setup replicate(const Setup& s) {
   r.baseDirectory = s.baseDirectory;
   r.reference = s.reference;
   for (const auto& c : s.controllers)
-    r.controllers.push_back({c.name, std::make_unique<hierarchy::StackController>(c.controller->replica()), c.sets, c.report});
+    r.controllers.push_back({c.name, std::make_unique<hierarchy::StackController>(c.controller->replica()), c.report});
   return r;
 }
 

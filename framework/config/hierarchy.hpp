@@ -12,6 +12,7 @@
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
 #include "sets/polytope.hpp"
+#include "sim/disturbance.hpp"
 
 namespace pcmpc::config {
 
@@ -26,14 +27,14 @@ struct System : design::System {
 struct Simulation {
   Eigen::VectorXd x0;
   int steps = 0;
-  Json disturbance;  ///< {"kind": ..., "seed": ...}
+  sim::DisturbanceSpec disturbance;  ///< /simulation/disturbance
 };
 
 struct ControllerSetup {
   std::string name;
   std::unique_ptr<hierarchy::StackController> controller;
-  Json sets;  ///< `report` as JSON (io::toJson), written to sets.json
-  design::ControllerReport report;  ///< tubes, tightened sets, terminal sets, checks, ray-shooting distance
+  /// Tubes, tightened sets, terminal sets, checks, ray-shooting distance (io::toJson writes it to sets.json).
+  design::ControllerReport report;
 };
 
 struct Setup {
@@ -58,7 +59,7 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
 
 /// A copy of `s` for another thread: system, simulation and the controllers' read-only design are
 /// shared or copied (no set is recomputed); each controller gets fresh solvers and workspaces
-/// (StackController::replica). `s.sets` reports are copied. Cheap next to loadSetup.
+/// (StackController::replica); the design reports are copied. Cheap next to loadSetup.
 Setup replicate(const Setup& s);
 /// What checkHierarchy checked.
 struct CheckResult {

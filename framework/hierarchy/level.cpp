@@ -21,6 +21,51 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
 namespace {
+LevelStatus levelStatus(solver::QpStatus s) {
+  switch (s) {
+    case solver::QpStatus::Optimal: return LevelStatus::Solved;
+    case solver::QpStatus::Infeasible: return LevelStatus::Infeasible;
+    case solver::QpStatus::IterationLimit: return LevelStatus::IterationLimit;
+    case solver::QpStatus::TimeLimit: return LevelStatus::TimeLimit;
+    case solver::QpStatus::NumericalFailure: return LevelStatus::NumericalFailure;
+  }
+  return LevelStatus::NumericalFailure;
+}
+LevelStatus levelStatus(solver::NlpStatus s) {
+  switch (s) {
+    case solver::NlpStatus::Optimal: return LevelStatus::Solved;
+    case solver::NlpStatus::OneIteration: return LevelStatus::OneIteration;
+    case solver::NlpStatus::Infeasible: return LevelStatus::Infeasible;
+    case solver::NlpStatus::IterationLimit: return LevelStatus::IterationLimit;
+    case solver::NlpStatus::TimeLimit: return LevelStatus::TimeLimit;
+    case solver::NlpStatus::Failed: return LevelStatus::NumericalFailure;
+  }
+  return LevelStatus::NumericalFailure;
+}
+}  // namespace
+
+const char* toString(LevelStatus s) {
+  switch (s) {
+    case LevelStatus::Solved: return "optimal";
+    case LevelStatus::OneIteration: return "one iteration";
+    case LevelStatus::Infeasible: return "infeasible";
+    case LevelStatus::IterationLimit: return "iteration limit";
+    case LevelStatus::TimeLimit: return "time limit";
+    case LevelStatus::DeadlineBeforeSolve: return "deadline before the solve";
+    case LevelStatus::NumericalFailure: return "numerical failure";
+    case LevelStatus::ModelFault: return "model fault";
+  }
+  return "?";
+}
+
+std::string LevelResult::describe() const {
+  std::string t = toString(status);
+  if (status == LevelStatus::ModelFault) t += ": " + fault;
+  if (deadlineIterate) t += "; its last iterate (feasible, cheaper than the candidate) applied";
+  return t;
+}
+
+namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -879,7 +924,8 @@ LevelResult Level::solve(const LevelRequest& req) {
 void Level::solve(const LevelRequest& req, LevelResult& res) {
   const auto t0 = std::chrono::steady_clock::now();
   res.solved = res.infeasible = res.deadlineFallback = res.deadlineIterate = false;
-  res.status.clear();
+  res.status = LevelStatus::NumericalFailure;
+  res.fault.clear();
   res.solveMs = 0.0;
   res.iterations = 0;
   res.residual = 0.0;
@@ -924,7 +970,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     return false;
   };
   if (outOfTime()) {
-    res.status = "deadline before the solve";
+    res.status = LevelStatus::DeadlineBeforeSolve;
     res.deadlineFallback = true;
   } else if (staged) {
     // uncondensed: one stage per predicted step, the corridor facets as stage rows
@@ -954,7 +1000,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     spdlog::debug("{}: k={} stage QP, {} stages, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name, req.k,
                   st.N + 1, sol.iterations, msSince(tq), std::chrono::duration<double, std::milli>(tq - t0).count(),
                   solver::toString(sol.status));
-    res.status = solver::toString(sol.status);
+    res.status = levelStatus(sol.status);
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
     res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
@@ -1157,7 +1203,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
                   req.k, nc, kept, st.numRows(), screen ? "in the working set" : "kept", sol.iterations, msSince(tq),
                   std::chrono::duration<double, std::milli>(tq - t0).count(), solver::toString(sol.status));
-    res.status = solver::toString(sol.status);
+    res.status = levelStatus(sol.status);
     res.iterations = sol.iterations;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
     res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
@@ -1198,10 +1244,12 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       r.status = solver::NlpStatus::Failed;
       spdlog::warn("{}: k={} model fault during the solve ({}); applying the warm start", spec_.name, req.k, fault);
     }
-    if (fault.empty())
-      res.status = solver::toString(r.status);  // (into the string's buffer)
-    else
-      res.status = "model fault: " + fault;
+    if (fault.empty()) {
+      res.status = levelStatus(r.status);
+    } else {
+      res.status = LevelStatus::ModelFault;
+      res.fault = fault;
+    }
     res.iterations = r.iterations;
     res.residual = std::isnan(r.primalResidual) ? 0.0 : r.primalResidual;
     res.kktResidual = r.dualResidual;
@@ -1271,7 +1319,6 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       const double tol = 1e-9 * (1.0 + (finite ? it.z.lpNorm<Eigen::Infinity>() : 0.0));
       if (finite && rowsViolation(st, it) <= tol && planCost(it) < planCost(res.warmStart)) {
         res.plan = it;
-        res.status += "; its last iterate (feasible, cheaper than the candidate) applied";
         res.deadlineIterate = true;
       }
     }

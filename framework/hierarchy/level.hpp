@@ -104,11 +104,28 @@ struct LevelRequest {
   bool fixInitialState = false;
 };
 
+/// How a level's solve ended (the solver's status, or why there was no solve).
+enum class LevelStatus {
+  Solved,               ///< the solver reported an optimum
+  OneIteration,         ///< a real-time NLP solver did its one iteration (a success)
+  Infeasible,           ///< the solver reported the problem infeasible
+  IterationLimit,       ///< the solver's iteration cap
+  TimeLimit,            ///< the solver ran out of its time (deadline mode: the level's deadline_ms)
+  DeadlineBeforeSolve,  ///< deadline mode: no time was left for the solve
+  NumericalFailure,     ///< the solver failed otherwise
+  ModelFault,           ///< the model could not be evaluated during the solve (LevelResult::fault)
+};
+/// "optimal", "infeasible", ... as the solvers name them (solver::toString), for messages.
+const char* toString(LevelStatus s);
+
 struct LevelResult {
   Plan plan;                     ///< the solution, or the warm start after a fallback
-  bool solved = false;           ///< the solver reported success
-  bool infeasible = false;       ///< the solver reported the problem infeasible
-  std::string status;
+  bool solved = false;           ///< the solver reported success (status Solved or OneIteration)
+  bool infeasible = false;       ///< the solver reported the problem infeasible (status Infeasible)
+  LevelStatus status = LevelStatus::NumericalFailure;
+  std::string fault;             ///< status ModelFault: what the model reported
+  /// The status for a message, with the model fault and whether a cut solve's iterate was applied.
+  std::string describe() const;
   double solveMs = 0.0;
   int iterations = 0;
   double warmStartViolation = 0.0;  ///< largest constraint violation of the warm start (Theorem 2: <= 0)

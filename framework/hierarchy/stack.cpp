@@ -39,6 +39,12 @@ std::pair<double, bool> planOutsideTube(const Plan& lower, const Plan& upper, co
 }  // namespace
 
 namespace {
+// The status of a solve for a log line at `lvl`, built only when the line is logged (a step that
+// logs nothing allocates nothing).
+std::string statusFor(spdlog::level::level_enum lvl, const LevelResult& r) {
+  return spdlog::should_log(lvl) ? r.describe() : std::string();
+}
+
 void countResidual(LevelStats& st, const LevelResult& r) {
   st.maxResidual = std::max(st.maxResidual, r.residual);
   if (r.solved && r.residual > kResidualTolerance * (1.0 + r.plan.z.lpNorm<Eigen::Infinity>())) ++st.inaccurateSolves;
@@ -197,7 +203,7 @@ double StackController::adoptAsync(long k) {
       ++st.fallbacks;
     }
     ++st.asyncLate;
-    spdlog::info("{}: k={} asynchronous {} solve {}; keeping the old plan", name_, k, ps.name, r.status);
+    spdlog::info("{}: k={} asynchronous {} solve {}; keeping the old plan", name_, k, ps.name, statusFor(spdlog::level::info, r));
   }
   return waited;
 }
@@ -277,13 +283,21 @@ void StackController::reset() {
   inSecondary_ = false;
   handoverPending_ = false;
   deferredHandovers_ = 0;
-  forceAll_ = false;
+  resolveAt_ = -1;
   triggered_ = 0;
 }
 
 bool StackController::nominalInTerminal(const VectorXd& z) const {
   const LevelSpec& s = secondary_ ? secondary_->spec() : levels_.front().spec();
   return s.terminal && s.terminal->contains(z, 1e-6);
+}
+
+std::vector<TubeGuarantee> StackController::tubeGuarantees() const {
+  std::vector<TubeGuarantee> out;
+  auto add = [&](const LevelSpec& sp) { out.push_back({sp.name, sp.tube.guaranteed, sp.tube.guaranteed ? std::string() : sp.tube.guaranteeNote}); };
+  for (const auto& l : levels_) add(l.spec());
+  if (secondary_) add(secondary_->spec());
+  return out;
 }
 
 bool StackController::converged(const VectorXd& x, const sets::Polytope& W) const {
@@ -343,10 +357,8 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
       ++st.tubeViolations;
       st.maxTubeViolation = std::max(st.maxTubeViolation, d);
       spdlog::debug("{}: k={} the state left the Child tube by {:.3g}", name_, k, d);
-      if (!inSecondary_ && top_ > 0 && trigger_ == ResolveTrigger::TubeExit) {
-        forceAll_ = true;  // the Child invokes the Parent to re-solve
-        ++triggered_;
-      }
+      if (!inSecondary_ && top_ > 0 && trigger_ == ResolveTrigger::TubeExit)
+        forceResolve(k, true);  // the Child invokes the Parent: the levels re-solve now, at k
     }
   }
 
@@ -365,13 +377,11 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
       handover = true;
     } else {
       LevelStats& st = stats_.back();  // the attempt is computation of this step, and a failed solve
-      ++st.solves;
-      st.solveMs.push_back(r.solveMs);
-      st.iterations.push_back(r.iterations);
+      countSolve(st, r);
       st.infeasible += r.infeasible;
       rec.levelMs.back() = r.solveMs;
       ++deferredHandovers_;
-      spdlog::info("{}: k={} hand-over deferred: the secondary problem is {} at x_k", name_, k, r.status);
+      spdlog::info("{}: k={} hand-over deferred: the secondary problem is {} at x_k", name_, k, statusFor(spdlog::level::info, r));
     }
   }
   if (asyncMode() && (top_ != 1 || inSecondary_) && async_.worker->inFlight && async_.worker->adoptAt >= 0) {
@@ -379,40 +389,16 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     ++stats_[1].asyncDropped;
   }
   if (asyncMode() && async_.worker->inFlight && async_.worker->adoptAt < 0 && async_.worker->ready()) dropAsync();
-  if (inSecondary_) {
-    LevelResult& r = secondaryResult_;
-    if (!handover) secondary_->solve(secondaryRequest(k, x, secondaryPlan_), r);
-    LevelStats& st = stats_.back();
-    countSolve(st, r);
-    rec.levelMs.back() = r.solveMs;
-    if (!r.solved) {
-      countFailure(st, r, true);
-      spdlog::log(r.deadlineFallback ? spdlog::level::debug : spdlog::level::info, "{}: k={} secondary solve {}; applying the shifted plan",
-                  name_, k, r.deadlineFallback ? "cut by its deadline" : r.status.c_str());
-    }
-    secondaryPlan_ = r.plan;
-    rec.phase = Phase::Secondary;
-    rec.activeParents = 0;
-    rec.parentZ.resize(levels_.size() - 1);
-    for (auto& pz : rec.parentZ) pz.setConstant(x.size(), std::numeric_limits<double>::quiet_NaN());
-    rec.z = secondaryPlan_.state(k);
-    secondary_->ancillaryInput(secondaryPlan_.input(k), x, rec.z, rec.u);  // actual input from the ancillary law
-    rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    return;
-  }
-
   // paper section C-MPC: x_k outside Z^C_N (+) E^C -> the Child invokes the Parent
-  if (trigger_ == ResolveTrigger::Paper && top_ > 0 && childReaches_ && !childReaches_(x)) {
-    forceAll_ = true;
-    ++triggered_;
-  }
+  if (trigger_ == ResolveTrigger::Paper && top_ > 0 && childReaches_ && !childReaches_(x))
+    forceResolve(k, true);  // now, at k
   // Asynchronous Parent: the plan due at k is adopted (the adoption step's wait is no step latency).
   const bool async = asyncMode() && top_ == 1;
   rec.asyncWaitMs = async ? adoptAsync(k) : 0.0;
   // Which levels re-solve: a due level forces every level below it (re-solve order, DESIGN section 3).
   std::vector<char>& due = due_;
   due.assign(levels_.size(), 0);
-  bool below = forceAll_;
+  bool below = resolveAt_ >= 0 && resolveAt_ <= k;
   for (int l = top_; l >= 0; --l) {
     const LevelSpec& s = levels_[static_cast<size_t>(l)].spec();
     const bool periodic = lastSolve_[static_cast<size_t>(l)] < 0 || k - lastSolve_[static_cast<size_t>(l)] >= s.updateEvery;
@@ -422,7 +408,13 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     below = below || mine;
     due[static_cast<size_t>(l)] = below;
   }
-  forceAll_ = false;
+  resolveAt_ = -1;
+  // Level 0 of the loop is the Child, or the secondary once it has taken over (top_ is then 0): the
+  // same request, solve, counts and fallback.
+  const bool second = inSecondary_;
+  auto levelAt = [&](int l) -> Level& { return l == 0 && second ? *secondary_ : levels_[static_cast<size_t>(l)]; };
+  auto planAt = [&](int l) -> Plan& { return l == 0 && second ? secondaryPlan_ : plans_[static_cast<size_t>(l)]; };
+  const size_t lowStats = second ? stats_.size() - 1 : 0;
   for (int l = top_; l >= 0; --l) {
     if (async && l == 0) launchAsync(k);  // before the Child's solve, which it overlaps
     if (!due[static_cast<size_t>(l)]) continue;
@@ -433,9 +425,9 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
       }
       ++stats_[1].asyncSynchronous;
     }
-    Level& L = levels_[static_cast<size_t>(l)];
-    Plan& mine = plans_[static_cast<size_t>(l)];
-    LevelRequest& req = requests_[static_cast<size_t>(l)];  // kept: its vectors are reused
+    Level& L = levelAt(l);
+    Plan& mine = planAt(l);
+    LevelRequest& req = l == 0 && second ? secondaryRequest_ : requests_[static_cast<size_t>(l)];  // kept: its vectors are reused
     req.k = k;
     req.fixInitialState = false;
     if (l == 0) {
@@ -458,11 +450,12 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
       req.parentSpec = &levels_[static_cast<size_t>(l + 1)].spec();
     }
     req.previous = &mine;
-    LevelResult& r = results_[static_cast<size_t>(l)];
-    L.solve(req, r);
-    LevelStats& st = stats_[static_cast<size_t>(l)];
+    LevelResult& r = l == 0 && second ? secondaryResult_ : results_[static_cast<size_t>(l)];
+    if (!(l == 0 && handover)) L.solve(req, r);  // the hand-over step solved the secondary above
+    const size_t si = l == 0 ? lowStats : static_cast<size_t>(l);
+    LevelStats& st = stats_[si];
     countSolve(st, r);
-    rec.levelMs[static_cast<size_t>(l)] = r.solveMs;
+    rec.levelMs[si] = r.solveMs;
     if (req.parent) st.maxWarmStartViolation = std::max(st.maxWarmStartViolation, r.warmStartViolation);
     lastSolve_[static_cast<size_t>(l)] = k;
     if (r.solved) {
@@ -474,14 +467,14 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     countFailure(st, r, !keep);
     const auto lvl = r.deadlineFallback ? spdlog::level::debug : spdlog::level::info;  // deadline cuts are routine
     if (keep) {
-      spdlog::log(lvl, "{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, r.status);
+      spdlog::log(lvl, "{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, statusFor(lvl, r));
     } else {
-      spdlog::log(lvl, "{}: k={} {} solve {}; applying the warm start (Theorem 2)", name_, k, L.spec().name, r.status);
+      spdlog::log(lvl, "{}: k={} {} solve {}; applying {}", name_, k, L.spec().name, statusFor(lvl, r),
+                  second ? "the shifted plan" : "the warm start (Theorem 2)");
       mine = r.plan;
     }
     if (l == 0 && top_ > 0 && trigger_ == ResolveTrigger::TubeExit && !r.deadlineFallback) {
-      forceAll_ = true;  // the Child invokes the Parent
-      ++triggered_;
+      forceResolve(k + 1, true);  // the Child invokes the Parent: the Parents solved before it, so at k+1
     }
   }
   // Theorem 1 / paper eq. (state2): every step j of each new plan of a level (solution or fallback)
@@ -507,11 +500,11 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     else
       rec.parentZ[l - 1].setConstant(x.size(), std::numeric_limits<double>::quiet_NaN());
   }
-  const Plan& cp = plans_.front();
+  const Plan& cp = planAt(0);
   rec.activeParents = top_;
-  rec.phase = top_ > 0 ? Phase::Parents : levels_.size() == 1 ? Phase::Tmpc : Phase::Child;
+  rec.phase = second ? Phase::Secondary : top_ > 0 ? Phase::Parents : levels_.size() == 1 ? Phase::Tmpc : Phase::Child;
   rec.z = cp.state(k);
-  levels_.front().ancillaryInput(cp.input(k), x, rec.z, rec.u);  // u_k = v^C_k + K_0 (x_k - z^C_k) (+ compensation)
+  levelAt(0).ancillaryInput(cp.input(k), x, rec.z, rec.u);  // u_k = v^C_k + K_0 (x_k - z^C_k) (+ compensation)
 
   // Phases: the top is dropped once the level below's nominal enters r_top (+) E_top.
   if (top_ > 0) {
@@ -524,11 +517,16 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
         spdlog::info("{}: k={} {} dropped (level below entered its tube at the target)", name_, k, ts.name);
         switches_.push_back(k);
         --top_;
-        forceAll_ = true;
+        forceResolve(k + 1, false);  // the levels below re-solve under the new top at k+1
       }
     }
   }
   rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() - rec.asyncWaitMs;
+}
+
+void StackController::forceResolve(long at, bool triggered) {
+  resolveAt_ = resolveAt_ >= 0 ? std::min(resolveAt_, at) : at;
+  triggered_ += triggered;
 }
 
 std::string StepRecord::phaseName() const {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "hierarchy/controller.hpp"
 #include "hierarchy/level.hpp"
 
 namespace pcmpc::hierarchy {
@@ -26,65 +27,13 @@ struct TubeTolerance {
 };
 inline constexpr TubeTolerance kTubeTolerance{};
 
-struct LevelStats {
-  std::string name;
-  int solves = 0, infeasible = 0, fallbacks = 0;
-  /// Deadline mode: solves cut by the level's deadline_ms, whose candidate was applied (not in
-  /// fallbacks, and a Child's does not invoke the Parent: the candidate is feasible).
-  int deadlineFallbacks = 0;
-  int deadlineIterates = 0;  ///< of these, the solver's last iterate applied (feasible, cheaper than the candidate)
-  /// Asynchronous Parent (LevelSpec::asyncDelay): plans adopted at their step; plans late (over
-  /// asyncBudgetMs, or not ready with asyncWait off) or failed, whose old plan was kept; in-flight
-  /// plans dropped (a forced synchronous re-solve, a phase switch); synchronous solves (the first
-  /// plan, forced re-solves, an old plan that no longer covers the Child).
-  int asyncAdopted = 0, asyncLate = 0, asyncDropped = 0, asyncSynchronous = 0;
-  double asyncMaxWaitMs = 0.0;  ///< longest wait of an adoption step for the worker (not step latency)
-  /// Level 0 (Child, secondary): steps with x_k outside z_{k|k-1} (+) E_0 (Theorem 2's premise).
-  /// Level l >= 1: new plans of level l-1 with some step j outside z^l_j (+) E_l (Theorem 1).
-  int tubeViolations = 0;
-  double maxTubeViolation = 0.0;  ///< largest distance beyond the tube (0 when never outside)
-  /// Solves whose returned plan has a residual above kResidualTolerance (level.hpp), and the largest.
-  int inaccurateSolves = 0;
-  double maxResidual = 0.0;
-  double maxWarmStartViolation = -std::numeric_limits<double>::infinity();
-  std::vector<double> solveMs;
-  std::vector<double> iterations;  ///< solver iterations per solve
-};
-
-/// What computed a step's input: the Child under active Parents (the paper's phases P_L .. P_1),
-/// the Child alone after every Parent was dropped (stacks without a secondary), the secondary, or
-/// a one-level tube MPC.
-enum class Phase { Parents, Child, Secondary, Tmpc };
-
-struct StepRecord {
-  long k = 0;
-  Phase phase = Phase::Tmpc;
-  int activeParents = 0;     ///< Phase::Parents: how many
-  /// "P2", "P1", ... (the number of active Parents), "child", "secondary" or "tmpc" (trajectory.csv)
-  std::string phaseName() const;
-  Eigen::VectorXd u, z;      ///< applied input, the Child's (or secondary's) nominal state
-  std::vector<Eigen::VectorXd> parentZ;  ///< nominal state of each Parent (index 0 = parent 1), NaN when inactive
-  std::vector<double> levelMs;  ///< per level (index 0 = Child), 0 when not solved this step
-  /// Per level as LevelStats::tubeViolations (index 0 = Child or secondary): the largest distance
-  /// beyond the tube found at this step, 0 when inside or not checked.
-  std::vector<double> tubeViolation;
-  /// The step's computation (ms). With an asynchronous Parent it excludes asyncWaitMs: in a real-time
-  /// loop the worker has d sample periods, and in a simulation the adoption step waits for it.
-  double totalMs = 0.0;
-  double asyncWaitMs = 0.0;
-  double stageCost = 0.0;    ///< x'Qx + u'Ru of the actual system (filled by the simulation)
-  /// Distance of x_k beyond X and of the commanded u_k (before saturation) beyond U, 0 inside
-  /// (filled by the simulation).
-  double stateViolation = 0.0, inputViolation = 0.0;
-};
-
 /// When the Parents are re-solved besides their update period.
 enum class ResolveTrigger {
   TubeExit,  ///< x_k left the Child tube, or the Child's solve failed (pcmpc's default)
   Paper,     ///< paper section C-MPC: x_k outside Z^C_N (+) E^C, the Child's own reach
 };
 
-class StackController {
+class StackController final : public Controller {
  public:
   /// levels[0] is the Child, levels.back() the top Parent.
   StackController(std::string name, std::vector<LevelSpec> levels, std::optional<LevelSpec> secondary);
@@ -95,27 +44,24 @@ class StackController {
     childReaches_ = std::move(childReaches);
   }
   ResolveTrigger resolveTrigger() const { return trigger_; }
-  const std::string& name() const { return name_; }
+  const std::string& name() const override { return name_; }
   /// An independent controller for another thread (Monte Carlo workers): it shares the read-only
   /// design (sets, tubes, models) and owns fresh solvers and workspaces; it starts reset.
   StackController replica() const;
-  void reset();
+  void reset() override;
   StepRecord step(long k, const Eigen::VectorXd& x);
   /// The same into `rec`, whose buffers are reused: with linear levels on a condensed solver that
   /// implements QpSolver::solveInto, a step allocates nothing once the sizes have been seen
   /// (tests/test_allocations.cpp).
-  void step(long k, const Eigen::VectorXd& x, StepRecord& rec);
+  void step(long k, const Eigen::VectorXd& x, StepRecord& rec) override;
 
-  const std::vector<LevelStats>& stats() const { return stats_; }
-  const std::vector<long>& phaseSwitchSteps() const { return switches_; }
-  int triggeredResolves() const { return triggered_; }
-  /// Steps at which the hand-over to the secondary was due but its problem was infeasible at x_k.
-  int deferredHandovers() const { return deferredHandovers_; }
-  /// The nominal state's terminal region of the lowest level (secondary or TMPC): "converged".
-  bool nominalInTerminal(const Eigen::VectorXd& z) const;
-  /// The actual state within the lowest level's terminal set enlarged by its tube and one
-  /// disturbance step (infinity-norm box): the neighbourhood of the target the run should reach.
-  bool converged(const Eigen::VectorXd& x, const sets::Polytope& W) const;
+  const std::vector<LevelStats>& stats() const override { return stats_; }
+  const std::vector<long>& phaseSwitchSteps() const override { return switches_; }
+  int triggeredResolves() const override { return triggered_; }
+  int deferredHandovers() const override { return deferredHandovers_; }
+  bool nominalInTerminal(const Eigen::VectorXd& z) const override;
+  bool converged(const Eigen::VectorXd& x, const sets::Polytope& W) const override;
+  std::vector<TubeGuarantee> tubeGuarantees() const override;
   int numLevels() const { return static_cast<int>(levels_.size()); }
   const Level& level(int l) const { return levels_[static_cast<size_t>(l)]; }
   const Level* secondary() const { return secondary_ ? &*secondary_ : nullptr; }
@@ -141,7 +87,13 @@ class StackController {
   LevelResult secondaryResult_;
   ResolveTrigger trigger_ = ResolveTrigger::TubeExit;
   std::function<bool(const Eigen::VectorXd&)> childReaches_;
-  bool inSecondary_ = false, forceAll_ = false, handoverPending_ = false;
+  bool inSecondary_ = false, handoverPending_ = false;
+  /// Every active level re-solves at step resolveAt_ (-1: none forced): set by forceResolve, read
+  /// when the step's due levels are decided.
+  long resolveAt_ = -1;
+  /// Forces a re-solve of every active level at step `at` (the step being computed when its due
+  /// levels are still to be decided, else k + 1); `triggered` counts it in triggeredResolves().
+  void forceResolve(long at, bool triggered);
   // Asynchronous Parent (DESIGN section 8): the worker thread and its one plan in flight. A copy of
   // the controller gets its own (idle) worker.
   struct AsyncWorker;

@@ -3,7 +3,8 @@
 //   pcmpc-<family>-<name>.so
 // exporting (through BOOST_DLL_ALIAS) two symbols:
 //   pcmpc_plugin_info     : const PluginInfo* ()           -- name, family, version, ABI, schema
-//   pcmpc_plugin_create   : void* (const nlohmann::json&)  -- a new object of the family's interface
+//   pcmpc_plugin_create   : Interface* (const nlohmann::json&)  -- a new object of the family's
+//                           interface (CreateFn<Interface>: model::Model, solver::QpSolver, ...)
 // Register a plugin with one line, by family (the options declared once, plugin/options.hpp):
 //   PCMPC_QP_SOLVER_PLUGIN(Class, "name", "1.0.0", "what it does", kOptions)
 //   PCMPC_NLP_SOLVER_PLUGIN(Class, ...)   PCMPC_TUBE_DESIGNER_PLUGIN(Class, ...)
@@ -21,7 +22,7 @@
 namespace pcmpc::plugin {
 
 /// Bumped whenever an interface class or PluginInfo changes layout.
-inline constexpr int kAbiVersion = 5;
+inline constexpr int kAbiVersion = 6;
 
 struct PluginInfo {
   int abiVersion;
@@ -33,22 +34,28 @@ struct PluginInfo {
 };
 
 using InfoFn = const PluginInfo*();
-using CreateFn = void*(const nlohmann::json&);
+/// The creator a plugin of the family whose interface is `Interface` exports.
+template <class Interface>
+using CreateFn = Interface*(const nlohmann::json&);
 
 }  // namespace pcmpc::plugin
 
-/// Defines and exports a plugin. CREATE is a function `std::unique_ptr<Interface>(const json&)`
-/// where Interface is the family's interface (model::Model, solver::QpSolver, solver::NlpSolver,
-/// tube::TubeDesigner); options have been validated against SCHEMA and defaults filled in.
-#define PCMPC_PLUGIN(FAMILY, NAME, VERSION, DESCRIPTION, SCHEMA, CREATE)                              \
-  namespace {                                                                                         \
-  const ::pcmpc::plugin::PluginInfo* pcmpcPluginInfo() {                                              \
-    static const ::pcmpc::plugin::PluginInfo info{::pcmpc::plugin::kAbiVersion, FAMILY, NAME, VERSION, \
-                                                  DESCRIPTION, SCHEMA};                               \
-    return &info;                                                                                     \
-  }                                                                                                   \
-  void* pcmpcPluginCreate(const nlohmann::json& options) { return CREATE(options).release(); }       \
-  }                                                                                                   \
+/// Defines and exports a plugin of the family whose interface is INTERFACE (model::Model,
+/// solver::QpSolver, solver::NlpSolver, tube::TubeDesigner: its kPluginFamily). CREATE is a
+/// function `std::unique_ptr<INTERFACE>(const json&)`; options have been validated against SCHEMA
+/// and defaults filled in.
+#define PCMPC_PLUGIN(INTERFACE, NAME, VERSION, DESCRIPTION, SCHEMA, CREATE)                                   \
+  namespace {                                                                                                 \
+  const ::pcmpc::plugin::PluginInfo* pcmpcPluginInfo() {                                                      \
+    static const ::pcmpc::plugin::PluginInfo info{::pcmpc::plugin::kAbiVersion, INTERFACE::kPluginFamily, NAME, \
+                                                  VERSION, DESCRIPTION, SCHEMA};                              \
+    return &info;                                                                                             \
+  }                                                                                                           \
+  INTERFACE* pcmpcPluginCreate(const nlohmann::json& options) {                                               \
+    static_assert(std::is_same_v<decltype(&pcmpcPluginCreate), ::pcmpc::plugin::CreateFn<INTERFACE>*>);       \
+    return std::unique_ptr<INTERFACE>(CREATE(options)).release();                                             \
+  }                                                                                                           \
+  }                                                                                                           \
   BOOST_DLL_ALIAS(pcmpcPluginInfo, pcmpc_plugin_info)                                                 \
   BOOST_DLL_ALIAS(pcmpcPluginCreate, pcmpc_plugin_create)
 
@@ -60,7 +67,7 @@ using CreateFn = void*(const nlohmann::json&);
     return std::unique_ptr<INTERFACE>(FACTORY((OPTIONS).read(options)));                                \
   }                                                                                                     \
   }                                                                                                     \
-  PCMPC_PLUGIN(FAMILY, NAME, VERSION, DESCRIPTION, (OPTIONS).schema(), pcmpcCreateTyped)
+  PCMPC_PLUGIN(INTERFACE, NAME, VERSION, DESCRIPTION, (OPTIONS).schema(), pcmpcCreateTyped)
 
 #define PCMPC_PLUGIN_CLASS_(FAMILY, INTERFACE, CLASS, NAME, VERSION, DESCRIPTION, OPTIONS)               \
   static_assert(std::is_base_of_v<INTERFACE, CLASS>, #CLASS " must derive from " #INTERFACE);           \

@@ -113,8 +113,8 @@ const nlohmann::json& optionsSchema(const char* text) {
 }
 }  // namespace
 
-std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std::string& name, const nlohmann::json& options,
-                                                            const std::string& pointer) const {
+std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, const nlohmann::json& options,
+                                           const std::string& pointer, const Invoke& invoke) const {
   const std::string file = fileName(f, name);
   std::vector<std::string> tried;
   for (const auto& dir : path_) {
@@ -147,13 +147,13 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
     json::validate(opts, schema, pointer);  // ConfigError names the bad key
     const nlohmann::json filled = json::applyDefaults(opts, schema);
     const std::string who = std::string(toString(f)) + " plugin '" + name + "'";
-    void* obj = nullptr;
+    bool created = false;
     // What the factory throws is copied into an exception made here, while the library is still
     // loaded: the original's vtable lives in the plugin, which is unloaded once the last owner of
     // the library goes away during unwinding (reading its what() then would crash). Pointers in a
     // plugin's ConfigError are relative to its options ("/A") and become full ones here.
     try {
-      obj = l.lib->get_alias<CreateFn>("pcmpc_plugin_create")(filled);
+      created = invoke(*l.lib, filled);
     } catch (const pcmpc::ConfigError& e) {
       throw e.under(pointer);
     } catch (const Error& e) {
@@ -165,8 +165,8 @@ std::pair<void*, std::shared_ptr<void>> Registry::createRaw(Family f, const std:
                         (pointer.empty() ? "/" : pointer));
     }
     if (known == loaded_.end()) loaded_.emplace_back(candidate.string(), std::static_pointer_cast<void>(l.lib));
-    if (!obj) throw PluginError(who + ": factory returned null");
-    return {obj, std::static_pointer_cast<void>(l.lib)};
+    if (!created) throw PluginError(who + ": factory returned null");
+    return std::static_pointer_cast<void>(l.lib);
   }
   std::ostringstream os;
   os << toString(f) << " plugin '" << name << "' not found; searched:";
@@ -202,9 +202,7 @@ std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems
   return out;
 }
 
-namespace {
-// "number > 0", "integer in [0, 20]", "one of `a`, `b`", "array", "object"
-std::string typeText(const nlohmann::json& o) {
+std::string optionTypeText(const nlohmann::json& o) {
   auto num = [](const nlohmann::json& v) {  // 0.0 as "0"
     const double x = v.get<double>();
     return x == std::floor(x) && std::abs(x) < 1e15 ? std::to_string(static_cast<long long>(x)) : v.dump();
@@ -226,6 +224,8 @@ std::string typeText(const nlohmann::json& o) {
   }
   return t;
 }
+
+namespace {
 std::string cell(std::string s) {  // a Markdown table cell: '|' escaped
   std::string out;
   for (char c : s) out += c == '|' ? std::string("\\|") : std::string(1, c);
@@ -253,7 +253,7 @@ std::string optionsMarkdown(const std::vector<PluginDescription>& plugins) {
       const nlohmann::json& o = it.value();
       const bool req = std::find(required.begin(), required.end(), it.key()) != required.end();
       const std::string def = o.contains("default") ? "`" + o["default"].dump() + "`" : (req ? "required" : "none");
-      os << "| `" << it.key() << "` | " << cell(typeText(o)) << " | " << def << " | " << cell(o.value("description", "")) << " |\n";
+      os << "| `" << it.key() << "` | " << cell(optionTypeText(o)) << " | " << def << " | " << cell(o.value("description", "")) << " |\n";
     }
   }
   return os.str();

@@ -1,6 +1,8 @@
 #pragma once
 // Finds plugins by family and name, checks their ABI, validates options against their schema,
 // and creates objects whose lifetime keeps the library loaded.
+#include <boost/dll/shared_library.hpp>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -28,6 +30,10 @@ struct PluginDescription {
   nlohmann::json optionsSchema;
 };
 
+/// An option's type with its bounds or choices, from its schema entry: "number > 0",
+/// "integer in [0, 20]", "one of `a`, `b`", "array", "object {`lower`, `upper`}".
+std::string optionTypeText(const nlohmann::json& option);
+
 /// The option tables of docs/plugin-options.md (`pcmpc plugins --markdown`): per plugin, every
 /// option's key, type and bounds, default and description, from its declaration (plugin/options.hpp).
 std::string optionsMarkdown(const std::vector<PluginDescription>& plugins);
@@ -45,8 +51,12 @@ class Registry {
   template <class Interface>
   std::shared_ptr<Interface> create(const std::string& name, const nlohmann::json& options,
                                     const std::string& pointer = "") const {
-    auto [ptr, lib] = createRaw(Interface::kPluginFamily, name, options, pointer);
-    auto* obj = static_cast<Interface*>(ptr);
+    Interface* obj = nullptr;
+    std::shared_ptr<void> lib = createWith(Interface::kPluginFamily, name, options, pointer,
+                                           [&obj](const boost::dll::shared_library& l, const nlohmann::json& filled) {
+                                             obj = l.get_alias<CreateFn<Interface>>("pcmpc_plugin_create")(filled);
+                                             return obj != nullptr;
+                                           });
     return std::shared_ptr<Interface>(obj, [lib = std::move(lib)](Interface* p) mutable {
       delete p;     // runs the plugin's destructor ...
       lib.reset();  // ... before the library may be unloaded
@@ -59,8 +69,12 @@ class Registry {
   static std::string fileName(Family f, const std::string& name);
 
  private:
-  std::pair<void*, std::shared_ptr<void>> createRaw(Family f, const std::string& name, const nlohmann::json& options,
-                                                    const std::string& pointer) const;
+  /// Finds and loads the plugin, validates and default-fills its options, and calls `invoke` (the
+  /// family's typed creator; false: it returned null), turning what it throws into pcmpc errors
+  /// that name the options' pointer. Returns the library, which must outlive the object.
+  using Invoke = std::function<bool(const boost::dll::shared_library&, const nlohmann::json& filled)>;
+  std::shared_ptr<void> createWith(Family f, const std::string& name, const nlohmann::json& options, const std::string& pointer,
+                                   const Invoke& invoke) const;
   std::vector<std::string> path_;
   // Libraries stay loaded at least as long as the registry: values a plugin creates besides the
   // object itself (e.g. a shared_ptr made inside the plugin) may refer to its code.

@@ -14,8 +14,9 @@
 #include <vector>
 
 #include "config/hierarchy.hpp"
+#include "sim/disturbance.hpp"
 
-namespace pcmpc::sim {
+namespace pcmpc::campaign {
 
 struct CampaignSpec {
   int runs = 200;
@@ -25,8 +26,8 @@ struct CampaignSpec {
   int jobs = 1;        ///< worker threads
 };
 
-/// The disturbance specification of run `index` (for makeDisturbance): kind and derived seed.
-nlohmann::json runDisturbance(std::uint64_t seed, int index);
+/// The disturbance of run `index` (for sim::makeDisturbance): its kind and derived seed.
+sim::DisturbanceSpec runDisturbance(std::uint64_t seed, int index);
 
 /// Identity of a campaign: what must agree for its slices to be merged or a folder resumed.
 nlohmann::json campaignIdentity(const nlohmann::json& config, const CampaignSpec& spec,
@@ -66,4 +67,4 @@ nlohmann::json mergeCampaigns(const std::vector<std::string>& dirs, const std::s
 /// Quantile p in [0, 1] of a sample by linear interpolation between order statistics.
 double quantile(std::vector<double> v, double p);
 
-}  // namespace pcmpc::sim
+}  // namespace pcmpc::campaign

@@ -1,4 +1,4 @@
-#include "sim/montecarlo.hpp"
+#include "campaign/montecarlo.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -13,11 +13,13 @@
 #include <sstream>
 #include <thread>
 
+#include "io/files.hpp"
+#include "io/run_json.hpp"
 #include "sets/lp.hpp"
 #include "sim/closed_loop.hpp"
 #include "util/error.hpp"
 
-namespace pcmpc::sim {
+namespace pcmpc::campaign {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -40,33 +42,33 @@ std::string fnv1a(const std::string& s) {
 }
 
 // One record per controller and run: what the report counts.
-json makeRecord(int index, const json& dist, const std::string& controller) {
-  return {{"run", index}, {"controller", controller}, {"disturbance", dist["kind"]}, {"seed", dist["seed"]}};
+json makeRecord(int index, const sim::DisturbanceSpec& dist, const std::string& controller) {
+  return {{"run", index}, {"controller", controller}, {"disturbance", sim::toString(dist.kind)}, {"seed", dist.seed}};
 }
 
-json recordFromSummary(json rec, const json& s) {
-  int tube = 0;
-  for (const auto& [level, n] : s["tube_violations"].items()) tube += n.get<int>(), (void)level;
-  rec["complete"] = s["complete"];
-  rec["steps"] = s["steps"];
-  rec["total_cost"] = s["total_cost"];
-  rec["constraint_violation_steps"] = s["constraint_violation_steps"];
-  rec["max_constraint_violation"] = s["max_constraint_violation"];
-  rec["state_violation_steps"] = s["state_violation_steps"];
-  rec["input_violation_steps"] = s["input_violation_steps"];
-  rec["deferred_handovers"] = s["deferred_handovers"];
-  rec["tube_violations"] = tube;
-  rec["tube_violations_per_level"] = s["tube_violations"];
-  rec["infeasible_solves"] = s["infeasible_solves"];
-  rec["fallbacks"] = s["fallbacks"];
-  rec["deadline_fallbacks"] = s["deadline_fallbacks"];
-  rec["deadline_iterates_applied"] = s["deadline_iterates_applied"];
-  rec["async_plans_adopted"] = s["async_parent"]["adopted"];
-  rec["async_plans_late"] = s["async_parent"]["late"];
-  rec["input_saturations"] = s["input_saturations"];
-  rec["converged"] = s["converged"];
-  rec["ms_per_iteration_mean"] = s["solve_time_ms"]["per_iteration"]["mean"];  // timing (ms_*): not reproducible
-  rec["ms_step_latency_max"] = s["step_latency_ms"]["max"];
+json recordFromSummary(json rec, const sim::RunSummary& s) {
+  json perLevel = json::object();
+  for (const auto& l : s.levels) perLevel[l.name] = l.tubeViolations;
+  rec["complete"] = s.complete;
+  rec["steps"] = s.steps;
+  rec["total_cost"] = s.totalCost;
+  rec["constraint_violation_steps"] = s.constraintViolationSteps;
+  rec["max_constraint_violation"] = s.maxConstraintViolation();
+  rec["state_violation_steps"] = s.stateViolationSteps;
+  rec["input_violation_steps"] = s.inputViolationSteps;
+  rec["deferred_handovers"] = s.deferredHandovers;
+  rec["tube_violations"] = s.tubeViolations();
+  rec["tube_violations_per_level"] = perLevel;
+  rec["infeasible_solves"] = s.infeasibleSolves;
+  rec["fallbacks"] = s.fallbacks;
+  rec["deadline_fallbacks"] = s.deadlineFallbacks;
+  rec["deadline_iterates_applied"] = s.deadlineIteratesApplied;
+  rec["async_plans_adopted"] = s.async.adopted;
+  rec["async_plans_late"] = s.async.late;
+  rec["input_saturations"] = s.inputSaturations;
+  rec["converged"] = s.converged;
+  rec["ms_per_iteration_mean"] = s.perIteration.mean;  // timing (ms_*): not reproducible
+  rec["ms_step_latency_max"] = s.perIteration.max;
   return rec;
 }
 
@@ -108,9 +110,11 @@ void sortRecords(std::vector<json>& records) {
   });
 }
 
-json runDisturbance(std::uint64_t seed, int index) {
-  const std::uint64_t s = splitmix64(splitmix64(seed) + static_cast<std::uint64_t>(index));
-  return {{"kind", index % 2 == 0 ? "uniform" : "vertices"}, {"seed", s}};
+sim::DisturbanceSpec runDisturbance(std::uint64_t seed, int index) {
+  sim::DisturbanceSpec d;
+  d.kind = index % 2 == 0 ? sim::DisturbanceSpec::Kind::Uniform : sim::DisturbanceSpec::Kind::Vertices;
+  d.seed = splitmix64(splitmix64(seed) + static_cast<std::uint64_t>(index));
+  return d;
 }
 
 
@@ -159,7 +163,7 @@ std::vector<json> readRecords(const std::string& dir) {
 CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, const CampaignSpec& spec,
                             const std::string& dir, const std::atomic<bool>* interrupted,
                             const std::function<void(int, int)>& progress) {
-  ensureOutputDirectory(dir);
+  io::ensureOutputDirectory(dir);
   const fs::path campaignPath = fs::path(dir) / "campaign.json";
   const json mine = campaignFile(identity, spec);
   CampaignOutcome outcome;
@@ -170,11 +174,11 @@ CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, co
                   " differs: other configuration, runs, seed, shard or controllers); choose another folder or remove it");
     outcome.records = readRecords(dir);
   }
-  writeFileAtomic(campaignPath.string(), mine.dump(2) + "\n");
+  io::writeFileAtomic(campaignPath.string(), mine.dump(2) + "\n");
   {  // rewrite the record file without a torn last line before appending to it
     std::string text;
     for (const auto& r : outcome.records) text += r.dump() + "\n";
-    writeFileAtomic((fs::path(dir) / "runs.jsonl").string(), text);
+    io::writeFileAtomic((fs::path(dir) / "runs.jsonl").string(), text);
   }
   std::set<std::string> done;
   for (const auto& r : outcome.records) done.insert(key(r));
@@ -211,14 +215,14 @@ CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, co
         const int t = next++;
         if (t >= static_cast<int>(todo.size())) return;
         const int index = todo[static_cast<size_t>(t)];
-        const json dist = runDisturbance(spec.seed, index);
-        const Eigen::MatrixXd w = makeDisturbance(dist, s.system.W, s.simulation.steps, s.baseDirectory);
+        const sim::DisturbanceSpec dist = runDisturbance(spec.seed, index);
+        const Eigen::MatrixXd w = sim::makeDisturbance(dist, s.system.W, s.simulation.steps, s.baseDirectory);
         std::vector<json> recs;
         for (auto& c : s.controllers) {
           if (done.count(c.name + "#" + std::to_string(index))) continue;
           json rec = makeRecord(index, dist, c.name);
           try {
-            const RunResult r = runClosedLoop(*c.controller, s.system, s.simulation.x0, w, interrupted);
+            const sim::RunResult r = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w, interrupted);
             if (!r.error.empty()) {
               rec["complete"] = false;
               rec["error"] = r.error;
@@ -264,7 +268,7 @@ CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, co
   outcome.interrupted = interrupted && interrupted->load();
   outcome.report = campaignReport(identity, outcome.records);
   outcome.report["shard"] = mine["shard"];
-  writeFileAtomic((fs::path(dir) / "report.json").string(), outcome.report.dump(2) + "\n");
+  io::writeFileAtomic((fs::path(dir) / "report.json").string(), outcome.report.dump(2) + "\n");
   return outcome;
 }
 
@@ -402,14 +406,14 @@ json mergeCampaigns(const std::vector<std::string>& dirs, const std::string& out
   report["merged_shards"] = std::vector<std::string>(shards.begin(), shards.end());
   report["missing_shards"] = missing;
   if (!out.empty()) {
-    ensureOutputDirectory(out);
+    io::ensureOutputDirectory(out);
     sortRecords(records);
     std::string text;
     for (const auto& r : records) text += r.dump() + "\n";
-    writeFileAtomic((fs::path(out) / "runs.jsonl").string(), text);
-    writeFileAtomic((fs::path(out) / "report.json").string(), report.dump(2) + "\n");
+    io::writeFileAtomic((fs::path(out) / "runs.jsonl").string(), text);
+    io::writeFileAtomic((fs::path(out) / "report.json").string(), report.dump(2) + "\n");
   }
   return report;
 }
 
-}  // namespace pcmpc::sim
+}  // namespace pcmpc::campaign

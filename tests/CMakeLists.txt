@@ -50,6 +50,8 @@ pcmpc_test(test_faults)
 pcmpc_test(test_zonotope)
 pcmpc_test(test_template_rpi)
 pcmpc_test(test_montecarlo)
+pcmpc_test(test_closed_loop)
+pcmpc_test(test_run_json)
 # the independent formulation of paper eqs. (Parent)/(Child) is solved with Ipopt directly
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pcmpc_test(test_formulation PkgConfig::IPOPT)

@@ -182,3 +182,22 @@ TEST(Level, RowScreeningGivesTheOptimumOfEveryRow) {
     EXPECT_LE(screened.violation(r, a.plan), 1e-7 * scale) << "k=" << k;  // every row, not only the working set's
   }
 }
+
+// The typed status of a solve: the solver's verdict, the same as the flags, and its message.
+TEST(Level, ASolveReportsItsStatusAsAnEnum) {
+  const TwoParents two = twoParents();
+  hierarchy::Level parent = two.dense();
+  hierarchy::LevelRequest ok;
+  ok.anchor = two.sa.simulation.x0;
+  const auto good = parent.solve(ok);
+  EXPECT_EQ(good.status, hierarchy::LevelStatus::Solved);
+  EXPECT_TRUE(good.solved);
+  EXPECT_EQ(good.describe(), "optimal");
+  hierarchy::LevelRequest far = ok;
+  far.anchor = (VectorXd(2) << 1e7, 0).finished();  // far outside X: no plan can start there
+  const auto bad = parent.solve(far);
+  EXPECT_FALSE(bad.solved);
+  EXPECT_EQ(bad.status, hierarchy::LevelStatus::Infeasible) << bad.describe();
+  EXPECT_TRUE(bad.infeasible);
+  EXPECT_EQ(bad.describe(), "infeasible");
+}

@@ -13,6 +13,12 @@ option(PCMPC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(PCMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PCMPC_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(PCMPC_FUZZ "Build the libFuzzer targets (clang): coverage instrumentation everywhere" OFF)
+# The Python module needs Debian's python3-dev, pybind11-dev and python3-numpy (scripts/setup.sh);
+# not with the sanitizers or the fuzzers (Debian's interpreter is not instrumented).
+option(PCMPC_PYTHON "Build the Python module pcmpc (pybind11)" ON)
+if(PCMPC_SANITIZE OR PCMPC_FUZZ)
+  set(PCMPC_PYTHON OFF)
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(PCMPC_SANITIZE)
@@ -72,6 +78,16 @@ add_subdirectory(examples/embed)
 get_property(PCMPC_PLUGIN_TARGETS GLOBAL PROPERTY PCMPC_PLUGIN_TARGETS)
 add_custom_target(pcmpc-runtime)
 add_dependencies(pcmpc-runtime pcmpc ${PCMPC_PLUGIN_TARGETS})
+
+if(PCMPC_PYTHON)
+  # Debian's interpreter, not one earlier on PATH (pyenv): the module is for /usr/bin/python3
+  if(EXISTS /usr/bin/python3 AND NOT Python_EXECUTABLE)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "the Python the module is built for")
+  endif()
+  find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
+  set(PYBIND11_FINDPYTHON ON)
+  add_subdirectory(python)
+endif()
 
 if(PCMPC_BUILD_BENCH)
   add_subdirectory(bench)

@@ -63,6 +63,7 @@ packages=(build-essential cmake pkg-config git
   libeigen3-dev coinor-libipopt-dev libsundials-dev libspdlog-dev nlohmann-json3-dev
   libboost-dev libboost-filesystem-dev libgtest-dev libgmock-dev libbenchmark-dev
   libcdd-dev libglpk-dev python3-matplotlib
+  python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (docs/python.md)
   slurm-wlm munge)  # a local single-node Slurm for the test of scripts/slurm-campaign.sh
 read -r -a extra <<<"$also"
 missing=()
@@ -87,4 +88,14 @@ if [ -n "$targets" ]; then
   cmake --build "$build_dir" -j2 --target "${target_list[@]}"
 else
   cmake --build "$build_dir" -j2
+fi
+# Debian's /usr/bin/python3 imports the build tree's package (docs/python.md; `cmake --install`
+# installs it instead, with the library, into <prefix>/lib/python3.X/dist-packages)
+if [ "$sanitize" = OFF ] && [ -d "$build_dir/python/pcmpc" ] && [ -x /usr/bin/python3 ]; then
+  site=$(/usr/bin/python3 -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
+  if mkdir -p "$site" 2>/dev/null && echo "$(cd "$build_dir" && pwd)/python" > "$site/pcmpc-build.pth" 2>/dev/null; then
+    echo "setup.sh: /usr/bin/python3 imports pcmpc from $build_dir/python ($site/pcmpc-build.pth)"
+  else
+    echo "setup.sh: cannot write $site/pcmpc-build.pth; use PYTHONPATH=$build_dir/python" >&2
+  fi
 fi

@@ -55,6 +55,13 @@ pcmpc_test(test_run_json)
 # the independent formulation of paper eqs. (Parent)/(Child) is solved with Ipopt directly
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pcmpc_test(test_formulation PkgConfig::IPOPT)
+# The Python module's pytest suite (python/tests), with Debian's interpreter and the build tree's package.
+if(PCMPC_PYTHON)
+  add_test(NAME Python.Pytest COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(Python.Pytest PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "PYTHONPATH=${PCMPC_PYTHON_DIR};PCMPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};PCMPC_CLI=$<TARGET_FILE:pcmpc>")
+endif()
+
 add_test(NAME OutOfTree.PluginBuiltAgainstTheInstalledPackage
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} "${PCMPC_TEST_CXX_FLAGS}" ${CMAKE_CXX_COMPILER})
 set_tests_properties(OutOfTree.PluginBuiltAgainstTheInstalledPackage PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")

@@ -49,3 +49,20 @@ grep -q "$work/prefix/lib/pcmpc/plugins" <<<"$listing"
 if grep -q "$build/plugins" <<<"$listing"; then echo "the installed pcmpc searches the build tree" >&2; exit 1; fi
 grep -q "sqp" <<<"$listing"
 echo "installed package: plugins found under the prefix only"
+# the installed Python package (cmake --install puts it under the prefix): it loads the installed
+# library, not the build tree's, and runs a hierarchy with the out-of-tree plugin
+py=$(ls -d "$work"/prefix/lib/python3.*/dist-packages 2>/dev/null | head -n 1)
+if [ -n "$py" ]; then
+  PYTHONPATH="$py" PCMPC_PLUGIN_PATH="$work/plugin/plugins" /usr/bin/python3 - "$src" "$work/prefix" <<'PY'
+import os, sys
+import pcmpc
+prefix = sys.argv[2]
+assert pcmpc.__file__.startswith(prefix), pcmpc.__file__
+libs = [l.split()[-1] for l in open("/proc/self/maps") if "libpcmpc.so" in l]
+assert libs and all(l.startswith(prefix) for l in libs), libs
+h = pcmpc.load(os.path.join(sys.argv[1], "examples", "custom-model-plugin", "hierarchy.json"))
+r = h.run(h.names[0])
+assert r.complete and r.summary["max_constraint_violation"] == 0.0, r.summary
+print("installed Python package: %s from the prefix, cost %.3f" % (h.names[0], r.summary["total_cost"]))
+PY
+fi

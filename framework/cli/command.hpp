@@ -71,8 +71,6 @@ auto inFile(const std::string& file, F&& f) {
 
 config::Setup load(const Args& a);
 std::string outDir(const Args& a, const config::Setup& s);
-/// sets.json: every controller's design report, the warnings, x0 and the system's names and bounds.
-json::Json setsReport(const config::Setup& s);
 /// Does a hierarchy (or any JSON below it) name plugin `name`?
 bool usesPlugin(const json::Json& j, const std::string& name);
 /// The table of a campaign report (montecarlo, merge).

@@ -4,7 +4,6 @@
 
 #include "cli/command.hpp"
 #include "cli/table.hpp"
-#include "io/report_json.hpp"
 #include "json/json.hpp"
 
 namespace pcmpc::cli {
@@ -25,21 +24,6 @@ std::string outDir(const Args& a, const config::Setup& s) {
   if (!a.out.empty()) return a.out;
   if (!s.outputDirectory.empty()) return s.outputDirectory;
   return "out/" + fs::path(a.config).stem().string();
-}
-
-json::Json setsReport(const config::Setup& s) {
-  json::Json j = {{"controllers", json::Json::object()}, {"warnings", s.warnings}};
-  for (const auto& c : s.controllers) j["controllers"][c.name] = io::toJson(c.report);
-  j["x0"] = std::vector<double>(s.simulation.x0.data(), s.simulation.x0.data() + s.simulation.x0.size());
-  auto box = [](const sets::Polytope& P) {
-    const auto bb = P.boundingBox();  // infinite bounds are written as null
-    return json::Json{{"lower", std::vector<double>(bb.first.data(), bb.first.data() + bb.first.size())},
-                        {"upper", std::vector<double>(bb.second.data(), bb.second.data() + bb.second.size())}};
-  };
-  j["system"] = {{"state_names", s.system.stateNames}, {"input_names", s.system.inputNames},
-                 {"state_units", s.system.stateUnits}, {"input_units", s.system.inputUnits},
-                 {"state_bounds", box(s.system.X)}, {"input_bounds", box(s.system.U)}};
-  return j;
 }
 
 // Whether any "plugin" key of a configuration names `name`.

@@ -37,7 +37,7 @@ int cmdRun(const Args& a) {
   for (const auto& w : config::checkInitialState(s)) spdlog::warn("{}", w);
   const std::string dir = outDir(a, s);
   io::ensureOutputDirectory(dir);
-  io::writeFileAtomic((fs::path(dir) / "sets.json").string(), setsReport(s).dump(2) + "\n");
+  io::writeFileAtomic((fs::path(dir) / "sets.json").string(), config::setsReport(s).dump(2) + "\n");
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
   {
     std::string csv;

@@ -29,7 +29,7 @@ namespace fs = std::filesystem;
 
 int cmdSets(const Args& a) {
   config::Setup s = load(a);
-  const std::string text = setsReport(s).dump(2) + "\n";
+  const std::string text = config::setsReport(s).dump(2) + "\n";
   if (a.out.empty()) {
     std::fputs(text.c_str(), stdout);
   } else {

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "design/designer.hpp"
+#include "io/report_json.hpp"
 #include "model/checked_model.hpp"
 #include "tube/tube_designer.hpp"
 #include "util/error.hpp"
@@ -529,6 +530,21 @@ std::vector<std::string> checkInitialState(const Setup& s) {
   std::vector<const design::ControllerReport*> reports;
   for (const auto& c : s.controllers) reports.push_back(&c.report);
   return design::checkInitialState(reports, s.simulation.x0);
+}
+
+Json setsReport(const Setup& s) {
+  Json j = {{"controllers", Json::object()}, {"warnings", s.warnings}};
+  for (const auto& c : s.controllers) j["controllers"][c.name] = io::toJson(c.report);
+  j["x0"] = std::vector<double>(s.simulation.x0.data(), s.simulation.x0.data() + s.simulation.x0.size());
+  auto box = [](const sets::Polytope& P) {
+    const auto bb = P.boundingBox();  // infinite bounds are written as null
+    return Json{{"lower", std::vector<double>(bb.first.data(), bb.first.data() + bb.first.size())},
+                {"upper", std::vector<double>(bb.second.data(), bb.second.data() + bb.second.size())}};
+  };
+  j["system"] = {{"state_names", s.system.stateNames}, {"input_names", s.system.inputNames},
+                 {"state_units", s.system.stateUnits}, {"input_units", s.system.inputUnits},
+                 {"state_bounds", box(s.system.X)}, {"input_bounds", box(s.system.U)}};
+  return j;
 }
 
 }  // namespace pcmpc::config

@@ -61,6 +61,10 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
 /// shared or copied (no set is recomputed); each controller gets fresh solvers and workspaces
 /// (StackController::replica); the design reports are copied. Cheap next to loadSetup.
 Setup replicate(const Setup& s);
+/// sets.json: per controller its design report (io::toJson), the warnings, x0 and the system's
+/// names, units and bounds (keys in docs/json-reference.md, "sets.json").
+Json setsReport(const Setup& s);
+
 /// What checkHierarchy checked.
 struct CheckResult {
   Eigen::Index nx = 0, nu = 0;           ///< the system model's sizes

@@ -1,0 +1,127 @@
+"""pcmpc: Parent-Child tube MPC hierarchies from Python (docs/python.md).
+
+    import pcmpc
+    h = pcmpc.load("examples/cs1-linear.json")
+    r = h.run("parent-child")            # a closed-loop run: r.x, r.u, r.summary (= summary.json)
+    c = h.controllers["parent-child"]    # or step it in your own loop:
+    c.reset(); u = c.step(x)             #   c.record: phase, nominal states, solve times
+"""
+import os as _os
+import tempfile as _tempfile
+
+
+class ConfigError(ValueError):
+    """An error in a hierarchy at a JSON pointer: `pointer` is e.g. "/controllers/tmpc/horizon"."""
+
+    def __init__(self, pointer, message):
+        super().__init__(message)
+        self.pointer = pointer
+
+
+from . import _core  # noqa: E402
+from ._core import Controller, Error, Polytope, Result, sets, set_log_level  # noqa: E402,F401
+
+__all__ = ["load", "montecarlo", "plot", "set_log_level", "Hierarchy", "Controller", "Result", "Polytope", "sets", "ConfigError", "Error"]
+
+
+class Hierarchy:
+    """A hierarchy file (or dict), validated and designed: its controllers, sets and runs."""
+
+    def __init__(self, core, config, base):
+        self._core = core
+        self.config = config
+        self.base = base
+        #: name -> Controller, each stepped by your own loop (reset(), step(x) -> u, record)
+        self.controllers = {name: core.controller(name) for name in core.names}
+
+    @property
+    def names(self):
+        return list(self._core.names)
+
+    x0 = property(lambda self: self._core.x0, doc="the file's initial state")
+    steps = property(lambda self: self._core.steps, doc="the file's number of steps")
+    sampling_time = property(lambda self: self._core.sampling_time)
+    X = property(lambda self: self._core.X, doc="state constraint set (Polytope)")
+    U = property(lambda self: self._core.U, doc="input constraint set (Polytope)")
+    W = property(lambda self: self._core.W, doc="disturbance set (Polytope)")
+    warnings = property(lambda self: list(self._core.warnings), doc="the design's start-up warnings")
+
+    def disturbance(self):
+        """The file's disturbance sequence (n x steps), the one every controller of run() sees."""
+        return self._core.disturbance()
+
+    def run(self, controller=None, disturbance=None):
+        """Closed-loop runs as `pcmpc run`: one controller's Result, or a dict name -> Result of all."""
+        if controller is not None:
+            return self._core.run(controller, disturbance)
+        return {name: self._core.run(name, disturbance) for name in self.names}
+
+    def sets(self):
+        """Per controller the sets it was built with, as Polytope objects: {"levels": [{"name",
+        "tube", "state_set", "input_set", "terminal_set", "K", ...}, ...] (top level first),
+        "secondary": ... or None}."""
+        return {name: c.sets() for name, c in self.controllers.items()}
+
+    def sets_report(self):
+        """sets.json as a dict (tubes, tightened and terminal sets, checks, feasible region)."""
+        return self._core.sets_report()
+
+    def save(self, results, directory):
+        """Writes DIRECTORY/sets.json and each result's summary.json and trajectory.csv (`pcmpc run`'s files)."""
+        import json
+
+        directory = _os.fspath(directory)
+        _core._ensure_directory(directory)
+        _core._write_file(_os.path.join(directory, "sets.json"), json.dumps(self.sets_report(), indent=2) + "\n")
+        for r in _results(results):
+            r.save(directory)
+        return directory
+
+
+def _results(results):
+    if isinstance(results, Result):
+        return [results]
+    if isinstance(results, dict):
+        return list(results.values())
+    return list(results)
+
+
+def load(config, base=None, controllers=()):
+    """A hierarchy from a file path or a dict (the JSON of a hierarchy file), checked and designed.
+
+    Bad input raises ConfigError with the JSON pointer of the mistake as `.pointer`. Relative paths
+    in the hierarchy (disturbance files, plugin paths) are resolved against `base`: the file's
+    folder, or the current folder for a dict. `controllers` restricts to the named controllers."""
+    if isinstance(config, (str, _os.PathLike)):
+        path = _os.fspath(config)
+        cfg = _core._read_file(path)
+        base = base if base is not None else _os.path.dirname(path)
+    elif isinstance(config, dict):
+        cfg = config
+        base = base if base is not None else _os.getcwd()
+    else:
+        raise TypeError("pcmpc.load: expected a file path or a dict, got " + type(config).__name__)
+    return Hierarchy(_core._load(cfg, base, list(controllers)), cfg, base)
+
+
+def montecarlo(h, runs=200, seed=0, jobs=1, directory=None):
+    """A Monte Carlo campaign of every controller of `h`, as `pcmpc montecarlo`: returns the report
+    (report.json as a dict). Runs are written to `directory` (campaign.json, runs.jsonl,
+    report.json; a temporary folder when None); a folder of the same campaign is resumed."""
+    if directory is None:
+        with _tempfile.TemporaryDirectory(prefix="pcmpc-montecarlo-") as d:
+            return h._core.montecarlo(runs, seed, jobs, d)
+    return h._core.montecarlo(runs, seed, jobs, _os.fspath(directory))
+
+
+def plot(h, results, directory):
+    """The figures of `pcmpc plot` (tubes, reach, trajectories, parent tubes, solve times) of
+    results in memory: writes the run files to `directory`, then DIRECTORY/plots/*.png.
+    Returns the paths of the figures."""
+    from . import _plot
+
+    directory = _os.fspath(directory)
+    h.save(results, directory)
+    _plot.main(directory)
+    out = _os.path.join(directory, "plots")
+    return sorted(_os.path.join(out, f) for f in _os.listdir(out) if f.endswith(".png"))

@@ -1,0 +1,93 @@
+"""pcmpc.load, controllers stepped from Python, runs and their summaries, against the command."""
+import copy
+import json
+import os
+
+import numpy as np
+import pytest
+
+import pcmpc
+from conftest import example, run_cli
+
+TIMING = {"solve_time_ms", "step_latency_ms", "max_wait_ms"}
+
+
+def without_timing(j):
+    if isinstance(j, dict):
+        return {k: without_timing(v) for k, v in j.items() if k not in TIMING}
+    if isinstance(j, list):
+        return [without_timing(v) for v in j]
+    return j
+
+
+def test_a_file_and_its_dict_give_the_same_controllers(cs1):
+    cfg = json.load(open(example("cs1-linear.json")))
+    h = pcmpc.load(cfg)
+    assert h.names == cs1.names and sorted(h.names) == ["parent-child", "tmpc"]
+    assert np.array_equal(h.x0, [2700, 0])
+    assert h.steps == 60
+    a, b = h.run("parent-child"), cs1.run("parent-child")
+    assert a.summary["total_cost"] == b.summary["total_cost"]
+
+
+def test_a_bad_dict_raises_config_error_with_its_pointer():
+    cfg = json.load(open(example("cs1-linear.json")))
+    bad = copy.deepcopy(cfg)
+    bad["controllers"]["tmpc"]["horizon"] = 0
+    with pytest.raises(pcmpc.ConfigError) as e:
+        pcmpc.load(bad)
+    assert e.value.pointer == "/controllers/tmpc/horizon"
+    assert "/controllers/tmpc/horizon" in str(e.value)
+    bad = copy.deepcopy(cfg)
+    bad["system"]["input_bounds"]["lower"] = [-5, 0]
+    with pytest.raises(pcmpc.ConfigError) as e:
+        pcmpc.load(bad)
+    assert e.value.pointer == "/system/input_bounds/lower"
+    with pytest.raises(TypeError):
+        pcmpc.load(42)
+
+
+def test_the_summary_is_the_commands_summary_json(cs1, tmp_path):
+    rc, out = run_cli("run", example("cs1-linear.json"), "-o", str(tmp_path))
+    assert rc == 0, out
+    for name, r in cs1.run().items():
+        assert r.complete and r.error == ""
+        cli = json.load(open(tmp_path / name / "summary.json"))
+        assert without_timing(r.summary) == without_timing(cli)
+        # the arrays are the run's: x has steps + 1 columns, u and z steps, stage costs sum to the total
+        assert r.x.shape == (2, 61) and r.u.shape == (1, 60) and r.z.shape == (2, 60)
+        assert r.stage_cost.sum() == pytest.approx(r.summary["total_cost"], rel=1e-12)
+        assert len(r.phases) == 60
+
+
+def test_stepping_in_a_python_loop_gives_the_runs_trajectory(cs1):
+    A, B = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[0.0], [1.0]])
+    w = cs1.disturbance()
+    for name, c in cs1.controllers.items():
+        ref = cs1.run(name)
+        c.reset()
+        x = cs1.x0.copy()
+        for k in range(cs1.steps):
+            u = np.clip(c.step(x), -5, 5)
+            assert c.record["k"] == k
+            assert np.array_equal(u, ref.u[:, k])
+            assert c.record["phase"] == ref.phases[k]
+            x = A @ x + B @ u + w[:, k]
+        assert np.allclose(x, ref.x[:, -1], rtol=0, atol=1e-9 * np.abs(x).max())
+        assert len(c.plans) == len(c.sets()["levels"])  # one plan per level of the stack (the secondary's aside)
+
+
+def test_a_step_with_a_wrong_state_size_is_an_error(cs1):
+    c = cs1.controllers["tmpc"]
+    with pytest.raises(pcmpc.Error, match="x has 3 entries, the system has 2 states"):
+        c.step(np.zeros(3))
+
+
+def test_a_run_on_a_given_disturbance(cs1):
+    zero = np.zeros((2, 60))
+    r = cs1.run("tmpc", zero)
+    assert r.complete
+    with pytest.raises(pcmpc.Error, match="the disturbance has 3 rows"):
+        cs1.run("tmpc", np.zeros((3, 60)))
+    with pytest.raises(KeyError):
+        cs1.run("nobody")

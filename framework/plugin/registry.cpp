@@ -202,6 +202,33 @@ std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems
   return out;
 }
 
+namespace {
+std::mutex& inProcessMutex() {
+  static std::mutex m;
+  return m;
+}
+std::map<std::pair<Family, std::string>, InProcessFactory>& inProcessTable() {
+  static std::map<std::pair<Family, std::string>, InProcessFactory> t;
+  return t;
+}
+}  // namespace
+
+void registerInProcessFactory(Family f, const std::string& name, InProcessFactory factory) {
+  const std::lock_guard<std::mutex> lock(inProcessMutex());
+  inProcessTable()[{f, name}] = std::move(factory);
+}
+
+bool unregisterInProcess(Family f, const std::string& name) {
+  const std::lock_guard<std::mutex> lock(inProcessMutex());
+  return inProcessTable().erase({f, name}) > 0;
+}
+
+InProcessFactory inProcessFactory(Family f, const std::string& name) {
+  const std::lock_guard<std::mutex> lock(inProcessMutex());
+  const auto it = inProcessTable().find({f, name});
+  return it == inProcessTable().end() ? InProcessFactory() : it->second;
+}
+
 std::string optionTypeText(const nlohmann::json& o) {
   auto num = [](const nlohmann::json& v) {  // 0.0 as "0"
     const double x = v.get<double>();

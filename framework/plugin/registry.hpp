@@ -30,6 +30,22 @@ struct PluginDescription {
   nlohmann::json optionsSchema;
 };
 
+/// A plugin the process provides itself instead of a library (a model written in Python:
+/// pcmpc.register_model): found by family and name before the search path. It takes the options
+/// object as given (no schema).
+using InProcessFactory = std::function<std::shared_ptr<void>(const nlohmann::json& options)>;
+void registerInProcessFactory(Family f, const std::string& name, InProcessFactory factory);
+/// Registers (or replaces) the in-process plugin `name` of `Interface`'s family.
+template <class Interface>
+void registerInProcess(const std::string& name, std::function<std::shared_ptr<Interface>(const nlohmann::json&)> create) {
+  registerInProcessFactory(Interface::kPluginFamily, name,
+                           [create = std::move(create)](const nlohmann::json& o) { return std::shared_ptr<void>(create(o)); });
+}
+/// Removes an in-process plugin; false when there was none.
+bool unregisterInProcess(Family f, const std::string& name);
+/// The in-process plugin's factory, empty when there is none.
+InProcessFactory inProcessFactory(Family f, const std::string& name);
+
 /// An option's type with its bounds or choices, from its schema entry: "number > 0",
 /// "integer in [0, 20]", "one of `a`, `b`", "array", "object {`lower`, `upper`}".
 std::string optionTypeText(const nlohmann::json& option);
@@ -51,6 +67,11 @@ class Registry {
   template <class Interface>
   std::shared_ptr<Interface> create(const std::string& name, const nlohmann::json& options,
                                     const std::string& pointer = "") const {
+    if (const InProcessFactory own = inProcessFactory(Interface::kPluginFamily, name)) {
+      std::shared_ptr<Interface> obj = std::static_pointer_cast<Interface>(own(options));  // registered as Interface
+      if (!obj) throw PluginError(std::string(toString(Interface::kPluginFamily)) + " plugin '" + name + "' (in-process): its factory returned null");
+      return obj;
+    }
     Interface* obj = nullptr;
     std::shared_ptr<void> lib = createWith(Interface::kPluginFamily, name, options, pointer,
                                            [&obj](const boost::dll::shared_library& l, const nlohmann::json& filled) {

@@ -19,9 +19,10 @@ class ConfigError(ValueError):
 
 
 from . import _core  # noqa: E402
-from ._core import Controller, Error, Polytope, Result, sets, set_log_level  # noqa: E402,F401
+from ._core import Controller, Error, Model, Polytope, Result, model, register_model, sets, set_log_level  # noqa: E402,F401
+from ._core import unregister_model  # noqa: E402,F401
 
-__all__ = ["load", "montecarlo", "plot", "set_log_level", "Hierarchy", "Controller", "Result", "Polytope", "sets", "ConfigError", "Error"]
+__all__ = ["load", "montecarlo", "plot", "set_log_level", "register_model", "unregister_model", "model", "Model", "Hierarchy", "Controller", "Result", "Polytope", "sets", "ConfigError", "Error"]
 
 
 class Hierarchy:

@@ -19,6 +19,8 @@
 #include "io/report_json.hpp"
 #include "io/run_json.hpp"
 #include "json/json.hpp"
+#include "model/model.hpp"
+#include "plugin/registry.hpp"
 #include "sets/controllable.hpp"
 #include "sets/invariant.hpp"
 #include "sets/mrpi.hpp"
@@ -129,6 +131,88 @@ py::dict levelSets(const hierarchy::LevelSpec& s) {
   d["tube_guaranteed"] = s.tube.guaranteed;
   return d;
 }
+
+// A model written in Python (the slow path): f(x, u) -> x+, optionally jacobian(x, u) -> (Fx, Fu);
+// without one, central finite differences of f. Every evaluation takes the GIL.
+class PyModel final : public model::Model {
+ public:
+  PyModel(std::string name, py::function f, py::object jacobian, Eigen::Index nx, Eigen::Index nu, double Ts,
+          std::optional<model::LinearStructure> structure)
+      : name_(std::move(name)), f_(std::move(f)), jac_(std::move(jacobian)), nx_(nx), nu_(nu), Ts_(Ts), structure_(std::move(structure)) {}
+  ~PyModel() override {
+    if (!Py_IsInitialized()) {  // the interpreter is gone: the references go with it
+      f_.release();
+      jac_.release();
+      return;
+    }
+    py::gil_scoped_acquire gil;
+    f_ = py::function();
+    jac_ = py::object();
+  }
+  Eigen::Index nx() const override { return nx_; }
+  Eigen::Index nu() const override { return nu_; }
+  std::string name() const override { return name_; }
+  double samplingTime() const override { return Ts_; }
+  std::optional<model::LinearStructure> structure() const override { return structure_; }
+  model::JacobianKind jacobianKind() const override {
+    return hasJacobian() ? model::JacobianKind::Analytic : model::JacobianKind::FiniteDifference;
+  }
+  void calc(model::ModelData& d, const VectorXd& x, const VectorXd& u) const override {
+    py::gil_scoped_acquire gil;
+    d.xnext = shaped<VectorXd>(call(f_, x, u, "f"), nx_, 1, "f(x, u)");
+  }
+  void calcDiff(model::ModelData& d, const VectorXd& x, const VectorXd& u) const override {
+    if (!hasJacobian()) return finiteDifferences(d, x, u);
+    calc(d, x, u);
+    py::gil_scoped_acquire gil;
+    const py::object r = call(jac_, x, u, "jacobian");
+    py::tuple t;
+    try {
+      t = r.cast<py::tuple>();
+    } catch (const py::cast_error&) {
+      throw ShapeError(name_ + ": jacobian(x, u) must return a tuple (Fx, Fu)");
+    }
+    if (t.size() != 2) throw ShapeError(name_ + ": jacobian(x, u) must return a tuple (Fx, Fu), got " + std::to_string(t.size()) + " items");
+    d.Fx = shaped<MatrixXd>(t[0], nx_, nx_, "Fx");
+    d.Fu = shaped<MatrixXd>(t[1], nx_, nu_, "Fu");
+  }
+
+ private:
+  bool hasJacobian() const { return jac_ && !jac_.is_none(); }
+  py::object call(const py::object& fn, const VectorXd& x, const VectorXd& u, const char* what) const {
+    try {
+      return fn(x, u);
+    } catch (py::error_already_set& e) {
+      throw Error(name_ + ": the Python " + what + " raised " + e.what());
+    }
+  }
+  template <class T>
+  T shaped(const py::handle& o, Eigen::Index rows, Eigen::Index cols, const char* what) const {
+    T v;
+    try {
+      v = o.cast<T>();
+    } catch (const py::cast_error&) {
+      throw ShapeError(name_ + ": " + what + " must be an array of numbers (" + std::to_string(rows) + " x " + std::to_string(cols) + ")");
+    }
+    if (v.rows() != rows || v.cols() != cols)
+      throw ShapeError(name_ + ": " + what + " is " + std::to_string(v.rows()) + " x " + std::to_string(v.cols()) + ", expected " +
+                       std::to_string(rows) + " x " + std::to_string(cols));
+    if (!v.allFinite()) throw Error(name_ + ": " + what + " is not finite");
+    return v;
+  }
+  std::string name_;
+  py::function f_;
+  py::object jac_;
+  Eigen::Index nx_, nu_;
+  double Ts_;
+  std::optional<model::LinearStructure> structure_;
+};
+
+// A model (a plugin, or one registered from Python) evaluated from Python.
+struct PyModelHandle {
+  std::shared_ptr<plugin::Registry> registry;  // keeps the plugin's library loaded
+  std::shared_ptr<model::Model> m;
+};
 
 }  // namespace
 
@@ -370,6 +454,70 @@ PYBIND11_MODULE(_core, m) {
             return toPython(report);
           },
           py::arg("runs"), py::arg("seed"), py::arg("jobs"), py::arg("directory"));
+
+  m.def(
+      "register_model",
+      [](const std::string& name, py::function f, Eigen::Index nx, Eigen::Index nu, py::object jacobian, double Ts,
+         std::optional<MatrixXd> A, std::optional<MatrixXd> B) {
+        if (nx < 1 || nu < 1) throw py::value_error("register_model: nx and nu must be >= 1");
+        if (!(Ts > 0)) throw py::value_error("register_model: sampling_time must be > 0");
+        std::optional<model::LinearStructure> structure;
+        if (A || B) {
+          if (!A || !B) throw py::value_error("register_model: give both A and B of the structure x+ = A x + g(x) + B u");
+          if (A->rows() != nx || A->cols() != nx || B->rows() != nx || B->cols() != nu)
+            throw ShapeError("register_model: A must be " + std::to_string(nx) + " x " + std::to_string(nx) + " and B " +
+                             std::to_string(nx) + " x " + std::to_string(nu) + ", got " + std::to_string(A->rows()) + " x " +
+                             std::to_string(A->cols()) + " and " + std::to_string(B->rows()) + " x " + std::to_string(B->cols()));
+          structure = model::LinearStructure{*A, *B, false};
+        }
+        auto model = std::make_shared<PyModel>(name, std::move(f), std::move(jacobian), nx, nu, Ts, std::move(structure));
+        plugin::registerInProcess<model::Model>(name, [model, name](const nlohmann::json& o) -> std::shared_ptr<model::Model> {
+          if (!o.is_null() && !(o.is_object() && o.empty()))
+            throw ConfigError("", "the Python model '" + name + "' takes no options");
+          return model;
+        });
+      },
+      py::arg("name"), py::arg("f"), py::arg("nx"), py::arg("nu"), py::arg("jacobian") = py::none(), py::arg("sampling_time") = 1.0,
+      py::arg("A") = py::none(), py::arg("B") = py::none(),
+      "makes f(x, u) -> x+ (and jacobian(x, u) -> (Fx, Fu), else finite differences) the model plugin `name` of this process; "
+      "A and B: its structure x+ = A x + g(x) + B u (compensation, model-error tubes)");
+  m.def("unregister_model", [](const std::string& name) { return plugin::unregisterInProcess(plugin::Family::Model, name); });
+
+  py::class_<PyModelHandle>(m, "Model", "A model plugin evaluated from Python.")
+      .def_property_readonly("name", [](const PyModelHandle& h) { return h.m->name(); })
+      .def_property_readonly("nx", [](const PyModelHandle& h) { return h.m->nx(); })
+      .def_property_readonly("nu", [](const PyModelHandle& h) { return h.m->nu(); })
+      .def_property_readonly("sampling_time", [](const PyModelHandle& h) { return h.m->samplingTime(); })
+      .def_property_readonly("jacobian_kind", [](const PyModelHandle& h) { return std::string(model::toString(h.m->jacobianKind())); })
+      .def(
+          "step",
+          [](const PyModelHandle& h, const VectorXd& x, const VectorXd& u) {
+            if (x.size() != h.m->nx() || u.size() != h.m->nu())
+              throw ShapeError(h.m->name() + ": step takes x of " + std::to_string(h.m->nx()) + " and u of " + std::to_string(h.m->nu()) +
+                               " entries, got " + std::to_string(x.size()) + " and " + std::to_string(u.size()));
+            py::gil_scoped_release release;
+            return h.m->step(x, u);
+          },
+          py::arg("x"), py::arg("u"), "f(x, u)")
+      .def(
+          "linearize",
+          [](const PyModelHandle& h, const VectorXd& x, const VectorXd& u) {
+            if (x.size() != h.m->nx() || u.size() != h.m->nu())
+              throw ShapeError(h.m->name() + ": linearize takes x of " + std::to_string(h.m->nx()) + " and u of " +
+                               std::to_string(h.m->nu()) + " entries");
+            py::gil_scoped_release release;
+            return h.m->linearize(x, u);
+          },
+          py::arg("x"), py::arg("u"), "(df/dx, df/du) at (x, u)");
+  m.def(
+      "model",
+      [](const std::string& name, py::object options) {
+        PyModelHandle h;
+        h.registry = std::make_shared<plugin::Registry>();
+        h.m = h.registry->create<model::Model>(name, options.is_none() ? nlohmann::json::object() : fromPython(options), "/options");
+        return h;
+      },
+      py::arg("name"), py::arg("options") = py::none(), "a model plugin (or a registered Python model) with its options");
 
   m.def(
       "_load",

@@ -60,8 +60,18 @@ class Hierarchy:
     def sets(self):
         """Per controller the sets it was built with, as Polytope objects: {"levels": [{"name",
         "tube", "state_set", "input_set", "terminal_set", "K", ...}, ...] (top level first),
-        "secondary": ... or None}."""
-        return {name: c.sets() for name, c in self.controllers.items()}
+        "secondary": ... or None, "feasible_region": the top level's feasible region (2 states,
+        linear top) or None}."""
+        import numpy as np
+
+        report = self.sets_report()["controllers"]
+        out = {}
+        for name, c in self.controllers.items():
+            s = c.sets()
+            V = report[name].get("controllable_set_vertices")
+            s["feasible_region"] = Polytope.hull(np.array(V, dtype=float)) if V else None
+            out[name] = s
+        return out
 
     def sets_report(self):
         """sets.json as a dict (tubes, tightened and terminal sets, checks, feasible region)."""

@@ -249,7 +249,8 @@ PYBIND11_MODULE(_core, m) {
   py::class_<sets::Polytope>(m, "Polytope", "The polytope {x : H x <= h}.")
       .def(py::init<MatrixXd, VectorXd>(), py::arg("H"), py::arg("h"))
       .def_static("box", &sets::Polytope::box, py::arg("lower"), py::arg("upper"))
-      .def_static("hull", &sets::Polytope::hull, py::arg("V"), "convex hull of the rows of V")
+      .def_static("hull", [](const MatrixXd& V) { return sets::Polytope::hull(V.transpose()); }, py::arg("V"),
+                  "convex hull of the points in the rows of V")
       .def_property_readonly("H", &sets::Polytope::H)
       .def_property_readonly("h", &sets::Polytope::h)
       .def_property_readonly("dim", &sets::Polytope::dim)

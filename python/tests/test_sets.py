@@ -20,6 +20,9 @@ def test_a_box_answers_like_its_inequalities():
     rng = np.random.default_rng(0)
     for x in rng.uniform(-5, 5, size=(200, 2)):
         assert P.contains(x) == bool(np.all(P.H @ x <= P.h + 1e-12))
+    Q = Polytope.hull(V)  # the hull of its vertices (one per row) is the box again
+    for d in rng.normal(size=(20, 2)):
+        assert Q.support(d) == pytest.approx(P.support(d), abs=1e-9)
 
 
 def test_minkowski_and_pontryagin_of_boxes_are_boxes():
@@ -78,6 +81,15 @@ def test_the_design_sets_are_polytopes(cs1):
     assert top["terminal_set"].contains(top["target"])  # the top's terminal set holds its target
     report = cs1.sets_report()["controllers"]["parent-child"]["levels"][1]
     assert report["tube_support"]["max_abs_e"][0] == pytest.approx(child["tube"].support(np.array([1.0, 0.0])), rel=1e-9)
+
+
+def test_the_feasible_region_holds_x0_and_the_ray_shooting_distance(cs1):
+    s, rep = cs1.sets()["tmpc"], cs1.sets_report()["controllers"]["tmpc"]
+    region = s["feasible_region"]
+    assert region is not None and region.contains(cs1.x0)
+    d = np.array(rep["ray_distance"]["direction"])
+    t = rep["ray_distance"]["distance"]
+    assert region.contains(0.999 * t * d, 1e-6) and not region.contains(1.01 * t * d)
 
 
 def test_ray_shooting_gives_the_designs_feasible_distance(cs1):

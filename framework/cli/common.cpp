@@ -39,7 +39,9 @@ void printCampaign(const json::Json& report) {
   const Table t({{"controller", 16, true}, {"runs", 5}, {"failed", 6}, {"viol_runs", 9}, {"viol_stp", 9}, {"tube_v", 7}, {"tube_r", 7},
                  {"infeas", 7}, {"fallb", 7}, {"conv", 6}, {"cost_median", 12}, {"cost_p5", 12}, {"cost_p95", 12}});
   t.header();
-  for (const auto& [name, c] : report["controllers"].items()) {
+  for (const auto& item : report["controllers"].items()) {
+    const std::string& name = item.key();
+    const json::Json& c = item.value();  // (not a structured binding: C++17 lambdas cannot capture one)
     const bool cost = c.contains("cost");
     auto count = [&](const char* key) { return cell(c[key].get<int>()); };
     auto costAt = [&](const char* q) { return cell("%.6g", cost ? c["cost"][q].get<double>() : 0.0); };

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <map>
 #include <limits>
 #include <random>
@@ -459,7 +460,20 @@ void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
       throw ConfigError("/simulation/disturbance/file", "required when kind is \"file\"");
     spec.file = d.value("file", "");
   }
-  if (!s.system.X.contains(s.simulation.x0)) throw ConfigError("/simulation/x0", "the initial state violates the state bounds");
+  if (!s.system.X.contains(s.simulation.x0)) {
+    const auto [lo, hi] = s.system.X.boundingBox();
+    auto num = [](double v) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%g", v);
+      return std::string(b);
+    };
+    std::string where;
+    for (Index i = 0; i < s.simulation.x0.size() && where.empty(); ++i)
+      if (s.simulation.x0(i) < lo(i) || s.simulation.x0(i) > hi(i))
+        where = ": entry " + std::to_string(i) + " (" + s.system.stateNames[static_cast<size_t>(i)] + ") is " + num(s.simulation.x0(i)) +
+                ", outside [" + num(lo(i)) + ", " + num(hi(i)) + "]";
+    throw ConfigError("/simulation/x0", "the initial state violates the state bounds" + where);
+  }
   s.outputDirectory = cfg.value("output", Json::object()).value("directory", "");
 }
 

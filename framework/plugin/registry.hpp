@@ -68,7 +68,12 @@ class Registry {
   std::shared_ptr<Interface> create(const std::string& name, const nlohmann::json& options,
                                     const std::string& pointer = "") const {
     if (const InProcessFactory own = inProcessFactory(Interface::kPluginFamily, name)) {
-      std::shared_ptr<Interface> obj = std::static_pointer_cast<Interface>(own(options));  // registered as Interface
+      std::shared_ptr<Interface> obj;
+      try {
+        obj = std::static_pointer_cast<Interface>(own(options));  // registered as Interface
+      } catch (const ConfigError& e) {
+        throw e.under(pointer);
+      }
       if (!obj) throw PluginError(std::string(toString(Interface::kPluginFamily)) + " plugin '" + name + "' (in-process): its factory returned null");
       return obj;
     }

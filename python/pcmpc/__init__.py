@@ -6,20 +6,24 @@
     c = h.controllers["parent-child"]    # or step it in your own loop:
     c.reset(); u = c.step(x)             #   c.record: phase, nominal states, solve times
 """
+import math as _math
 import os as _os
 import tempfile as _tempfile
 
+from . import _core  # noqa: E402
+from ._core import Error  # noqa: E402
 
-class ConfigError(ValueError):
-    """An error in a hierarchy at a JSON pointer: `pointer` is e.g. "/controllers/tmpc/horizon"."""
+
+class ConfigError(Error, ValueError):
+    """An error in a hierarchy at a JSON pointer: `pointer` is e.g. "/controllers/tmpc/horizon".
+    A pcmpc.Error (and a ValueError)."""
 
     def __init__(self, pointer, message):
         super().__init__(message)
         self.pointer = pointer
 
 
-from . import _core  # noqa: E402
-from ._core import Controller, Error, Model, Polytope, Result, model, register_model, sets, set_log_level  # noqa: E402,F401
+from ._core import Controller, Model, Polytope, Result, model, sets, set_log_level  # noqa: E402,F401
 from ._core import unregister_model  # noqa: E402,F401
 
 __all__ = ["load", "montecarlo", "plot", "set_log_level", "register_model", "unregister_model", "model", "Model", "Hierarchy", "Controller", "Result", "Polytope", "sets", "ConfigError", "Error"]
@@ -52,7 +56,14 @@ class Hierarchy:
         return self._core.disturbance()
 
     def run(self, controller=None, disturbance=None):
-        """Closed-loop runs as `pcmpc run`: one controller's Result, or a dict name -> Result of all."""
+        """Closed-loop runs as `pcmpc run`: one controller's Result, or a dict name -> Result of all.
+        `disturbance` (n x steps) replaces the file's: the run then has as many steps as it has columns."""
+        if disturbance is not None:
+            import numpy as np
+
+            disturbance = np.asarray(disturbance, dtype=float)
+            if disturbance.ndim != 2:
+                raise Error(f"run: the disturbance must be a 2-D array (n x steps), got {disturbance.ndim} dimension(s)")
         if controller is not None:
             return self._core.run(controller, disturbance)
         return {name: self._core.run(name, disturbance) for name in self.names}
@@ -108,11 +119,43 @@ def load(config, base=None, controllers=()):
         cfg = _core._read_file(path)
         base = base if base is not None else _os.path.dirname(path)
     elif isinstance(config, dict):
-        cfg = config
+        cfg = _plain(config, "")
         base = base if base is not None else _os.getcwd()
     else:
         raise TypeError("pcmpc.load: expected a file path or a dict, got " + type(config).__name__)
+    if isinstance(controllers, str):
+        controllers = [controllers]
     return Hierarchy(_core._load(cfg, base, list(controllers)), cfg, base)
+
+
+def _plain(v, pointer):
+    """The JSON of a dict that may hold numpy arrays and scalars; a non-finite number or a value
+    JSON cannot hold is a ConfigError at its pointer."""
+    if isinstance(v, dict):
+        out = {}
+        for k, x in v.items():
+            if not isinstance(k, str):
+                raise ConfigError(pointer or "/", f"keys must be strings, got {k!r}")
+            out[k] = _plain(x, pointer + "/" + k.replace("~", "~0").replace("/", "~1"))
+        return out
+    if hasattr(v, "tolist") and not isinstance(v, (str, bytes)):  # numpy arrays and scalars
+        return _plain(v.tolist(), pointer)
+    if isinstance(v, (list, tuple)):
+        return [_plain(x, f"{pointer}/{i}") for i, x in enumerate(v)]
+    if isinstance(v, float) and not _math.isfinite(v):
+        raise ConfigError(pointer or "/", f"{v} is not a finite number")
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    raise ConfigError(pointer or "/", f"a {type(v).__name__} is not a JSON value")
+
+
+def register_model(name, f, nx, nu, jacobian=None, sampling_time=1.0, A=None, B=None):
+    """Makes the Python function f(x, u) -> x+ the model plugin `name` of this process (docs/python.md,
+    "Models written in Python"). A name a model plugin on the search path already has is refused."""
+    taken = [p for p in _core._model_plugins() if p[0] == name]
+    if taken:
+        raise ValueError(f"register_model: '{name}' is the model plugin {taken[0][1]}; choose another name")
+    _core.register_model(name, f, nx, nu, jacobian, sampling_time, A, B)
 
 
 def montecarlo(h, runs=200, seed=0, jobs=1, directory=None):

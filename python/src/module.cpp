@@ -77,6 +77,11 @@ std::shared_ptr<Hierarchy> load(const nlohmann::json& cfg, const std::string& ba
   {
     py::gil_scoped_release release;
     h->setup = config::loadSetup(cfg, base, only);
+    // as `pcmpc run` and `validate`: x0 outside a controller's feasible region is a start-up warning
+    for (const auto& w : config::checkInitialState(h->setup)) {
+      spdlog::warn("{}", w);
+      h->setup.warnings.push_back(w);
+    }
   }
   for (const auto& c : h->setup.controllers) h->names.push_back(c.name);
   return h;
@@ -415,7 +420,6 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("W", [](const Hierarchy& h) { return h.setup.system.W; })
       .def_property_readonly("warnings", [](const Hierarchy& h) { return h.setup.warnings; })
       .def("sets_report", [](const Hierarchy& h) { return toPython(config::setsReport(h.setup)); }, "sets.json as a dict")
-      .def("initial_state_warnings", [](const Hierarchy& h) { return config::checkInitialState(h.setup); })
       .def(
           "run",
           [](const std::shared_ptr<Hierarchy>& h, const std::string& name, std::optional<MatrixXd> w) {
@@ -482,6 +486,12 @@ PYBIND11_MODULE(_core, m) {
       py::arg("A") = py::none(), py::arg("B") = py::none(),
       "makes f(x, u) -> x+ (and jacobian(x, u) -> (Fx, Fu), else finite differences) the model plugin `name` of this process; "
       "A and B: its structure x+ = A x + g(x) + B u (compensation, model-error tubes)");
+  m.def("_model_plugins", [] {
+    std::vector<std::pair<std::string, std::string>> out;  // (name, library) of the model plugins on the search path
+    for (const auto& d : plugin::Registry().list())
+      if (d.family == plugin::Family::Model) out.emplace_back(d.name, d.path);
+    return out;
+  });
   m.def("unregister_model", [](const std::string& name) { return plugin::unregisterInProcess(plugin::Family::Model, name); });
 
   py::class_<PyModelHandle>(m, "Model", "A model plugin evaluated from Python.")

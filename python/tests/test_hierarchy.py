@@ -91,3 +91,38 @@ def test_a_run_on_a_given_disturbance(cs1):
         cs1.run("tmpc", np.zeros((3, 60)))
     with pytest.raises(KeyError):
         cs1.run("nobody")
+
+
+def test_x0_outside_a_feasible_region_is_a_start_up_warning():
+    h = pcmpc.load(example("three-level.json"))
+    assert any("x0 = [20000, 0] is outside the feasible region of parent-child" in w for w in h.warnings), h.warnings
+    # outside the region of every controller: an error, as for the command
+    with pytest.raises(pcmpc.Error, match="lies outside the feasible region of every controller"):
+        pcmpc.load(example("three-level.json"), controllers="parent-child")  # a name alone is one controller
+
+
+def test_a_dict_may_hold_numpy_values_and_a_nan_is_named_by_its_pointer():
+    cfg = json.load(open(example("cs1-linear.json")))
+    cfg["simulation"]["x0"] = np.array([2700.0, 0.0])
+    cfg["simulation"]["steps"] = np.int64(60)
+    cfg["system"]["input_bounds"] = {"lower": np.array([-5.0]), "upper": np.array([5.0])}
+    assert pcmpc.load(cfg, controllers=["tmpc"]).run("tmpc").complete
+    cfg["system"]["input_bounds"]["upper"] = np.array([float("nan")])
+    with pytest.raises(pcmpc.ConfigError) as e:
+        pcmpc.load(cfg)
+    assert e.value.pointer == "/system/input_bounds/upper/0"
+    assert isinstance(e.value, pcmpc.Error) and isinstance(e.value, ValueError)  # one except catches every pcmpc error
+
+
+def test_an_x0_outside_the_state_bounds_names_the_entry():
+    cfg = json.load(open(example("cs1-linear.json")))
+    cfg["simulation"]["x0"] = [2700, -20000]
+    with pytest.raises(pcmpc.ConfigError, match=r"entry 1 \(velocity\) is -20000, outside \[-10000, 10000\]") as e:
+        pcmpc.load(cfg)
+    assert e.value.pointer == "/simulation/x0"
+
+
+def test_a_given_disturbance_must_be_two_dimensional(cs1):
+    with pytest.raises(pcmpc.Error, match="2-D array"):
+        cs1.run("tmpc", np.zeros(2))
+    assert cs1.run("tmpc", np.zeros((2, 7))).summary["steps"] == 7  # as many steps as columns

@@ -80,3 +80,14 @@ def test_the_custom_model_example_runs():
     line = [l for l in p.stdout.splitlines() if l.startswith("parent-child:")][0]
     costs = [float(v.rstrip(",")) for v in line.split() if v[0].isdigit() and "." in v][:2]
     assert costs[0] == costs[1], line
+
+
+def test_a_python_model_cannot_take_a_plugins_name_nor_options():
+    with pytest.raises(ValueError, match="'linear' is the model plugin .*pcmpc-model-linear.so"):
+        pcmpc.register_model("linear", sine, nx=2, nu=1)
+    pcmpc.register_model("t-opts", sine, nx=2, nu=1, jacobian=sine_jacobian, **STRUCTURE)
+    cfg = json.load(open(example("cs2-nonlinear.json")))
+    cfg["system"]["model"] = {"plugin": "t-opts", "options": {"a": 1}}
+    with pytest.raises(pcmpc.ConfigError, match="the Python model 't-opts' takes no options") as e:
+        pcmpc.load(cfg, controllers=["parent-child"])
+    assert e.value.pointer == "/system/model/options"

@@ -170,7 +170,7 @@ TEST(Cli, ModelOptionShapeMistakesExitOneWithTheFullPointerNotACrash) {
                                                             {"options", {{"A", {{1, 1}, {0, 1}}}, {"B", {{0}, {1}, {1}}}}}};
   const std::string bf = e2e::writeConfig(e2e::scratch("b31"), b);
   expectUserError(runCli("validate " + bf),
-                  {bf + ": /controllers/parent-child/levels/0/model/options/B: expected a 2x1 matrix", "got 3x1"});
+                  {bf + ": /controllers/parent-child/levels/0/model/options/B: expected 2 rows (any number of columns)", "got 3x1"});
   expectUserError(runCli("check-model linear --options '{\"A\": [[1, 1, 0], [0, 1, 0]], \"B\": [[0], [1]]}'"),
                   {"/options/A: A must be square", "expected a 2x2 matrix, got 2x3"});
   expectUserError(runCli("check-model cs2-sine --box '[1, 1, 1]'"), {"--box: expected a vector of size 2, got size 3"});

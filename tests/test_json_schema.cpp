@@ -110,9 +110,9 @@ TEST(JsonSchema, OnlyBoxBoundsMayBeInfinite) {
 
 TEST(JsonSchema, MatrixShapeMessagesShowFreeDimensions) {
   EXPECT_EQ(errorOf([] { readMatrix(Json::parse("[[1], [2], [3]]"), "/B", 2, -1); }),
-            "/B | expected a 2x1 matrix (2 rows, any number of columns), got 3x1");
+            "/B | expected 2 rows (any number of columns), got 3x1");
   EXPECT_EQ(errorOf([] { readMatrix(Json::parse("[[1, 2, 3]]"), "/C", -1, 2); }),
-            "/C | expected a 1x2 matrix (2 columns, any number of rows), got 1x3");
+            "/C | expected 2 columns (any number of rows), got 1x3");
   EXPECT_EQ(errorOf([] { readMatrix(Json::parse("[]"), "/A"); }), "/A | expected a matrix (array of rows), got an empty array");
   EXPECT_EQ(errorOf([] { readMatrix(Json::parse("[[1, 2], 3]"), "/A"); }),
             "/A/1 | expected a row of 2 numbers like row 0 (all rows the same length), got integer");

@@ -133,8 +133,8 @@ TEST(ModelOptions, LinearNonSquareANamesBothShapes) {
 }
 
 TEST(ModelOptions, LinearBWithTheWrongRowCountNamesBothShapes) {
-  expectAt(createError("linear", linear({{1, 1}, {0, 1}}, {{0}, {1}, {2}})), kSystem + "/B", {"expected a 2x1 matrix", "2 rows", "got 3x1"});
-  expectAt(createError("linear", linear({{1, 1}, {0, 1}}, {{0, 1}})), kSystem + "/B", {"expected a 2x2 matrix", "got 1x2"});
+  expectAt(createError("linear", linear({{1, 1}, {0, 1}}, {{0}, {1}, {2}})), kSystem + "/B", {"expected 2 rows (any number of columns)", "got 3x1"});
+  expectAt(createError("linear", linear({{1, 1}, {0, 1}}, {{0, 1}})), kSystem + "/B", {"expected 2 rows (any number of columns)", "got 1x2"});  // a flat array is one row
   expectAt(createError("linear", linear({{1, 1}, {0, 1}}, {Json::array(), Json::array()})), kSystem + "/B",
            {"at least one column", "got 2x0"});
 }
@@ -169,7 +169,7 @@ TEST(ModelOptions, SystemAndLevelModelsInAHierarchyFileNameTheirFullPointer) {
 
   Json level = caseStudy1();
   level["controllers"]["parent-child"]["levels"][0]["model"] = {{"plugin", "linear"}, {"options", linear({{1, 1}, {0, 1}}, {{0}, {1}, {1}})}};
-  expectAt(loadError(level), "/controllers/parent-child/levels/0/model/options/B", {"expected a 2x1 matrix", "got 3x1"});
+  expectAt(loadError(level), "/controllers/parent-child/levels/0/model/options/B", {"expected 2 rows (any number of columns)", "got 3x1"});
 
   Json child = caseStudy1();
   child["controllers"]["parent-child"]["levels"][1]["model"] = {{"plugin", "linear"}, {"options", linear({{1, 1, 0}, {0, 1, 0}}, {{0}, {1}})}};

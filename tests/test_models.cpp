@@ -58,7 +58,7 @@ TEST(Models, LinearModelRejectsWrongShapesWithPointer) {
     FAIL();
   } catch (const pcmpc::ConfigError& e) {
     EXPECT_EQ(e.pointer(), "/B");
-    EXPECT_NE(std::string(e.what()).find("expected a 2x1 matrix (2 rows, any number of columns), got 3x1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("expected 2 rows (any number of columns), got 3x1"), std::string::npos) << e.what();
   }
 }
 

@@ -26,6 +26,18 @@ namespace pcmpc::plugin {
 
 namespace fs = boost::filesystem;
 
+namespace {
+std::mutex& inProcessMutex() {
+  static std::mutex m;
+  return m;
+}
+std::map<std::pair<Family, std::string>, InProcessFactory>& inProcessTable() {
+  static std::map<std::pair<Family, std::string>, InProcessFactory> t;
+  return t;
+}
+}  // namespace
+
+
 const char* toString(Family f) {
   switch (f) {
     case Family::Model: return "model";
@@ -172,6 +184,13 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
   os << toString(f) << " plugin '" << name << "' not found; searched:";
   for (const auto& t : tried) os << "\n  " << t;
   if (tried.empty()) os << " (empty search path: set PCMPC_PLUGIN_PATH or plugin_paths)";
+  std::string own;  // in-process plugins of the family (pcmpc.register_model)
+  {
+    const std::lock_guard<std::mutex> lock(inProcessMutex());
+    for (const auto& [key, factory] : inProcessTable())
+      if (key.first == f) own += (own.empty() ? "" : ", ") + key.second, (void)factory;
+  }
+  if (!own.empty()) os << "\n  registered in this process: " << own;
   throw PluginNotFound(os.str());
 }
 
@@ -201,17 +220,6 @@ std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems
   }
   return out;
 }
-
-namespace {
-std::mutex& inProcessMutex() {
-  static std::mutex m;
-  return m;
-}
-std::map<std::pair<Family, std::string>, InProcessFactory>& inProcessTable() {
-  static std::map<std::pair<Family, std::string>, InProcessFactory> t;
-  return t;
-}
-}  // namespace
 
 void registerInProcessFactory(Family f, const std::string& name, InProcessFactory factory) {
   const std::lock_guard<std::mutex> lock(inProcessMutex());

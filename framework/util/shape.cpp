@@ -10,10 +10,14 @@ Eigen::VectorXd sizedAt(Eigen::VectorXd v, const std::string& pointer, Eigen::In
 
 Eigen::MatrixXd shapedAt(Eigen::MatrixXd M, const std::string& pointer, Eigen::Index rows, Eigen::Index cols) {
   if ((rows >= 0 && M.rows() != rows) || (cols >= 0 && M.cols() != cols)) {
-    // a free dimension is shown as the one given: "expected a 2x1 matrix (2 rows, any number of columns)"
-    std::string what = "expected a " + shapeString(rows >= 0 ? rows : M.rows(), cols >= 0 ? cols : M.cols()) + " matrix";
-    if (rows < 0) what += " (" + std::to_string(cols) + " columns, any number of rows)";
-    if (cols < 0) what += " (" + std::to_string(rows) + " rows, any number of columns)";
+    // one dimension free: "expected 2 rows (any number of columns), got 3x1"
+    std::string what;
+    if (rows < 0)
+      what = "expected " + std::to_string(cols) + " columns (any number of rows)";
+    else if (cols < 0)
+      what = "expected " + std::to_string(rows) + " rows (any number of columns)";
+    else
+      what = "expected a " + shapeString(rows, cols) + " matrix";
     throw ConfigError(pointer, what + ", got " + shapeString(M.rows(), M.cols()));
   }
   return M;

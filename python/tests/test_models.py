@@ -48,6 +48,8 @@ def test_a_python_function_is_a_model_with_its_jacobian_or_finite_differences():
     (Ax, Au), (Bx, Bu) = a.linearize(x, u), b.linearize(x, u)
     assert np.allclose(Ax, Bx, atol=1e-6) and np.allclose(Au, Bu, atol=1e-6)
     assert pcmpc.unregister_model("t-sine-fd") and not pcmpc.unregister_model("t-sine-fd")
+    with pytest.raises(pcmpc.Error, match="registered in this process: .*t-sine"):  # a misspelt name: what there is
+        pcmpc.model("t-sin")
 
 
 def test_a_faulty_python_model_is_an_error_naming_it():

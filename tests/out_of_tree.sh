@@ -51,7 +51,7 @@ grep -q "sqp" <<<"$listing"
 echo "installed package: plugins found under the prefix only"
 # the installed Python package (cmake --install puts it under the prefix): it loads the installed
 # library, not the build tree's, and runs a hierarchy with the out-of-tree plugin
-py=$(ls -d "$work"/prefix/lib/python3.*/dist-packages 2>/dev/null | head -n 1)
+py=$(ls -d "$work"/prefix/lib/python3.*/dist-packages 2>/dev/null | head -n 1 || true)  # none when built without Python (sanitizers)
 if [ -n "$py" ]; then
   PYTHONPATH="$py" PCMPC_PLUGIN_PATH="$work/plugin/plugins" /usr/bin/python3 - "$src" "$work/prefix" <<'PY'
 import os, sys

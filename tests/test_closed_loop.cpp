@@ -108,7 +108,7 @@ TEST(ClosedLoop, DrivesAnyControllerAndCountsAsAnIndependentSimulation) {
   anySteps += dxf > sim::kViolationTolerance;
 
   const sim::RunSummary& s = r.summary;
-  ASSERT_TRUE(r.complete) << r.error;
+  ASSERT_TRUE(r.summary.complete) << r.summary.error;
   ASSERT_GT(saturations, 0);  // the example exercises what it counts
   ASSERT_GT(stateSteps, 0);
   EXPECT_EQ(s.steps, steps);
@@ -147,12 +147,10 @@ TEST(ClosedLoop, AFaultEndsTheRunAndKeepsTheStepsBefore) {
   sim::DisturbanceSpec spec;
   spec.kind = sim::DisturbanceSpec::Kind::Zero;
   const sim::RunResult r = sim::runClosedLoop(c, p.sys, Vector2d(5, 0), sim::makeDisturbance(spec, p.sys.W, 20, ""));
-  EXPECT_FALSE(r.complete);
-  EXPECT_EQ(r.error, "step 7: the sensor failed");
+  EXPECT_FALSE(r.summary.complete);
+  EXPECT_EQ(r.summary.error, "step 7: the sensor failed");
   EXPECT_EQ(r.steps.size(), 7u);
   EXPECT_EQ(r.summary.steps, 7);
-  EXPECT_FALSE(r.summary.complete);
-  EXPECT_EQ(r.summary.error, r.error);
 }
 
 TEST(ClosedLoop, AnInterruptStopsBetweenStepsWithoutAnError) {
@@ -162,8 +160,8 @@ TEST(ClosedLoop, AnInterruptStopsBetweenStepsWithoutAnError) {
   sim::DisturbanceSpec spec;
   const sim::RunResult r = sim::runClosedLoop(c, p.sys, Vector2d(5, 0), sim::makeDisturbance(spec, p.sys.W, 20, ""), &stop,
                                               [&](int done) { stop = done == 5; });
-  EXPECT_FALSE(r.complete);
-  EXPECT_TRUE(r.error.empty());
+  EXPECT_FALSE(r.summary.complete);
+  EXPECT_TRUE(r.summary.error.empty());
   EXPECT_EQ(r.summary.steps, 5);
 }
 

@@ -13,8 +13,6 @@ using namespace pcmpc;
 namespace {
 sim::RunResult aRun() {
   sim::RunResult r;
-  r.controller = "c";
-  r.complete = true;
   r.x = (Eigen::MatrixXd(1, 3) << 4, 2, 1).finished();
   for (int k = 0; k < 2; ++k) {
     hierarchy::StepRecord s;

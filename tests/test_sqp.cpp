@@ -84,7 +84,7 @@ TEST(Sqp, RealTimeIterationKeepsCaseStudy2Feasible) {
   config::Setup s = config::loadSetup(cfg, "", {"parent-child"});
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, "");
   const auto r = sim::runClosedLoop(*s.controllers[0].controller, s.system, s.simulation.x0, w);
-  EXPECT_TRUE(r.complete);
+  EXPECT_TRUE(r.summary.complete);
   EXPECT_EQ(r.summary.maxConstraintViolation(), 0.0);
   EXPECT_EQ(r.summary.inputSaturations, 0);
   EXPECT_TRUE(r.summary.converged);

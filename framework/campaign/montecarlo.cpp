@@ -223,10 +223,10 @@ CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, co
           json rec = makeRecord(index, dist, c.name);
           try {
             const sim::RunResult r = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w, interrupted);
-            if (!r.error.empty()) {
+            if (!r.summary.error.empty()) {
               rec["complete"] = false;
-              rec["error"] = r.error;
-            } else if (!r.complete) {
+              rec["error"] = r.summary.error;
+            } else if (!r.summary.complete) {
               return;  // interrupted: this run is redone when the campaign resumes
             } else {
               rec = recordFromSummary(std::move(rec), r.summary);

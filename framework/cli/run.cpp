@@ -80,12 +80,12 @@ int cmdRun(const Args& a) {
     for (const auto& st : c.controller->stats()) names.push_back(st.name);
     io::writeResults(dir, r, names);
     summaries.push_back(r.summary);
-    if (!r.error.empty()) {
+    if (!r.summary.error.empty()) {
       if (bar) std::fprintf(stderr, "\n");
-      failures.push_back(c.name + ": " + r.error + " (the " + std::to_string(r.steps.size()) + " steps before are saved)");
+      failures.push_back(c.name + ": " + r.summary.error + " (the " + std::to_string(r.steps.size()) + " steps before are saved)");
       continue;
     }
-    if (!r.complete) {
+    if (!r.summary.complete) {
       if (bar) std::fprintf(stderr, "\n");
       break;
     }

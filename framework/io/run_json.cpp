@@ -91,7 +91,7 @@ json toJson(const sim::RunSummary& s) {
 
 void writeResults(const std::string& dir, const sim::RunResult& r, const std::vector<std::string>& levelNames) {
   namespace fs = std::filesystem;
-  const fs::path d = fs::path(dir) / r.controller;
+  const fs::path d = fs::path(dir) / r.summary.controller;
   ensureOutputDirectory(d.string());
   writeFileAtomic((d / "summary.json").string(), toJson(r.summary).dump(2) + "\n");
   std::ostringstream csv;

@@ -31,7 +31,8 @@ TimeStats timeStats(std::vector<double> v) {
 RunResult runClosedLoop(hierarchy::Controller& c, const design::System& sys, const VectorXd& x0, const MatrixXd& w,
                         const std::atomic<bool>* interrupted, const std::function<void(int)>& progress) {
   RunResult r;
-  r.controller = c.name();
+  RunSummary& s = r.summary;
+  s.controller = c.name();
   c.reset();
   const int steps = static_cast<int>(w.cols());
   r.x.resize(x0.size(), steps + 1);
@@ -73,20 +74,16 @@ RunResult runClosedLoop(hierarchy::Controller& c, const design::System& sys, con
     if (progress) progress(k + 1);
   }
   } catch (const Error& e) {  // a fault ends this run; the steps done so far are kept and reported
-    r.error = "step " + std::to_string(k) + ": " + e.what();
-    spdlog::error("{}: {}", c.name(), r.error);
+    s.error = "step " + std::to_string(k) + ": " + e.what();
+    spdlog::error("{}: {}", c.name(), s.error);
   }
-  r.complete = k == steps;
+  s.complete = k == steps;
   const VectorXd xf = r.x.col(k);
   const double finalViol = std::max(0.0, sys.X.distance(xf));  // the state the last input led to
   maxStateViol = std::max(maxStateViol, finalViol);
   stateSteps += finalViol > kViolationTolerance;
   violationSteps += finalViol > kViolationTolerance;
-  RunSummary& s = r.summary;
-  s.controller = r.controller;
   s.steps = k;
-  s.complete = r.complete;
-  s.error = r.error;
   s.totalCost = cost;
   s.converged = c.converged(xf, sys.W);
   s.nominalInTerminal = !r.steps.empty() && c.nominalInTerminal(r.steps.back().z);

@@ -19,11 +19,10 @@ namespace pcmpc::sim {
 inline constexpr double kViolationTolerance = 1e-8;
 
 struct RunResult {
-  std::string controller;
   std::vector<hierarchy::StepRecord> steps;
   Eigen::MatrixXd x;  ///< n x (steps+1) states
-  bool complete = false;
-  std::string error;  ///< why the run ended early (a fault); empty when it ran or was interrupted
+  /// The counts; also the controller's name, whether the run is complete and, when a fault ended
+  /// it early, why (summary.error; empty when it ran or was interrupted).
   RunSummary summary;
 };
 

@@ -360,9 +360,9 @@ PYBIND11_MODULE(_core, m) {
       });
 
   py::class_<PyResult, std::shared_ptr<PyResult>>(m, "Result", "A closed-loop run of one controller.")
-      .def_property_readonly("controller", [](const PyResult& r) { return r.run.controller; })
-      .def_property_readonly("complete", [](const PyResult& r) { return r.run.complete; })
-      .def_property_readonly("error", [](const PyResult& r) { return r.run.error; })
+      .def_property_readonly("controller", [](const PyResult& r) { return r.run.summary.controller; })
+      .def_property_readonly("complete", [](const PyResult& r) { return r.run.summary.complete; })
+      .def_property_readonly("error", [](const PyResult& r) { return r.run.summary.error; })
       .def_property_readonly("x", [](const PyResult& r) { return r.run.x.leftCols(static_cast<Eigen::Index>(r.run.steps.size()) + 1).eval(); },
                              "states, n x (steps + 1)")
       .def_property_readonly("u",

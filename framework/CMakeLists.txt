@@ -4,7 +4,7 @@
 # includes a higher one fails to compile ("No such file or directory"). The layers below `json` in
 # the dependency order that must not see nlohmann::json get a stand-in <nlohmann/json.hpp> that
 # stops the build. The shared library libpcmpc is all layers' objects.
-set(PCMPC_LAYERS util json plugin control sets model solver tube hierarchy design sim io config campaign)
+set(PCMPC_LAYERS util json plugin control sets model solver tube hierarchy design sim io config campaign autodesign)
 set(PCMPC_JSON_FREE_LAYERS util control sets model solver tube hierarchy design sim)
 
 set(pcmpc_util_SOURCES util/error.cpp util/progress.cpp util/shape.cpp)
@@ -22,6 +22,7 @@ set(pcmpc_io_SOURCES io/report_json.cpp io/run_json.cpp io/files.cpp)
 set(pcmpc_config_SOURCES config/hierarchy.cpp)
 set(pcmpc_sim_SOURCES sim/closed_loop.cpp sim/disturbance.cpp)
 set(pcmpc_campaign_SOURCES campaign/montecarlo.cpp)
+set(pcmpc_autodesign_SOURCES autodesign/autodesign.cpp)
 
 # third-party headers and libraries per layer (Eigen everywhere)
 set(pcmpc_sets_DEPS pcmpc_glpk pcmpc_cdd)
@@ -75,7 +76,7 @@ set(PCMPC_SDK_HEADERS
   design/choices.hpp design/report.hpp design/designer.hpp
   config/hierarchy.hpp
   sim/disturbance.hpp sim/summary.hpp sim/closed_loop.hpp
-  campaign/montecarlo.hpp
+  campaign/montecarlo.hpp autodesign/autodesign.hpp
   PARENT_SCOPE)
 
 add_library(pcmpc_framework SHARED ${pcmpc_layer_objects})
@@ -91,7 +92,7 @@ set_source_files_properties(plugin/registry.cpp PROPERTIES COMPILE_DEFINITIONS
 set_target_properties(pcmpc_framework PROPERTIES OUTPUT_NAME pcmpc EXPORT_NAME framework)
 
 add_executable(pcmpc cli/main.cpp cli/args.cpp cli/common.cpp cli/table.cpp cli/terminal_progress.cpp cli/run.cpp cli/validate.cpp cli/sets.cpp
-  cli/bench.cpp cli/horizon.cpp cli/check_model.cpp cli/montecarlo.cpp cli/merge.cpp cli/plugins.cpp cli/plot.cpp cli/help.cpp)
+  cli/bench.cpp cli/horizon.cpp cli/design.cpp cli/check_model.cpp cli/montecarlo.cpp cli/merge.cpp cli/plugins.cpp cli/plot.cpp cli/help.cpp)
 target_link_libraries(pcmpc PRIVATE pcmpc_framework)
 target_compile_definitions(pcmpc PRIVATE PCMPC_VERSION="${PROJECT_VERSION}" PCMPC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot.py"
   PCMPC_INSTALLED_PLOT_SCRIPT="${CMAKE_INSTALL_FULL_DATADIR}/pcmpc/plot.py")

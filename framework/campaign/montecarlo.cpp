@@ -118,6 +118,19 @@ sim::DisturbanceSpec runDisturbance(std::uint64_t seed, int index) {
 }
 
 
+Eigen::VectorXd runStart(const config::Simulation& sim, std::uint64_t seed, int index) {
+  if (!sim.x0Region) return sim.x0;
+  const auto& [lo, hi] = *sim.x0Region;
+  std::uint64_t z = splitmix64(splitmix64(seed ^ 0x5eedULL) + static_cast<std::uint64_t>(index));
+  Eigen::VectorXd x(lo.size());
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    z = splitmix64(z);
+    const double u = static_cast<double>(z >> 11) * 0x1.0p-53;  // uniform in [0, 1)
+    x(i) = lo(i) + u * (hi(i) - lo(i));
+  }
+  return x;
+}
+
 json campaignIdentity(const json& config, const CampaignSpec& spec, const std::vector<std::string>& controllers, int steps) {
   return {{"config_hash", fnv1a(config.dump())},
           {"runs", spec.runs},
@@ -221,8 +234,10 @@ CampaignOutcome runCampaign(const config::Setup& setup, const json& identity, co
         for (auto& c : s.controllers) {
           if (done.count(c.name + "#" + std::to_string(index))) continue;
           json rec = makeRecord(index, dist, c.name);
+          const Eigen::VectorXd x0 = runStart(s.simulation, spec.seed, index);
+          if (s.simulation.x0Region) rec["x0"] = std::vector<double>(x0.data(), x0.data() + x0.size());
           try {
-            const sim::RunResult r = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w, interrupted);
+            const sim::RunResult r = sim::runClosedLoop(*c.controller, s.system, x0, w, interrupted);
             if (!r.summary.error.empty()) {
               rec["complete"] = false;
               rec["error"] = r.summary.error;

@@ -29,6 +29,10 @@ struct CampaignSpec {
 /// The disturbance of run `index` (for sim::makeDisturbance): its kind and derived seed.
 sim::DisturbanceSpec runDisturbance(std::uint64_t seed, int index);
 
+/// The start state of run `index`: x0, or with /simulation/x0_region a uniform point of that box
+/// from splitmix64 of the campaign seed and the index (the run record holds it as "x0").
+Eigen::VectorXd runStart(const config::Simulation& sim, std::uint64_t seed, int index);
+
 /// Identity of a campaign: what must agree for its slices to be merged or a folder resumed.
 nlohmann::json campaignIdentity(const nlohmann::json& config, const CampaignSpec& spec,
                                 const std::vector<std::string>& controllers, int steps);

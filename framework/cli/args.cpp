@@ -2,6 +2,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <string>
 #include <tuple>
@@ -16,6 +17,7 @@ extern const Command kValidateCommand;
 extern const Command kSetsCommand;
 extern const Command kBenchCommand;
 extern const Command kHorizonCommand;
+extern const Command kDesignCommand;
 extern const Command kCheckModelCommand;
 extern const Command kMontecarloCommand;
 extern const Command kMergeCommand;
@@ -24,7 +26,7 @@ extern const Command kPlotCommand;
 extern const Command kHelpCommand;
 
 const std::vector<const Command*>& commands() {
-  static const std::vector<const Command*> all = {&kRunCommand, &kValidateCommand, &kSetsCommand, &kBenchCommand, &kHorizonCommand, &kCheckModelCommand, &kMontecarloCommand, &kMergeCommand, &kPluginsCommand, &kPlotCommand, &kHelpCommand};
+  static const std::vector<const Command*> all = {&kRunCommand, &kValidateCommand, &kSetsCommand, &kBenchCommand, &kHorizonCommand, &kDesignCommand, &kCheckModelCommand, &kMontecarloCommand, &kMergeCommand, &kPluginsCommand, &kPlotCommand, &kHelpCommand};
   return all;
 }
 
@@ -136,6 +138,16 @@ Args parse(const std::vector<std::string>& a) {
       r.repeat = static_cast<int>(wholeNumber(s, value("a count"), 1, 1000000));
     } else if (s == "--options" || s == "--box") {
       (s == "--options" ? r.options : r.box) = value("a JSON value");
+    } else if (s == "--start") {
+      r.start = value("a JSON box or a CSV file");
+    } else if (s == "--budget-ms") {
+      const std::string v = value("a time in ms");
+      char* end = nullptr;
+      r.budgetMs = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(r.budgetMs > 0) || !std::isfinite(r.budgetMs))
+        throw UsageError("--budget-ms: expected a number of milliseconds > 0, got '" + v + "'");
+    } else if (s == "--max-levels") {
+      r.maxLevels = static_cast<int>(wholeNumber(s, value("a count"), 1, 12));
     } else if (s == "--max") {
       r.maxHorizon = static_cast<int>(wholeNumber(s, value("a horizon"), 1, 1000));
     } else if (s == "--shard") {

@@ -32,6 +32,9 @@ struct Args {
   int repeat = 20;
   int maxHorizon = 60;
   std::string options, box;
+  std::string start;       ///< design --start
+  double budgetMs = 0.0;   ///< design --budget-ms
+  int maxLevels = 4;       ///< design --max-levels
 };
 
 /// One command: its synopsis (after "pcmpc "), a one-line summary for the usage, the detailed help

@@ -51,8 +51,10 @@ int cmdMonteCarlo(const Args& a) {
     const Eigen::MatrixXd w = sim::makeDisturbance(dist, first.system.W, first.simulation.steps, first.baseDirectory);
     std::printf("run %d of seed %llu: %s disturbance, seed %s\n", a.replay, static_cast<unsigned long long>(a.seed),
                 sim::toString(dist.kind), std::to_string(dist.seed).c_str());
+    const Eigen::VectorXd x0 = campaign::runStart(first.simulation, a.seed, a.replay);
+    if (first.simulation.x0Region) std::printf("  start state %s (from /simulation/x0_region)\n", json::Json(std::vector<double>(x0.data(), x0.data() + x0.size())).dump().c_str());
     for (auto& c : first.controllers) {
-      const sim::RunResult r = sim::runClosedLoop(*c.controller, first.system, first.simulation.x0, w, &gInterrupted);
+      const sim::RunResult r = sim::runClosedLoop(*c.controller, first.system, x0, w, &gInterrupted);
       std::vector<std::string> levels;
       for (const auto& st : c.controller->stats()) levels.push_back(st.name);
       io::writeResults(dir, r, levels);

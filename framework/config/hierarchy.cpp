@@ -54,6 +54,8 @@ const Json& hierarchySchema() {
     "simulation": {"type": "object", "additionalProperties": false, "required": ["x0", "steps"],
       "properties": {
         "x0": {"type": "array"},
+        "x0_region": {"type": "object", "additionalProperties": false, "required": ["lower", "upper"],
+                      "properties": {"lower": {"type": "array"}, "upper": {"type": "array"}}},
         "steps": {"type": "integer", "minimum": 1, "maximum": 10000000},
         "disturbance": {"type": "object", "additionalProperties": false,
           "properties": {"kind": {"enum": ["uniform", "vertices", "zero", "file"]},
@@ -431,6 +433,10 @@ void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
   if (Eigen::LLT<MatrixXd>(s.system.R).info() != Eigen::Success) throw ConfigError("/cost/R", "R must be symmetric positive definite");
   const Json& sim = cfg["simulation"];
   s.simulation.x0 = readVector(sim["x0"], "/simulation/x0", n);
+  if (sim.contains("x0_region")) {  // Monte Carlo start states: a box inside X (checked below)
+    const Polytope box = readBox(sim["x0_region"], "/simulation/x0_region", n, false);
+    s.simulation.x0Region = box.boundingBox();
+  }
   // names and units for tables and plots (defaults x1.., u1.., no unit)
   auto names = [&](const Json& j, const std::string& pointer, Index size, const std::string& prefix, const std::string& noun) {
     std::vector<std::string> v;
@@ -473,6 +479,15 @@ void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
         where = ": entry " + std::to_string(i) + " (" + s.system.stateNames[static_cast<size_t>(i)] + ") is " + num(s.simulation.x0(i)) +
                 ", outside [" + num(lo(i)) + ", " + num(hi(i)) + "]";
     throw ConfigError("/simulation/x0", "the initial state violates the state bounds" + where);
+  }
+  if (s.simulation.x0Region) {
+    const auto [lo, hi] = s.system.X.boundingBox();
+    const auto& [rl, ru] = *s.simulation.x0Region;
+    for (Index i = 0; i < rl.size(); ++i)
+      if (rl(i) < lo(i) || ru(i) > hi(i))
+        throw ConfigError(ptr(rl(i) < lo(i) ? "/simulation/x0_region/lower" : "/simulation/x0_region/upper", static_cast<size_t>(i)),
+                          "the start region leaves the state bounds in entry " + std::to_string(i) + " (" +
+                              s.system.stateNames[static_cast<size_t>(i)] + ")");
   }
   s.outputDirectory = cfg.value("output", Json::object()).value("directory", "");
 }

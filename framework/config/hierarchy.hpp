@@ -2,6 +2,8 @@
 // JSON hierarchy files -> system, controllers (stacks and tube MPCs) and simulation settings.
 // The keys are documented in docs/json-reference.md; every error names its JSON pointer.
 #include <memory>
+#include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,9 @@ struct System : design::System {
 
 struct Simulation {
   Eigen::VectorXd x0;
+  /// /simulation/x0_region: Monte Carlo runs start at uniform points of this box (lower, upper)
+  /// instead of x0 (campaign::runStart); none: every run starts at x0.
+  std::optional<std::pair<Eigen::VectorXd, Eigen::VectorXd>> x0Region;
   int steps = 0;
   sim::DisturbanceSpec disturbance;  ///< /simulation/disturbance
 };

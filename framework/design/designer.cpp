@@ -150,7 +150,6 @@ VectorXd compensationInputBound(const hierarchy::LevelSpec& s, const Polytope& X
 }
 
 
-// The MPC problem of a linear level as a top level, for ray shooting and controllable sets.
 // A set's bounding box and facet count.
 Box boxOf(const Polytope& P) {
   Box b;
@@ -218,6 +217,9 @@ void appendKey(std::string& key, const MatrixXd& M) {
   key += ';';
 }
 
+}  // namespace
+
+// The MPC problem of a linear level as a top level, for ray shooting and controllable sets.
 sets::LinearMpcSpec mpcSpec(const hierarchy::LevelSpec& s, bool withTube) {
   sets::LinearMpcSpec spec;
   spec.A = s.A;
@@ -230,6 +232,8 @@ sets::LinearMpcSpec mpcSpec(const hierarchy::LevelSpec& s, bool withTube) {
   if (withTube) spec.initialTube = s.tube.polytope;
   return spec;
 }
+
+namespace {
 
 
 // Vertices of the set of initial states from which the level's problem (as a top level, with its
@@ -247,6 +251,7 @@ MatrixXd controllableVertices(const hierarchy::LevelSpec& top, const std::option
   }
 }
 
+}  // namespace
 
 // paper eq. (EP_stability): r_up (+) E_up inside the N-step controllable set of the controller
 // that takes over when level `up` is dropped (the secondary under the lowest Parent, else the
@@ -288,7 +293,6 @@ EpStability epStability(const hierarchy::LevelSpec& up, const hierarchy::LevelSp
   }
   return r;
 }
-}  // namespace
 
 struct Designer::Impl {
   System sys;

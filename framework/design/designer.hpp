@@ -12,6 +12,7 @@
 #include "design/choices.hpp"
 #include "design/report.hpp"
 #include "hierarchy/stack.hpp"
+#include "sets/controllable.hpp"
 
 namespace pcmpc::design {
 
@@ -31,6 +32,15 @@ void checkStabilising(const Eigen::MatrixXd& K, const Eigen::MatrixXd& A, const 
 /// DESIGN section 8 for asynchronous Parents): M_parent < N_parent - N_child, nested update
 /// periods, the async restrictions and the re-solve trigger. ConfigError at the offending pointer.
 void checkStack(const ControllerChoice& c);
+
+/// The MPC problem of a linear level as a top level (its horizon, blocking, tightened sets and
+/// terminal set; with `withTube` the initial-state set x in z_0 (+) E), for ray shooting.
+sets::LinearMpcSpec mpcSpec(const hierarchy::LevelSpec& s, bool withTube);
+
+/// paper eq. (EP_stability): r_up (+) E_up inside the controllable set of `next` (the controller
+/// that takes over when level `up` is dropped), with next's horizon, sets and terminal set: one
+/// ray-shooting LP per vertex of E_up.
+EpStability epStability(const hierarchy::LevelSpec& up, const hierarchy::LevelSpec& next);
 
 /// A designed controller and what its design found.
 struct ControllerDesign {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -121,6 +122,7 @@ struct Designing {
   bool linear = true;
   MatrixXd Q, R;
   double childRho = 1.0;  // the Child's LQR weight R * childRho
+  bool compensate = false;  // nonlinear Childs: the matched-nonlinearity compensation in the ancillary law
   std::vector<std::string> notes;
 
   explicit Designing(const Request& r) : req(r) {}
@@ -144,7 +146,7 @@ struct Designing {
 
   Json childTube() const {
     Json t = n == 2 ? Json{{"designer", "mrpi-outer"}, {"options", {{"epsilon", 0.01}}}} : Json{{"designer", "rpi-directions"}};
-    if (!linear) t["model_error"] = Json::object();
+    if (!linear && !compensate) t["model_error"] = Json::object();
     return t;
   }
 
@@ -152,8 +154,14 @@ struct Designing {
     return linear ? Json{{"plugin", "dense-active-set"}} : Json{{"plugin", "sqp"}, {"options", {{"max_iterations", 20}}}};
   }
 
+  Json childGain() const {
+    Json g = gain(childRho);
+    if (compensate) g["compensate"] = true;
+    return g;
+  }
+
   Json tmpc(int N) const {
-    return {{"type", "tmpc"}, {"horizon", N}, {"ancillary", gain(childRho)}, {"tube", childTube()},
+    return {{"type", "tmpc"}, {"horizon", N}, {"ancillary", childGain()}, {"tube", childTube()},
             {"terminal", {{"set", "max-invariant"}, {"gain", "lqr"}}}, {"solver", linear ? Json{{"plugin", "dense-active-set"}} : childSolver()}};
   }
 
@@ -165,7 +173,7 @@ struct Designing {
                         {"target", vec(p.target)}, {"ancillary", gain(p.rho)}, {"tube", p.tube},
                         {"terminal", {{"set", "max-invariant"}, {"gain", gain(p.rho)}}}, {"solver", {{"plugin", "dense-active-set"}}}});
     }
-    levels.push_back({{"role", "child"}, {"horizon", childN}, {"ancillary", gain(childRho)}, {"tube", childTube()}, {"solver", childSolver()}});
+    levels.push_back({{"role", "child"}, {"horizon", childN}, {"ancillary", childGain()}, {"tube", childTube()}, {"solver", childSolver()}});
     return {{"type", "stack"}, {"levels", levels},
             {"secondary", {{"horizon", secondaryN}, {"terminal", {{"set", "max-invariant"}, {"gain", "lqr"}}}}}};
   }
@@ -339,6 +347,7 @@ Outcome designHierarchy(const Request& req) {
     const QuietLog quiet;
     const config::CheckResult cr = config::checkHierarchy(D.file({{"probe", {{"type", "tmpc"}, {"horizon", 1}, {"ancillary", {{"lqr", {{"Q", req.system["cost"].value("Q", Json())}, {"R", req.system["cost"].value("R", Json())}}}}}}}}, inside, 1), req.baseDirectory);
     D.nu = cr.nu;
+    D.linear = cr.linear;
   }
   const StartRegion region = readStartRegion(req.start, D.n);
   const std::vector<VectorXd>& pts = region.points;
@@ -357,40 +366,58 @@ Outcome designHierarchy(const Request& req) {
   std::optional<config::Setup> chosenProbe;
   double bestInput = -1.0, bestRho = 1.0;
   std::string childGainWhy;
-  for (const double rho : {1.0, 3.0, 10.0, 30.0, 100.0}) {
+  bool bestCompensate = false;
+  for (const double rho : {0.1, 1.0, 3.0, 10.0, 30.0, 100.0})
+   for (const bool comp : D.linear ? std::vector<bool>{false} : std::vector<bool>{true, false}) {
     D.childRho = rho;
+    D.compensate = comp;
     config::Setup s;
     try {
       s = D.load({{"probe", D.tmpc(1)}}, inside);
-    } catch (const ConfigError&) {
-      throw;
+    } catch (const ConfigError& e) {
+      if (e.pointer().rfind("/controllers", 0) != 0) throw;  // the system's own errors
+      D.notes.push_back("Child gain with R x " + num(rho) + (comp ? " (compensated)" : "") + ": " + e.message());
+      continue;
     } catch (const Error& e) {
-      D.notes.push_back("Child gain with R x " + num(rho) + ": " + e.what());
+      D.notes.push_back("Child gain with R x " + num(rho) + (comp ? " (compensated)" : "") + ": " + e.what());
       continue;
     }
     const hierarchy::LevelSpec& c = s.controllers.front().controller->level(0).spec();
-    if (!c.terminal || c.terminal->isEmpty()) continue;
+    const std::string tried = "Child gain with R x " + num(rho) + (comp ? " (compensated)" : "");
+    if (!c.terminal || c.terminal->isEmpty()) {
+      D.notes.push_back(tried + ": empty terminal set");
+      continue;
+    }
     const VectorXd roomX = roomAround(s.system.X, VectorXd::Zero(D.n), 0.5);
     const auto& lr = s.controllers.front().report.levels.front();
-    if (((lr.maxAbsE.array() > roomX.array()) && (roomX.array() < 1e6)).any()) continue;
+    if (((lr.maxAbsE.array() > roomX.array()) && (roomX.array() < 1e6)).any()) {
+      D.notes.push_back(tried + ": its tube " + str(lr.maxAbsE) + " takes more than half of X's room " + str(roomX));
+      continue;
+    }
     const VectorXd v = inputRoom(c.V, c.vss, 1.0), u = inputRoom(s.system.U, c.vss, 1.0);
     const double share = (v.array() / u.array()).minCoeff();
     if (share > bestInput + 1e-9) {
       bestInput = share;
       bestRho = rho;
+      bestCompensate = comp;
       chosenProbe = std::move(s);
-      childGainWhy = "of R x {1, 3, 10, 30, 100} the one that leaves the largest nominal input set (" + num(100 * share) +
+      childGainWhy = std::string(comp ? "with the matched-nonlinearity compensation (the error dynamics are linear); " : "") +
+                     "of R x {0.1, 1, 3, 10, 30, 100} the one that leaves the largest nominal input set (" + num(100 * share) +
                      " % of U) with E within half of X's room: the Parents plan with that input";
     }
   }
-  if (!chosenProbe) throw Error("design: no Child gain (LQR, R x 1 to 100) leaves a nonempty terminal set with its tube within half of X's room; a smaller disturbance or larger state bounds are needed");
+  if (!chosenProbe) {
+    std::string msg = "design: no Child gain (LQR, R x 0.1 to 100) leaves a nonempty terminal set with its tube within half of X's room; a smaller disturbance or larger state bounds are needed. Tried:";
+    for (const auto& n : D.notes) msg += "\n  - " + n;
+    throw Error(msg);
+  }
   config::Setup& probe = *chosenProbe;
   D.childRho = bestRho;
+  D.compensate = bestCompensate;
   for (size_t i = 0; i < pts.size(); ++i)
     if (!probe.system.X.contains(pts[i]))
       throw Error("design: start point " + str(pts[i]) + " lies outside the state bounds X; enlarge /system/state_bounds to start there");
   const hierarchy::LevelSpec child = probe.controllers.front().controller->level(0).spec();
-  D.linear = child.linear;
   if (!child.terminal || child.terminal->isEmpty())
     throw Error("design: the Child's terminal set is empty: its tube (" + str(probe.controllers.front().report.levels.front().maxAbsE) +
                 ") leaves no room in X and U; a smaller disturbance or larger bounds are needed");
@@ -402,19 +429,35 @@ Outcome designHierarchy(const Request& req) {
   // 2. The conventional TMPC: the Child's design with the shortest horizon from which every start
   // point is feasible (doubling, then bisection on ray-shooting LPs).
   sets::LinearMpcSpec tSpec = design::mpcSpec(child, true);
-  auto tmpcCovers = [&](int N) {
+  std::function<bool(int)> tmpcCovers = [&](int N) {
     tSpec.horizon = N;
     return reach(tSpec, child.target, pts).margin >= kFeasible;
   };
   std::optional<int> tmpcN;
-  if (D.linear) {
+  int maxTmpc = kMaxTmpcHorizon;
+  if (!D.linear) {
+    // a nonlinear TMPC's feasible region is not a polytope: its first problem is solved from every
+    // start point (the horizon search of `pcmpc horizon`)
+    maxTmpc = 64;
+    tmpcCovers = [&](int N) {
+      config::Setup s = D.load({{"probe", D.tmpc(N)}}, inside);
+      auto& c = *s.controllers.front().controller;
+      for (const auto& p : pts) {
+        c.reset();
+        c.step(0, p);
+        if (c.stats().front().fallbacks != 0) return false;
+      }
+      return true;
+    };
+  }
+  {
     int hi = 2;
-    while (hi <= kMaxTmpcHorizon && !tmpcCovers(hi)) hi *= 2;
-    if (hi <= kMaxTmpcHorizon || tmpcCovers(kMaxTmpcHorizon)) {
-      hi = std::min(hi, kMaxTmpcHorizon);
+    while (hi <= maxTmpc && !tmpcCovers(hi)) hi *= 2;
+    if (hi <= maxTmpc || tmpcCovers(maxTmpc)) {
+      hi = std::min(hi, maxTmpc);
       tmpcN = smallest(std::max(1, hi / 2), hi, tmpcCovers);
     } else {
-      D.notes.push_back("the conventional TMPC cannot start from every point with a horizon up to " + std::to_string(kMaxTmpcHorizon) +
+      D.notes.push_back("the conventional TMPC cannot start from every point with a horizon up to " + std::to_string(maxTmpc) +
                         "; the file has none");
     }
   }
@@ -662,6 +705,9 @@ Outcome designHierarchy(const Request& req) {
                             rr.margin >= kFeasible,
                             "worst margin " + num(rr.margin) + (rr.worst >= 0 ? " at " + str(pts[static_cast<size_t>(rr.worst)]) : std::string())});
       }
+      else if (tmpcN && ctl.numLevels() == 1)
+        o.checks.push_back({c.name + ": every start point feasible (its first nonlinear problem solved from each of the " + std::to_string(pts.size()) + ")",
+                            tmpcCovers(*tmpcN), "horizon " + std::to_string(*tmpcN)});
       if (ctl.numLevels() > 1)
         o.checks.push_back({c.name + ": nesting (M_l < N_l - N_(l-1), update periods nest, tightened sets nonempty)", true, "checked by the loader"});
     }
@@ -688,7 +734,9 @@ Outcome designHierarchy(const Request& req) {
     }
     if (tmpcN) {
       std::vector<Choice> tw;
-      why(tw, "horizon", std::to_string(*tmpcN), "the shortest from which every start point is feasible (ray-shooting LPs)");
+      why(tw, "horizon", std::to_string(*tmpcN),
+          D.linear ? "the shortest from which every start point is feasible (ray-shooting LPs)"
+                   : "the shortest whose first problem is solved from every start point (nonlinear: no LP region)");
       why(tw, "gain, tube, terminal set", "the Child's", "the conventional baseline the paper compares with");
       o.design.push_back({"tmpc (baseline)", tw});
     }

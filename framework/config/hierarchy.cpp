@@ -530,6 +530,7 @@ CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, co
   CheckResult r;
   r.nx = s.system.model->nx();
   r.nu = s.system.model->nu();
+  { const auto st = s.system.model->structure(); r.linear = st && st->linear; }
   for (const design::ControllerChoice& d : b.readControllers(cfg, only)) r.controllers.push_back(d.name);
   return r;
 }

@@ -34,13 +34,14 @@ cases=(
   "point-mass-2d|point-mass-2d|{\"lower\": [30, 20, 0, 0], \"upper\": [40, 25, 0, 0]}|5|4|point-mass-2d.json|parent-child"
   "quadrotor-planar|quadrotor-planar|{\"lower\": [30, 0, 0, 0, 0, 0], \"upper\": [40, 0, 0, 0, 0, 0]}|5|4|quadrotor-planar.json|parent-child"
 )
-printf "%-18s %6s %9s %9s %9s %7s %9s %9s %7s %6s %13s %13s %8s\n" case levels design_s p99_ms budget runs viol_runs tube_runs failed fallb cost_designed cost_hand ratio
+printf "%-18s %6s %9s %17s %7s %7s %9s %9s %7s %6s %13s %13s %8s\n" case levels design_s p99_design/bench budget runs viol_runs tube_runs failed fallb cost_designed cost_hand ratio
 for c in "${cases[@]}"; do
   IFS='|' read -r name system start budget levels hand handctl <<<"$c"
   [ -n "$only" ] && [ "$only" != "$name" ] && continue
   "$pcmpc" design "$sys/$system.json" --start "$start" --budget-ms "$budget" --max-levels "$levels" -o "$dst/$name.json" >"$dst/$name.txt"
   "$pcmpc" validate "$dst/$name.json" >/dev/null
   "$pcmpc" montecarlo "$dst/$name.json" --runs "$runs" --jobs 2 --no-progress -o "$out/$name-mc" >"$out/$name-mc.txt"
+  bench_p99=$("$pcmpc" bench "$dst/$name.json" --controller designed --repeat 3 --no-progress 2>/dev/null | awk '$1 == "designed" && $2 == "(per" {print $6}')
   cost_d=""; cost_h=""; ratio=""
   if [ -n "$hand" ]; then
     # the designed file from the hand-written example's x0, steps and disturbance
@@ -58,16 +59,16 @@ PY
     cost_h=$(/usr/bin/python3 -c "import json;print('%.6g'%json.load(open('$out/$name-hand/$handctl/summary.json'))['total_cost'])")
     ratio=$(/usr/bin/python3 -c "print('%.3f'%($cost_d/$cost_h))")
   fi
-  row=$(/usr/bin/python3 - "$dst/$name.txt" "$out/$name-mc/report.json" <<'PY'
+  row=$(/usr/bin/python3 - "$dst/$name.txt" "$out/$name-mc/report.json" "$bench_p99" <<'PY'
 import json, re, sys
 txt = open(sys.argv[1]).read()
 levels = re.search(r": (\d+) levels?", txt).group(1)
 secs = re.search(r"designed in ([0-9.]+) s", txt).group(1)
 p99 = [l.split() for l in txt.splitlines() if l.startswith("designed ")][-1][6]
 rep = json.load(open(sys.argv[2]))["controllers"]["designed"]
-print(levels, secs, p99, rep["complete_runs"], rep["runs_with_constraint_violations"], rep["runs_with_tube_violations"], rep["failed_runs"], rep["fallbacks"])
+print(levels, secs, p99 + "/" + sys.argv[3], rep["complete_runs"], rep["runs_with_constraint_violations"], rep["runs_with_tube_violations"], rep["failed_runs"], rep["fallbacks"])
 PY
 )
   read -r lv secs p99 n viol tube failed fallb <<<"$row"
-  printf "%-18s %6s %9s %9s %9s %7s %9s %9s %7s %6s %13s %13s %8s\n" "$name" "$lv" "$secs" "$p99" "$budget" "$n" "$viol" "$tube" "$failed" "$fallb" "$cost_d" "$cost_h" "$ratio"
+  printf "%-18s %6s %9s %17s %7s %7s %9s %9s %7s %6s %13s %13s %8s\n" "$name" "$lv" "$secs" "$p99" "$budget" "$n" "$viol" "$tube" "$failed" "$fallb" "$cost_d" "$cost_h" "$ratio"
 done

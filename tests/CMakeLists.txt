@@ -52,6 +52,8 @@ pcmpc_test(test_template_rpi)
 pcmpc_test(test_montecarlo)
 pcmpc_test(test_closed_loop)
 pcmpc_test(test_run_json)
+pcmpc_test(test_autodesign)
+pcmpc_test(test_design_e2e)
 # the independent formulation of paper eqs. (Parent)/(Child) is solved with Ipopt directly
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pcmpc_test(test_formulation PkgConfig::IPOPT)

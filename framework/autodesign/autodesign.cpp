@@ -320,6 +320,7 @@ StartRegion readStartRegion(const std::string& text, Index n) {
 
 Outcome designHierarchy(const Request& req) {
   const auto t0 = std::chrono::steady_clock::now();
+  const QuietLog quiet;  // the candidates' logs (shown with --verbose)
   if (!req.system.is_object() || !req.system.contains("system") || !req.system.contains("cost"))
     throw Error("design: the system file needs \"system\" and \"cost\" (a hierarchy file's, without controllers)");
   if (!(req.budgetMs > 0)) throw Error("design: --budget-ms must be > 0");

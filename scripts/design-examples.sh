@@ -21,8 +21,9 @@ while [ $# -gt 0 ]; do
   esac
 done
 pcmpc=$build_dir/framework/pcmpc
-sys=$here/examples/designed/systems
-dst=$here/examples/designed
+cd "$here"  # the reports name the files relative to the repository
+sys=examples/designed/systems
+dst=examples/designed
 mkdir -p "$out"
 # case | system | start region | budget ms | max levels | hand-written file | its controller
 cases=(
@@ -40,6 +41,7 @@ for c in "${cases[@]}"; do
   [ -n "$only" ] && [ "$only" != "$name" ] && continue
   "$pcmpc" design "$sys/$system.json" --start "$start" --budget-ms "$budget" --max-levels "$levels" -o "$dst/$name.json" >"$dst/$name.txt"
   "$pcmpc" validate "$dst/$name.json" >/dev/null
+  rm -rf "$out/$name-mc"
   "$pcmpc" montecarlo "$dst/$name.json" --runs "$runs" --jobs 2 --no-progress -o "$out/$name-mc" >"$out/$name-mc.txt"
   bench_p99=$("$pcmpc" bench "$dst/$name.json" --controller designed --repeat 3 --no-progress 2>/dev/null | awk '$1 == "designed" && $2 == "(per" {print $6}')
   cost_d=""; cost_h=""; ratio=""

@@ -641,8 +641,10 @@ Outcome designHierarchy(const Request& req) {
               "a multiple of the level below's (" + std::to_string(lowerM) + ") and below N - N_below = " +
                   std::to_string(chosen.horizon - lowerN));
           why(chosen.why, "terminal set", "max-invariant of its own gain around the target", "used while it is the top level");
-          if (!covers && chosen.margin <= lastMargin + 1e-3 * (1 + std::abs(lastMargin)))
-            D.notes.push_back("level " + std::to_string(l + 1) + " reaches no farther than the level below (margin " + num(chosen.margin) + ")");
+          if (!covers && l >= 2 && chosen.margin <= lastMargin + 1e-3 * (1 + std::abs(lastMargin)))
+            throw Error("design: level " + std::to_string(l + 1) + " reaches no farther than the level below (worst ray margin " + num(chosen.margin) +
+                        " against " + num(lastMargin) + "): more levels do not help; a larger state box (when the region lies near the bounds)"
+                        " or more decisions per level (a larger budget) would be needed");
           lastMargin = chosen.margin;
           parents.push_back(chosen);
           placed = true;

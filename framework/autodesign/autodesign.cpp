@@ -755,4 +755,27 @@ Outcome designHierarchy(const Request& req) {
   return *best;
 }
 
+Json toJson(const Outcome& o) {
+  Json j = {{"hierarchy", o.hierarchy}, {"levels", o.levels}, {"notes", o.notes}, {"design_seconds", o.designSeconds}};
+  Json design = Json::array();
+  for (const auto& l : o.design) {
+    Json choices = Json::array();
+    for (const auto& c : l.choices) choices.push_back({{"what", c.what}, {"value", c.value}, {"reason", c.reason}});
+    design.push_back({{"name", l.name}, {"choices", choices}});
+  }
+  j["design"] = design;
+  Json checks = Json::array();
+  for (const auto& c : o.checks) checks.push_back({{"what", c.what}, {"holds", c.holds}, {"detail", c.detail}});
+  j["checks"] = checks;
+  Json timing = Json::array();
+  for (const auto& t : o.timing)
+    timing.push_back({{"controller", t.controller}, {"median_ms", t.medianMs}, {"mean_ms", t.meanMs}, {"p99_ms", t.p99Ms}, {"max_ms", t.maxMs},
+                      {"runs", t.runs}, {"steps", t.steps}});
+  j["timing"] = timing;
+  Json pts = Json::array();
+  for (const auto& p : o.start.points) pts.push_back(vec(p));
+  j["start_points"] = pts;
+  return j;
+}
+
 }  // namespace pcmpc::autodesign

@@ -72,6 +72,11 @@ struct Outcome {
   StartRegion start;               ///< the region as read
 };
 
+/// The outcome as JSON: {"hierarchy", "levels", "design": [{"name", "choices": [{"what", "value",
+/// "reason"}]}], "checks": [{"what", "holds", "detail"}], "timing": [{"controller", "median_ms",
+/// "mean_ms", "p99_ms", "max_ms", "runs", "steps"}], "notes", "design_seconds", "start_points"}.
+json::Json toJson(const Outcome& o);
+
 /// Designs the hierarchy. Throws pcmpc::Error when the region cannot be covered within the budget
 /// and the level cap; the message says what would be needed (more levels, a larger budget, a
 /// larger state box). Never returns a partial design.

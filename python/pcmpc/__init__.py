@@ -26,7 +26,7 @@ class ConfigError(Error, ValueError):
 from ._core import Controller, Model, Polytope, Result, model, sets, set_log_level  # noqa: E402,F401
 from ._core import unregister_model  # noqa: E402,F401
 
-__all__ = ["load", "montecarlo", "plot", "set_log_level", "register_model", "unregister_model", "model", "Model", "Hierarchy", "Controller", "Result", "Polytope", "sets", "ConfigError", "Error"]
+__all__ = ["load", "design", "montecarlo", "plot", "set_log_level", "register_model", "unregister_model", "model", "Model", "Hierarchy", "Controller", "Result", "Polytope", "sets", "ConfigError", "Error"]
 
 
 class Hierarchy:
@@ -126,6 +126,35 @@ def load(config, base=None, controllers=()):
     if isinstance(controllers, str):
         controllers = [controllers]
     return Hierarchy(_core._load(cfg, base, list(controllers)), cfg, base)
+
+
+def design(system, start, budget_ms, max_levels=4, base=None):
+    """`pcmpc design` (docs/design.md): a hierarchy designed for a start region and a compute budget.
+
+    `system`: a file path or a dict with a hierarchy file's "system" and "cost". `start`: a box
+    {"lower": [...], "upper": [...]} or the path of a CSV file of start points. `budget_ms`: the
+    budget of one closed-loop step (p99). Returns a dict: "hierarchy" (a complete hierarchy file
+    with the controllers "designed" and "tmpc", for `pcmpc.load`), "levels", "design" (per level its
+    choices with the reason for each), "checks" (every certificate), "timing", "notes" and
+    "design_seconds". Raises pcmpc.Error, saying what would be needed, when no design covers the
+    region within the budget and `max_levels`."""
+    if isinstance(system, (str, _os.PathLike)):
+        path = _os.fspath(system)
+        cfg = _core._read_file(path)
+        base = base if base is not None else _os.path.dirname(path)
+    elif isinstance(system, dict):
+        cfg = _plain(system, "")
+        base = base if base is not None else _os.getcwd()
+    else:
+        raise TypeError("pcmpc.design: expected a file path or a dict, got " + type(system).__name__)
+    if isinstance(start, dict):
+        import json as _json
+        start = _json.dumps(_plain(start, "/start"))
+    elif isinstance(start, _os.PathLike):
+        start = _os.fspath(start)
+    elif not isinstance(start, str):
+        raise TypeError("pcmpc.design: start must be a box dict or a CSV path, got " + type(start).__name__)
+    return _core._design(cfg, base, start, float(budget_ms), int(max_levels))
 
 
 def _plain(v, pointer):

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "autodesign/autodesign.hpp"
 #include "campaign/montecarlo.hpp"
 #include "config/hierarchy.hpp"
 #include "io/files.hpp"
@@ -534,6 +535,23 @@ PYBIND11_MODULE(_core, m) {
       "_load",
       [](py::object cfg, const std::string& base, const std::vector<std::string>& only) { return load(fromPython(cfg), base, only); },
       py::arg("config"), py::arg("base"), py::arg("only"));
+  m.def(
+      "_design",
+      [](py::object system, const std::string& base, const std::string& start, double budgetMs, int maxLevels) {
+        autodesign::Request r;
+        r.system = fromPython(system);
+        r.baseDirectory = base;
+        r.start = start;
+        r.budgetMs = budgetMs;
+        r.maxLevels = maxLevels;
+        autodesign::Outcome o;
+        {
+          py::gil_scoped_release release;
+          o = autodesign::designHierarchy(r);
+        }
+        return toPython(autodesign::toJson(o));
+      },
+      py::arg("system"), py::arg("base"), py::arg("start"), py::arg("budget_ms"), py::arg("max_levels"));
   m.def("_read_file", [](const std::string& path) { return toPython(json::readFile(path)); });
   m.def("_write_file", [](const std::string& path, const std::string& text) { io::writeFileAtomic(path, text); });
   m.def("_ensure_directory", [](const std::string& dir) { io::ensureOutputDirectory(dir); });

@@ -108,21 +108,24 @@ def _results(results):
     return list(results)
 
 
+def _read(config, base, who):
+    """(JSON, base folder) of a file path or a dict: relative paths start at the file's folder, or
+    at the current folder for a dict, unless `base` is given."""
+    if isinstance(config, (str, _os.PathLike)):
+        path = _os.fspath(config)
+        return _core._read_file(path), base if base is not None else _os.path.dirname(path)
+    if isinstance(config, dict):
+        return _plain(config, ""), base if base is not None else _os.getcwd()
+    raise TypeError(who + ": expected a file path or a dict, got " + type(config).__name__)
+
+
 def load(config, base=None, controllers=()):
     """A hierarchy from a file path or a dict (the JSON of a hierarchy file), checked and designed.
 
     Bad input raises ConfigError with the JSON pointer of the mistake as `.pointer`. Relative paths
     in the hierarchy (disturbance files, plugin paths) are resolved against `base`: the file's
     folder, or the current folder for a dict. `controllers` restricts to the named controllers."""
-    if isinstance(config, (str, _os.PathLike)):
-        path = _os.fspath(config)
-        cfg = _core._read_file(path)
-        base = base if base is not None else _os.path.dirname(path)
-    elif isinstance(config, dict):
-        cfg = _plain(config, "")
-        base = base if base is not None else _os.getcwd()
-    else:
-        raise TypeError("pcmpc.load: expected a file path or a dict, got " + type(config).__name__)
+    cfg, base = _read(config, base, "pcmpc.load")
     if isinstance(controllers, str):
         controllers = [controllers]
     return Hierarchy(_core._load(cfg, base, list(controllers)), cfg, base)
@@ -138,15 +141,7 @@ def design(system, start, budget_ms, max_levels=4, base=None):
     choices with the reason for each), "checks" (every certificate), "timing", "notes" and
     "design_seconds". Raises pcmpc.Error, saying what would be needed, when no design covers the
     region within the budget and `max_levels`."""
-    if isinstance(system, (str, _os.PathLike)):
-        path = _os.fspath(system)
-        cfg = _core._read_file(path)
-        base = base if base is not None else _os.path.dirname(path)
-    elif isinstance(system, dict):
-        cfg = _plain(system, "")
-        base = base if base is not None else _os.getcwd()
-    else:
-        raise TypeError("pcmpc.design: expected a file path or a dict, got " + type(system).__name__)
+    cfg, base = _read(system, base, "pcmpc.design")
     if isinstance(start, dict):
         import json as _json
         start = _json.dumps(_plain(start, "/start"))

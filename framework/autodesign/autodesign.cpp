@@ -468,7 +468,8 @@ Outcome designHierarchy(const Request& req) {
   int decisions = 30;
   std::optional<Outcome> best;
   std::string lastFailure;
-  for (int attempt = 0; attempt < 4 && !best; ++attempt, decisions = std::max(4, decisions * 3 / 5)) {
+  int nextDecisions = decisions;
+  for (int attempt = 0; attempt < 4 && !best; ++attempt, decisions = nextDecisions) {
     std::vector<ParentChoice> parents;
     int secondaryN = 0, childN = 0;
     int levels = 0;
@@ -724,6 +725,8 @@ Outcome designHierarchy(const Request& req) {
       lastFailure = "the design with " + std::to_string(decisions) + " decisions per level takes " + num(dt.p99Ms) + " ms per step (p99)";
       D.notes.push_back(lastFailure + ", over the budget of " + num(req.budgetMs) + " ms: fewer decisions");
       if (decisions <= 4) break;
+      // 40 % fewer decisions, or at once the count the budget suggests (time roughly proportional)
+      nextDecisions = std::max(4, std::min(decisions * 3 / 5, static_cast<int>(decisions * req.budgetMs / dt.p99Ms)));
       continue;
     }
     if (levels >= 2) {

@@ -189,6 +189,24 @@ TEST(Autodesign, AStartPointOutsideTheStateBoundsIsRefused) {
   }
 }
 
+TEST(Autodesign, WhereNoControllerCanStartItSaysSo) {
+  // at x1 = 0 with velocity 9000 no input in [-5, 5] stops the mass before x1 = -50 (an LP without
+  // tubes; found after the level search, 8 s: not under PCMPC_TEST_QUICK)
+  if (pcmpcTestCount(10) == 10) try {
+    designHierarchy(request("cs1", R"({"lower": [0, 9000], "upper": [0, 9000]})"));
+    FAIL();
+  } catch (const pcmpc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no controller can start at [0, 9000]"), std::string::npos) << e.what();
+  }
+  // at the bound x1 = -50 at rest: reachable without tubes, not with the Child's tube of 19.7
+  try {
+    designHierarchy(request("cs1", R"({"lower": [-50, 0], "upper": [-50, 0]})"));
+    FAIL();
+  } catch (const pcmpc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no tube MPC can start at [-50, 0]"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Autodesign, NonlinearCaseStudy2WithTheCompensatedChild) {
   const Outcome o = designHierarchy(request("cs2-nonlinear", R"({"lower": [3.9, 3.9], "upper": [4.1887902047863905, 4.1887902047863905]})"));
   EXPECT_EQ(o.levels, 1);

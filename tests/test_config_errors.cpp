@@ -51,6 +51,16 @@ TEST(ConfigErrors, WrongMatrixShape) {
   expectError(c, "/controllers/tmpc/ancillary/K", "expected a 1x2 matrix, got 1x3");
 }
 
+TEST(ConfigErrors, CostQMustBeSymmetricPositiveSemidefinite) {
+  Json c = base();
+  c["cost"]["Q"] = {{-1, 0}, {0, 1}};
+  expectError(c, "/cost/Q", "Q must be positive semidefinite (its smallest eigenvalue is -1.000000)");
+  c["cost"]["Q"] = {{1, 0.5}, {0, 1}};
+  expectError(c, "/cost/Q", "Q must be symmetric");
+  c["cost"]["Q"] = {{1, 0}, {0, 0}};  // semidefinite is allowed
+  EXPECT_EQ(errorOf(c), "<no error>");
+}
+
 TEST(ConfigErrors, MissingKey) {
   Json c = base();
   c["system"].erase("input_bounds");

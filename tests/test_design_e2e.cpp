@@ -23,7 +23,7 @@ TEST(DesignE2E, DesignedStackValidatesAndRunsACampaignFromTheRegion) {
   const Cli d = runCli("design " + system("cs1") + " --start '{\"lower\": [1000, 0], \"upper\": [2700, 0]}' --budget-ms 200 -o " + file);
   ASSERT_EQ(d.rc, 0) << d.out;
   EXPECT_TRUE(contains(d.out, "2 levels (a Parent-Child stack)")) << d.out;
-  EXPECT_TRUE(contains(d.out, "level 2 (top Parent)"));
+  EXPECT_TRUE(contains(d.out, "parent 1 (top)"));
   EXPECT_TRUE(contains(d.out, "hand-over (paper eq. EP_stability)"));
   EXPECT_FALSE(contains(d.out, "NO ")) << "every certificate holds";
   EXPECT_TRUE(contains(d.out, "met"));
@@ -67,9 +67,26 @@ TEST(DesignE2E, UsageErrors) {
   const Cli b = runCli("design " + system("cs1") + " --start '{\"lower\": [0, 0], \"upper\": [1, 0]}' --budget-ms fast");
   EXPECT_EQ(b.rc, 2);
   EXPECT_TRUE(contains(b.out, "--budget-ms: expected a number of milliseconds > 0, got 'fast'")) << b.out;
+  // a mistake in the box given on the command line is a command-line mistake (exit 2)
   const Cli c = runCli("design " + system("cs1") + " --start '{\"lower\": [0], \"upper\": [1]}' --budget-ms 2");
-  EXPECT_EQ(c.rc, 1);
+  EXPECT_EQ(c.rc, 2);
   EXPECT_TRUE(contains(c.out, "--start: /lower: expected 2 entries (one per state), got 1")) << c.out;
+  const Cli e = runCli("design " + system("cs1") + " --start '{\"lower\": [0, 0], \"upper\": [1, 0], \"uper\": [1, 1]}' --budget-ms 2");
+  EXPECT_EQ(e.rc, 2);
+  EXPECT_TRUE(contains(e.out, "--start: unknown key \"uper\"")) << e.out;
+  // one in a CSV file is an input mistake (exit 1), at its line; a first line with a number is no header
+  const auto dir = scratch("design-usage");
+  std::ofstream(dir / "typo.csv") << "2700,O\n1000,0\n";
+  const Cli f = runCli("design " + system("cs1") + " --start " + (dir / "typo.csv").string() + " --budget-ms 2");
+  EXPECT_EQ(f.rc, 1);
+  EXPECT_TRUE(contains(f.out, "typo.csv:1: 'O' is not a number")) << f.out;
+  const Cli g = runCli("design");
+  EXPECT_EQ(g.rc, 2);
+  EXPECT_TRUE(contains(g.out, "a SYSTEM file is required")) << g.out;
+  // an unwritable output is found before the design's work
+  const Cli h = runCli("design " + system("cs1") + " --start '{\"lower\": [0, 0], \"upper\": [1, 0]}' --budget-ms 2 -o /proc/nope/x.json");
+  EXPECT_EQ(h.rc, 1);
+  EXPECT_TRUE(contains(h.out, "/proc/nope")) << h.out;
 }
 
 TEST(DesignE2E, ARegionBeyondTheLevelCapSaysWhatIsNeeded) {
@@ -79,6 +96,18 @@ TEST(DesignE2E, ARegionBeyondTheLevelCapSaysWhatIsNeeded) {
   EXPECT_EQ(d.rc, 1) << d.out;
   EXPECT_TRUE(contains(d.out, "would need: more levels (--max-levels 3)")) << d.out;
   EXPECT_FALSE(std::filesystem::exists(dir / "x.json")) << "no partial design is written";
+}
+
+TEST(DesignE2E, MoreDecisionsLetOneLevelReachFarther) {
+  const auto dir = scratch("design-decisions");
+  const std::string start = " --start '{\"lower\": [1000, 0], \"upper\": [2700, 0]}' --budget-ms 200 --max-levels 1";
+  const Cli a = runCli("design " + system("cs1") + start + " -o " + (dir / "a.json").string());
+  EXPECT_EQ(a.rc, 1);
+  EXPECT_TRUE(contains(a.out, "the TMPC needs horizon 54")) << a.out;
+  EXPECT_TRUE(contains(a.out, "--decisions 54")) << a.out;
+  const Cli b = runCli("design " + system("cs1") + start + " --decisions 60 -o " + (dir / "b.json").string());
+  EXPECT_EQ(b.rc, 0) << b.out;
+  EXPECT_EQ(pcmpc::json::readFile((dir / "b.json").string())["controllers"]["designed"]["horizon"], 54);
 }
 
 TEST(DesignE2E, TheCommittedDesignedExamplesValidate) {

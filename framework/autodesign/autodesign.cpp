@@ -3,6 +3,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,6 +16,7 @@
 #include <sstream>
 
 #include "config/hierarchy.hpp"
+#include "control/lqr.hpp"
 #include "design/designer.hpp"
 #include "sets/controllable.hpp"
 #include "sim/closed_loop.hpp"
@@ -77,6 +80,17 @@ struct QuietLog {
   QuietLog& operator=(const QuietLog&) = delete;
 };
 
+// A candidate's error for the notes: a ConfigError's pointer within the candidate controller.
+std::string reasonOf(const Error& e) {
+  if (const auto* c = dynamic_cast<const ConfigError*>(&e)) {
+    std::string where = c->pointer();
+    const std::string prefix = "/controllers/candidate";
+    if (where.rfind(prefix, 0) == 0) where = where.substr(prefix.size());
+    return (where.empty() ? std::string() : where + ": ") + c->message();
+  }
+  return e.what();
+}
+
 // Smallest ray margin over the points: for each p, t - 1 with t the largest step along p - from
 // that keeps the problem feasible (one LP each). >= 0: every point is feasible.
 struct Reach {
@@ -121,6 +135,7 @@ struct Designing {
   Index n = 0, nu = 0;
   bool linear = true;
   MatrixXd Q, R;
+  MatrixXd A, B;          // the prediction model at the origin
   double childRho = 1.0;  // the Child's LQR weight R * childRho
   bool compensate = false;  // nonlinear Childs: the matched-nonlinearity compensation in the ancillary law
   std::vector<std::string> notes;
@@ -218,6 +233,11 @@ Timing timeController(const config::Setup& s, hierarchy::StackController& c, con
   Timing t;
   t.controller = c.name();
   std::vector<double> all;
+  {  // a warm-up run (first solves, caches), not counted
+    const MatrixXd w = MatrixXd::Zero(s.system.X.dim(), std::min(steps, 20));
+    c.reset();
+    (void)sim::runClosedLoop(c, s.system, starts.front(), w);
+  }
   for (size_t i = 0; i < starts.size(); ++i) {
     sim::DisturbanceSpec d;
     d.kind = sim::DisturbanceSpec::Kind::Uniform;
@@ -242,16 +262,19 @@ Timing timeController(const config::Setup& s, hierarchy::StackController& c, con
 
 StartRegion readStartRegion(const std::string& text, Index n) {
   StartRegion r;
-  auto fail = [&](const std::string& why) { throw Error("--start: " + why); };
   std::string t = text;
   t.erase(0, t.find_first_not_of(" \t\n"));
-  if (!t.empty() && t[0] == '{') {
+  const bool box = !t.empty() && t[0] == '{';
+  auto fail = [&](const std::string& why) -> void { throw RegionError("--start: " + why, box); };
+  if (box) {
     Json j;
     try {
       j = Json::parse(t);
     } catch (const std::exception& e) {
       fail(std::string("not valid JSON: ") + e.what());
     }
+    for (const auto& item : j.items())
+      if (item.key() != "lower" && item.key() != "upper") fail("unknown key \"" + item.key() + "\" (a box has \"lower\" and \"upper\")");
     for (const char* k : {"lower", "upper"}) {
       if (!j.contains(k) || !j[k].is_array()) fail(std::string("expected {\"lower\": [...], \"upper\": [...]}, the key \"") + k + "\" is missing");
       if (static_cast<Index>(j[k].size()) != n)
@@ -285,27 +308,35 @@ StartRegion readStartRegion(const std::string& text, Index n) {
   int lineNo = 0;
   while (std::getline(in, line)) {
     ++lineNo;
-    if (line.find_first_not_of(" \t\r,") == std::string::npos) continue;
-    std::stringstream ss(line);
-    std::string cell;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    std::vector<std::string> cells;
+    {
+      std::stringstream ss(line);
+      std::string cell;
+      while (std::getline(ss, cell, ',')) cells.push_back(cell);
+      if (line.back() == ',') cells.emplace_back();
+    }
+    // a cell is a number when strtod reads all of it (surrounding blanks aside)
     std::vector<double> v;
-    bool numeric = true;
-    while (std::getline(ss, cell, ',')) {
+    std::vector<std::string> bad;
+    for (const auto& cell : cells) {
       char* end = nullptr;
       const double x = std::strtod(cell.c_str(), &end);
-      while (end && (*end == ' ' || *end == '\r' || *end == '\t')) ++end;
-      if (end == cell.c_str() || (end && *end != '\0') || !std::isfinite(x)) {
-        numeric = false;
-        break;
-      }
-      v.push_back(x);
+      while (end && (*end == ' ' || *end == '\t')) ++end;
+      if (end == cell.c_str() || *end != '\0')
+        bad.push_back("'" + cell + "' is not a number");
+      else if (!std::isfinite(x))
+        bad.push_back("'" + cell + "' is not a finite number");
+      else
+        v.push_back(x);
     }
-    if (!numeric) {
-      if (r.points.empty() && lineNo == 1) continue;  // a header
-      fail(text + ":" + std::to_string(lineNo) + ": expected " + std::to_string(n) + " numbers separated by commas");
-    }
+    // the first line is a header when none of its cells is a number (e.g. "position,velocity")
+    if (lineNo == 1 && v.empty()) continue;
+    const std::string where = text + ":" + std::to_string(lineNo) + ": ";
+    if (!bad.empty()) fail(where + bad.front());
     if (static_cast<Index>(v.size()) != n)
-      fail(text + ":" + std::to_string(lineNo) + ": expected " + std::to_string(n) + " numbers (one per state), got " + std::to_string(v.size()));
+      fail(where + "expected " + std::to_string(n) + " numbers (one per state), got " + std::to_string(v.size()));
     r.points.push_back(Eigen::Map<VectorXd>(v.data(), n));
   }
   if (r.points.empty()) fail(text + ": no start point");
@@ -346,9 +377,11 @@ Outcome designHierarchy(const Request& req) {
   {
     // the model's sizes, and every check of the system the loader makes (errors name their pointers)
     const QuietLog quiet;
-    const config::CheckResult cr = config::checkHierarchy(D.file({{"probe", {{"type", "tmpc"}, {"horizon", 1}, {"ancillary", {{"lqr", {{"Q", req.system["cost"].value("Q", Json())}, {"R", req.system["cost"].value("R", Json())}}}}}}}}, inside, 1), req.baseDirectory);
+    const config::CheckResult cr = config::checkHierarchy(D.file({{"candidate", {{"type", "tmpc"}, {"horizon", 1}, {"ancillary", {{"lqr", {{"Q", req.system["cost"].value("Q", Json())}, {"R", req.system["cost"].value("R", Json())}}}}}}}}, inside, 1), req.baseDirectory);
     D.nu = cr.nu;
     D.linear = cr.linear;
+    D.A = cr.A;
+    D.B = cr.B;
   }
   const StartRegion region = readStartRegion(req.start, D.n);
   const std::vector<VectorXd>& pts = region.points;
@@ -360,6 +393,12 @@ Outcome designHierarchy(const Request& req) {
       for (Index j = 0; j < D.n; ++j) D.Q(i, j) = c.at("Q").at(static_cast<size_t>(i)).at(static_cast<size_t>(j)).get<double>();
     for (Index i = 0; i < D.nu; ++i)
       for (Index j = 0; j < D.nu; ++j) D.R(i, j) = c.at("R").at(static_cast<size_t>(i)).at(static_cast<size_t>(j)).get<double>();
+  }
+  try {  // every gain of the design is an LQR gain of (A, B)
+    (void)control::dlqr(D.A, D.B, D.Q, D.R);
+  } catch (const std::exception& e) {
+    throw Error(std::string("design: no LQR gain stabilises the model's (A, B) at the origin with the cost's Q and R: (A, B) is not stabilisable, "
+                            "or (A, Q) has an unobservable mode on the unit circle (") + e.what() + ")");
   }
   // The Child's gain: among LQR gains with R x {1, 3, 10, 30, 100}, the one that leaves the largest
   // nominal input set V = U (-) K E (the room the Parents plan with) while E takes at most half the
@@ -374,13 +413,13 @@ Outcome designHierarchy(const Request& req) {
     D.compensate = comp;
     config::Setup s;
     try {
-      s = D.load({{"probe", D.tmpc(1)}}, inside);
+      s = D.load({{"candidate", D.tmpc(1)}}, inside);
     } catch (const ConfigError& e) {
       if (e.pointer().rfind("/controllers", 0) != 0) throw;  // the system's own errors
-      D.notes.push_back("Child gain with R x " + num(rho) + (comp ? " (compensated)" : "") + ": " + e.message());
+      D.notes.push_back("Child gain with R x " + num(rho) + (comp ? " (compensated)" : "") + ": " + reasonOf(e));
       continue;
     } catch (const Error& e) {
-      D.notes.push_back("Child gain with R x " + num(rho) + (comp ? " (compensated)" : "") + ": " + e.what());
+      D.notes.push_back("Child gain with R x " + num(rho) + (comp ? " (compensated)" : "") + ": " + reasonOf(e));
       continue;
     }
     const hierarchy::LevelSpec& c = s.controllers.front().controller->level(0).spec();
@@ -422,6 +461,48 @@ Outcome designHierarchy(const Request& req) {
   if (!child.terminal || child.terminal->isEmpty())
     throw Error("design: the Child's terminal set is empty: its tube (" + str(probe.controllers.front().report.levels.front().maxAbsE) +
                 ") leaves no room in X and U; a smaller disturbance or larger bounds are needed");
+  // (A - I) r + B v = 0 for some v: r is a steady state of the prediction model
+  auto steady = [&](const VectorXd& r) {
+    const VectorXd res = (D.A - MatrixXd::Identity(D.n, D.n)) * r;
+    const VectorXd v = D.B.completeOrthogonalDecomposition().solve(-res);
+    return (res + D.B * v).norm() <= 1e-9 * (1 + r.norm());
+  };
+  // Which start points no controller could start from: no input sequence in U steers them into the
+  // Child's terminal set within kReachHorizon steps inside X (one LP each, no tube, no tightening).
+  auto reachNote = [&]() -> std::string {
+    if (!D.linear) return "";
+    sets::LinearMpcSpec spec;
+    spec.A = child.A;
+    spec.B = child.B;
+    spec.horizon = 300;
+    spec.stateSet = probe.system.X;
+    spec.inputSet = probe.system.U;
+    spec.terminalSet = child.terminal;
+    std::string bad;
+    for (const auto& p : pts)
+      if (!sets::rayShoot(spec, p, VectorXd::Zero(D.n), 1.0).feasible) bad += (bad.empty() ? "" : ", ") + str(p);
+    if (bad.empty()) {  // reachable without tubes: is the Child's tube what stops it?
+      sets::LinearMpcSpec tubed = design::mpcSpec(child, true);
+      tubed.horizon = 300;
+      for (const auto& p : pts)
+        if (!sets::rayShoot(tubed, p, VectorXd::Zero(D.n), 1.0).feasible) bad += (bad.empty() ? "" : ", ") + str(p);
+      if (!bad.empty())
+        return "design: no tube MPC can start at " + bad + ": even with horizon 300 the problem tightened by the Child's tube (|e| <= " +
+               str(probe.controllers.front().report.levels.front().maxAbsE) +
+               ") is infeasible there, though the untightened one is not: the point lies closer to the bounds than the tube allows; "
+               "a start farther inside, a smaller disturbance or a larger state box would help";
+      return "";
+    }
+    return bad.empty() ? std::string()
+                       : "design: no controller can start at " + bad +
+                             ": no input sequence in U steers it into the Child's terminal set within 300 steps inside X (an LP without tubes), "
+                             "so no number of levels or decisions helps; a larger input range or state box would";
+  };
+  // A design failure: the reason no controller can start there when that is the reason, else `msg`.
+  auto failure = [&](const std::string& msg) {
+    const std::string note = reachNote();
+    return Error(note.empty() ? msg : note);
+  };
   Outcome out;
   auto why = [](std::vector<Choice>& v, std::string what, std::string value, std::string reason) {
     v.push_back({std::move(what), std::move(value), std::move(reason)});
@@ -441,7 +522,7 @@ Outcome designHierarchy(const Request& req) {
     // start point (the horizon search of `pcmpc horizon`)
     maxTmpc = 64;
     tmpcCovers = [&](int N) {
-      config::Setup s = D.load({{"probe", D.tmpc(N)}}, inside);
+      config::Setup s = D.load({{"candidate", D.tmpc(N)}}, inside);
       auto& c = *s.controllers.front().controller;
       for (const auto& p : pts) {
         c.reset();
@@ -465,9 +546,10 @@ Outcome designHierarchy(const Request& req) {
 
   // 3. Search, from the decision budget down: the levels (Parents bottom-up until the top reaches
   // every start point), then a timing run; a design over the budget is redone with fewer decisions.
-  int decisions = 30;
+  int decisions = req.maxDecisions;
   std::optional<Outcome> best;
   std::string lastFailure;
+  double fastest = std::numeric_limits<double>::infinity();
   int nextDecisions = decisions;
   for (int attempt = 0; attempt < 4 && !best; ++attempt, decisions = nextDecisions) {
     std::vector<ParentChoice> parents;
@@ -483,18 +565,18 @@ Outcome designHierarchy(const Request& req) {
     } else if (!D.linear) {
       throw Error("design: nonlinear models are designed with linear Parents only when the conventional TMPC's reach is known; this model has no linear structure");
     } else if (req.maxLevels < 2) {
-      throw Error("design: one level does not reach every start point within " + std::to_string(decisions) +
+      throw failure("design: one level does not reach every start point within " + std::to_string(decisions) +
                   " decisions (the TMPC needs horizon " + (tmpcN ? std::to_string(*tmpcN) : ">" + std::to_string(kMaxTmpcHorizon)) +
-                  "); allow Parents (--max-levels 2 or more) or a larger budget");
+                  "); allow Parents (--max-levels 2 or more) or more decisions (--decisions " + (tmpcN ? std::to_string(*tmpcN) : std::string("above ") + std::to_string(kMaxTmpcHorizon)) + ")");
     }
     double lastMargin = -std::numeric_limits<double>::infinity();
     for (int l = 1; levels == 0; ++l) {
       if (l >= req.maxLevels) {
         std::string msg = "design: " + std::to_string(l) + " levels do not reach every start point (the top level's worst ray margin is " +
                           num(lastMargin) + ", need >= 0)";
-        msg += "; would need: more levels (--max-levels " + std::to_string(l + 1) + "), a larger budget (more decisions per level), or, if the";
+        msg += "; would need: more levels (--max-levels " + std::to_string(l + 1) + "), more decisions per level (--decisions above " + std::to_string(decisions) + "), or, if the";
         msg += " start region lies near the state bounds, a larger state box";
-        throw Error(msg);
+        throw failure(msg);
       }
       ParentChoice p;
       p.rho = D.childRho * std::pow(100.0, l);
@@ -509,6 +591,7 @@ Outcome designHierarchy(const Request& req) {
         for (int shrink = 0; shrink < 4 && !placed; ++shrink) {
           p.beta = 0.3 * std::pow(0.5, shrink);
           p.target = below ? VectorXd(below->target + moveShare * (centre - below->target)) : VectorXd::Zero(D.n);
+          if (!steady(p.target)) break;  // a target no input holds (e.g. a nonzero velocity): not a candidate
           // the tube: the largest positively invariant set of A + B K_l inside the room around the
           // target (half of it) and with |K e| within a share of the level below's input room
           std::vector<ParentChoice> trial = parents;
@@ -518,7 +601,7 @@ Outcome designHierarchy(const Request& req) {
           config::Setup sBelow;
           const hierarchy::LevelSpec* lowSpec = &child;
           if (below) {
-            sBelow = D.load({{"probe", D.stack(parents, childN, secondaryN)}}, inside);
+            sBelow = D.load({{"candidate", D.stack(parents, childN, secondaryN)}}, inside);
             lowSpec = &sBelow.controllers.front().controller->level(static_cast<int>(parents.size())).spec();
           }
           if (!lowSpec->X.contains(p.target)) continue;
@@ -535,9 +618,9 @@ Outcome designHierarchy(const Request& req) {
             trial.push_back(p);
             config::Setup s0;
             try {
-              s0 = D.load({{"probe", D.stack(trial, std::max(childN, 2), std::max(secondaryN, 2))}}, inside);
+              s0 = D.load({{"candidate", D.stack(trial, std::max(childN, 2), std::max(secondaryN, 2))}}, inside);
             } catch (const Error& e) {
-              D.notes.push_back("level " + std::to_string(l + 1) + ": template tube not designed: " + e.what());
+              D.notes.push_back("parent " + std::to_string(l) + ": template tube not designed: " + reasonOf(e));
               continue;
             }
             const auto& lr = s0.controllers.front().report.levels.front();
@@ -553,10 +636,10 @@ Outcome designHierarchy(const Request& req) {
           trial.push_back(p);
           config::Setup s;
           try {
-            s = D.load({{"probe", D.stack(trial, std::max(childN, 10), std::max(secondaryN, 10))}}, inside);
+            s = D.load({{"candidate", D.stack(trial, std::max(childN, 10), std::max(secondaryN, 10))}}, inside);
           } catch (const Error& e) {
-            D.notes.push_back("level " + std::to_string(l + 1) + " with target " + str(p.target) + " and input share " + num(p.beta) +
-                              ": " + e.what());
+            D.notes.push_back("parent " + std::to_string(l) + " with target " + str(p.target) + " and input share " + num(p.beta) +
+                              ": " + reasonOf(e));
             continue;
           }
           auto& ctl = *s.controllers.front().controller;
@@ -581,7 +664,7 @@ Outcome designHierarchy(const Request& req) {
           } else {
             const design::EpStability ep = design::epStability(up, ctl.level(static_cast<int>(trial.size()) - 1).spec());
             if (!ep.shown) {
-              D.notes.push_back("level " + std::to_string(l + 1) + " with target " + str(p.target) + " and input share " + num(p.beta) +
+              D.notes.push_back("parent " + std::to_string(l) + " with target " + str(p.target) + " and input share " + num(p.beta) +
                                 ": " + ep.reason);
               continue;
             }
@@ -643,9 +726,9 @@ Outcome designHierarchy(const Request& req) {
                   std::to_string(chosen.horizon - lowerN));
           why(chosen.why, "terminal set", "max-invariant of its own gain around the target", "used while it is the top level");
           if (!covers && l >= 2 && chosen.margin <= lastMargin + 1e-3 * (1 + std::abs(lastMargin)))
-            throw Error("design: level " + std::to_string(l + 1) + " reaches no farther than the level below (worst ray margin " + num(chosen.margin) +
+            throw failure("design: parent " + std::to_string(l) + " reaches no farther than the level below (worst ray margin " + num(chosen.margin) +
                         " against " + num(lastMargin) + "): more levels do not help; a larger state box (when the region lies near the bounds)"
-                        " or more decisions per level (a larger budget) would be needed");
+                        " or more decisions per level (--decisions above " + std::to_string(decisions) + ") would be needed");
           lastMargin = chosen.margin;
           parents.push_back(chosen);
           placed = true;
@@ -654,7 +737,7 @@ Outcome designHierarchy(const Request& req) {
         if (placed) break;
       }
       if (!placed)
-        throw Error("design: no Parent " + std::to_string(l) + " found whose tube fits and whose hand-over check holds (tried input shares 0.3 to 0.0375); notes: " +
+        throw failure("design: no parent " + std::to_string(l) + " found whose tube fits and whose hand-over check holds (tried input shares 0.3 to 0.0375); notes: " +
                     (D.notes.empty() ? std::string("none") : D.notes.back()));
     }
     if (levels >= 2) {
@@ -720,10 +803,15 @@ Outcome designHierarchy(const Request& req) {
     std::sort(starts.begin(), starts.end(), [](const VectorXd& a, const VectorXd& b) { return a.norm() > b.norm(); });
     if (starts.size() > 4) starts.resize(4);
     for (auto& c : s.controllers) o.timing.push_back(timeController(s, *c.controller, starts, steps));
-    const Timing& dt = o.timing.back();
+    const Timing& dt = *std::find_if(o.timing.begin(), o.timing.end(), [](const Timing& t) { return t.controller == "designed"; });
     if (dt.p99Ms > req.budgetMs) {
-      lastFailure = "the design with " + std::to_string(decisions) + " decisions per level takes " + num(dt.p99Ms) + " ms per step (p99)";
-      D.notes.push_back(lastFailure + ", over the budget of " + num(req.budgetMs) + " ms: fewer decisions");
+      if (dt.p99Ms < fastest) {
+        fastest = dt.p99Ms;
+        lastFailure = "the fastest design found (" + std::to_string(decisions) + " decisions per level, " + std::to_string(levels) +
+                      (levels == 1 ? " level" : " levels") + ") takes " + num(dt.p99Ms) + " ms per step (p99)";
+      }
+      D.notes.push_back("the design with " + std::to_string(decisions) + " decisions per level takes " + num(dt.p99Ms) +
+                        " ms per step (p99), over the budget of " + num(req.budgetMs) + " ms: fewer decisions");
       if (decisions <= 4) break;
       // 40 % fewer decisions, or at once the count the budget suggests (time roughly proportional)
       nextDecisions = std::max(4, std::min(decisions * 3 / 5, static_cast<int>(decisions * req.budgetMs / dt.p99Ms)));
@@ -731,12 +819,12 @@ Outcome designHierarchy(const Request& req) {
     }
     if (levels >= 2) {
       for (size_t i = parents.size(); i-- > 0;)
-        o.design.push_back({"level " + std::to_string(i + 2) + (i + 1 == parents.size() ? " (top Parent)" : " (Parent)"), parents[i].why});
-      o.design.push_back({"level 1 (Child)", childWhy});
+        o.design.push_back({"parent " + std::to_string(i + 1) + (i + 1 == parents.size() ? " (top)" : ""), parents[i].why});
+      o.design.push_back({"child", childWhy});
       o.design.push_back({"secondary", secWhy});
     } else {
       why(childWhy, "horizon", std::to_string(*tmpcN), "the Child alone (a TMPC) reaches every start point with this horizon, within the budget");
-      o.design.push_back({"level 1 (TMPC)", childWhy});
+      o.design.push_back({"designed (a TMPC)", childWhy});
     }
     if (tmpcN) {
       std::vector<Choice> tw;
@@ -750,7 +838,7 @@ Outcome designHierarchy(const Request& req) {
   }
   if (!best)
     throw Error("design: no design meets the budget of " + num(req.budgetMs) + " ms per step: " + lastFailure +
-                "; a budget of at least that, or a faster machine, would be needed");
+                "; a budget of at least that (on this machine, which may be loaded: timing is measured, not predicted), or a faster machine, would be needed");
   for (const auto& c : best->checks)
     if (!c.holds) throw Error("design: a certificate does not hold: " + c.what + ": " + c.detail);
   best->start = region;

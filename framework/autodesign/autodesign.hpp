@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "json/json.hpp"
+#include "util/error.hpp"
 
 namespace pcmpc::autodesign {
 
@@ -27,6 +28,17 @@ struct StartRegion {
 /// pcmpc::Error naming the entry or the line otherwise.
 StartRegion readStartRegion(const std::string& text, Eigen::Index n);
 
+/// A mistake in the start region; `inArgument`: in the JSON box given on the command line (not in
+/// a CSV file).
+class RegionError : public Error {
+ public:
+  RegionError(const std::string& what, bool inArgument) : Error(what), inArgument_(inArgument) {}
+  bool inArgument() const { return inArgument_; }
+
+ private:
+  bool inArgument_;
+};
+
 struct Request {
   /// A hierarchy file's "system" and "cost" (its other keys are ignored; no controllers needed).
   json::Json system;
@@ -35,6 +47,7 @@ struct Request {
   std::string start;
   double budgetMs = 1.0;      ///< compute budget of one closed-loop step (p99 of the step latency)
   int maxLevels = 4;          ///< levels of the stack, the Child included
+  int maxDecisions = 30;      ///< decisions per level at most (horizon / blocking); fewer when over the budget
 };
 
 /// One choice of a level and why it was made.

@@ -148,6 +148,8 @@ Args parse(const std::vector<std::string>& a) {
         throw UsageError("--budget-ms: expected a number of milliseconds > 0, got '" + v + "'");
     } else if (s == "--max-levels") {
       r.maxLevels = static_cast<int>(wholeNumber(s, value("a count"), 1, 12));
+    } else if (s == "--decisions") {
+      r.maxDecisions = static_cast<int>(wholeNumber(s, value("a count"), 4, 400));
     } else if (s == "--max") {
       r.maxHorizon = static_cast<int>(wholeNumber(s, value("a horizon"), 1, 1000));
     } else if (s == "--shard") {
@@ -181,7 +183,7 @@ Args parse(const std::vector<std::string>& a) {
   const bool none = r.command == "plugins", optional = r.command == "help";
   if (none && !r.config.empty()) throw UsageError("unexpected argument '" + r.config + "'");
   if (!none && !optional && r.config.empty()) {
-    const std::string what = r.command == "check-model" ? "the model plugin's NAME" : (r.command == "plot" || r.command == "merge") ? "a DIR" : "a CONFIG file";
+    const std::string what = r.command == "check-model" ? "the model plugin's NAME" : r.command == "design" ? "a SYSTEM file" : (r.command == "plot" || r.command == "merge") ? "a DIR" : "a CONFIG file";
     throw UsageError(r.command + ": " + what + " is required (usage: pcmpc " + c->synopsis + ")");
   }
   if (r.strict && r.noSets) throw UsageError("validate: --strict and --no-sets exclude each other (the start-up warnings come from the sets)");

@@ -35,6 +35,7 @@ struct Args {
   std::string start;       ///< design --start
   double budgetMs = 0.0;   ///< design --budget-ms
   int maxLevels = 4;       ///< design --max-levels
+  int maxDecisions = 30;   ///< design --decisions
 };
 
 /// One command: its synopsis (after "pcmpc "), a one-line summary for the usage, the detailed help

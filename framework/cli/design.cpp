@@ -1,4 +1,6 @@
 // pcmpc design (cli/command.hpp: the command table, the arguments).
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -21,10 +23,21 @@ int cmdDesign(const Args& a) {
   r.baseDirectory = fs::path(a.config).parent_path().string();
   r.budgetMs = a.budgetMs;
   r.maxLevels = a.maxLevels;
+  r.maxDecisions = a.maxDecisions;
   r.start = a.start;
-  const autodesign::Outcome o = inFile(a.config, [&] { return autodesign::designHierarchy(r); });
   const std::string out = a.out.empty() ? "out/" + fs::path(a.config).stem().string() + "-designed.json" : a.out;
-  if (fs::path(out).has_parent_path()) io::ensureOutputDirectory(fs::path(out).parent_path().string());
+  {  // the output's folder first: a design is not worked out to be lost
+    const std::string dir = fs::path(out).has_parent_path() ? fs::path(out).parent_path().string() : ".";
+    io::ensureOutputDirectory(dir);
+    if (::access(dir.c_str(), W_OK) != 0) throw Error("-o " + out + ": the folder " + dir + " is not writable");
+  }
+  autodesign::Outcome o;
+  try {
+    o = inFile(a.config, [&] { return autodesign::designHierarchy(r); });
+  } catch (const autodesign::RegionError& e) {
+    if (e.inArgument()) throw UsageError(e.what());
+    throw;
+  }
   io::writeFileAtomic(out, o.hierarchy.dump(2) + "\n");
 
   std::printf("design of %s: %d level%s (%s), %zu start point%s, budget %.4g ms per step, designed in %.1f s\n", a.config.c_str(), o.levels,
@@ -53,7 +66,7 @@ int cmdDesign(const Args& a) {
 }
 
 extern const Command kDesignCommand;
-const Command kDesignCommand = {"design", "design SYSTEM --start REGION --budget-ms B [--max-levels L] [-o FILE]",
+const Command kDesignCommand = {"design", "design SYSTEM --start REGION --budget-ms B [--max-levels L] [--decisions D] [-o FILE]",
        "a hierarchy designed for a start region and a compute budget (docs/design.md)",
        "Designs a Parent-Child hierarchy for the system of SYSTEM (a hierarchy file's \"system\" and\n"
        "\"cost\"; other keys are ignored): the Child first (LQR gain, robust tube), then Parents with\n"
@@ -68,13 +81,15 @@ const Command kDesignCommand = {"design", "design SYSTEM --start REGION --budget
        "  --start REGION       a JSON box '{\"lower\": [...], \"upper\": [...]}' (a degenerate box, such\n"
        "                       as a segment, is allowed) or a CSV file of start points (required)\n"
        "  --budget-ms B        compute budget of one closed-loop step in ms, p99 (required)\n"
-       "  --max-levels L       most levels of the stack, the Child included (default 4)\n"
+       "  --max-levels L       most levels of the stack, the Child included (default 4, at most 12)\n"
+       "  --decisions D        decisions per level at most, horizon / blocking (default 30, 4 to 400);\n"
+       "                       fewer are tried when a design misses the budget\n"
        "  -o, --output FILE    the hierarchy file written (default out/<SYSTEM name>-designed.json)\n"
        "writes: FILE, a complete hierarchy file with the controllers \"tmpc\" (the conventional TMPC\n"
        "with the shortest horizon that starts everywhere, when there is one) and \"designed\";\n"
        "/simulation/x0_region is the start box (Monte Carlo runs start in it).\n"
        "exit: 1 when no design covers the region within the budget and the level cap.\n",
-       {"--start", "--budget-ms", "--max-levels", "-o"},
+       {"--start", "--budget-ms", "--max-levels", "--decisions", "-o"},
     cmdDesign};
 
 }  // namespace pcmpc::cli

@@ -431,6 +431,14 @@ void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
   s.system.Q = readMatrix(cfg["cost"]["Q"], "/cost/Q", n, n);
   s.system.R = readMatrix(cfg["cost"]["R"], "/cost/R", m, m);
   if (Eigen::LLT<MatrixXd>(s.system.R).info() != Eigen::Success) throw ConfigError("/cost/R", "R must be symmetric positive definite");
+  {  // Q: symmetric positive semidefinite (the stage cost and every LQR design need it)
+    const MatrixXd& Q = s.system.Q;
+    const double scale = 1.0 + Q.cwiseAbs().maxCoeff();
+    if ((Q - Q.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale) throw ConfigError("/cost/Q", "Q must be symmetric");
+    const double lmin = Eigen::SelfAdjointEigenSolver<MatrixXd>(Q, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+    if (lmin < -1e-12 * scale)
+      throw ConfigError("/cost/Q", "Q must be positive semidefinite (its smallest eigenvalue is " + std::to_string(lmin) + ")");
+  }
   const Json& sim = cfg["simulation"];
   s.simulation.x0 = readVector(sim["x0"], "/simulation/x0", n);
   if (sim.contains("x0_region")) {  // Monte Carlo start states: a box inside X (checked below)
@@ -530,7 +538,11 @@ CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, co
   CheckResult r;
   r.nx = s.system.model->nx();
   r.nu = s.system.model->nu();
-  { const auto st = s.system.model->structure(); r.linear = st && st->linear; }
+  {
+    const auto st = s.system.model->structure();
+    r.linear = st && st->linear;
+    std::tie(r.A, r.B) = design::predictionModel(*s.system.model, Eigen::VectorXd::Zero(r.nx), Eigen::VectorXd::Zero(r.nu));
+  }
   for (const design::ControllerChoice& d : b.readControllers(cfg, only)) r.controllers.push_back(d.name);
   return r;
 }

@@ -74,6 +74,7 @@ Json setsReport(const Setup& s);
 struct CheckResult {
   Eigen::Index nx = 0, nu = 0;           ///< the system model's sizes
   bool linear = false;                   ///< the system model has a linear structure (x+ = A x + B u)
+  Eigen::MatrixXd A, B;                  ///< its prediction model at the origin (design::predictionModel)
   std::vector<std::string> controllers;  ///< the controllers checked, in the order loadSetup builds them (by name)
 };
 

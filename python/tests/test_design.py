@@ -18,7 +18,7 @@ def test_design_gives_the_commands_hierarchy_and_it_runs(tmp_path):
     assert d["hierarchy"] == json.load(open(tmp_path / "cli.json"))
     assert d["levels"] == 2
     assert all(c["holds"] for c in d["checks"])
-    assert [l["name"] for l in d["design"]][:2] == ["level 2 (top Parent)", "level 1 (Child)"]
+    assert [l["name"] for l in d["design"]][:2] == ["parent 1 (top)", "child"]
     for x1 in (1000.0, 2700.0):  # from both ends of the region
         cfg = dict(d["hierarchy"], simulation=dict(d["hierarchy"]["simulation"], x0=[x1, 0.0]))
         r = pcmpc.load(cfg, controllers="designed").run("designed")

@@ -400,7 +400,7 @@ Outcome designHierarchy(const Request& req) {
     throw Error(std::string("design: no LQR gain stabilises the model's (A, B) at the origin with the cost's Q and R: (A, B) is not stabilisable, "
                             "or (A, Q) has an unobservable mode on the unit circle (") + e.what() + ")");
   }
-  // The Child's gain: among LQR gains with R x {1, 3, 10, 30, 100}, the one that leaves the largest
+  // The Child's gain: among LQR gains with R x {0.1, 1, 3, 10, 30, 100}, the one that leaves the largest
   // nominal input set V = U (-) K E (the room the Parents plan with) while E takes at most half the
   // room of X around the origin and the terminal set is not empty.
   std::optional<config::Setup> chosenProbe;

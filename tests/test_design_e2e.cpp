@@ -111,10 +111,14 @@ TEST(DesignE2E, MoreDecisionsLetOneLevelReachFarther) {
 }
 
 TEST(DesignE2E, TheCommittedDesignedExamplesValidate) {
+  // every check and design (--strict); under PCMPC_TEST_QUICK (sanitizers) the checks without the
+  // set computations, and the full design of the two-level case only
+  const bool quick = pcmpcTestCount(10) < 10;
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(example("designed"))) {
     if (e.path().extension() != ".json") continue;
-    const Cli v = runCli("validate --strict " + e.path().string());
+    const bool full = !quick || e.path().filename() == "cs1-two-level.json";
+    const Cli v = runCli(std::string("validate ") + (full ? "--strict " : "--no-sets ") + e.path().string());
     EXPECT_EQ(v.rc, 0) << e.path() << "\n" << v.out;
     ++n;
   }

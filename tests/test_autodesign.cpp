@@ -74,6 +74,18 @@ void expectStackRules(const Outcome& o, int decisionCap) {
   }
 }
 
+// The message of the design's error ("no error" when it succeeds).
+std::string designError(const Request& r) {
+  try {
+    designHierarchy(r);
+  } catch (const pcmpc::Error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+#define EXPECT_MESSAGE(message, part) EXPECT_NE((message).find(part), std::string::npos) << (message)
+
 TEST(StartRegion, BoxCornersAreDeduplicatedForDegenerateCoordinates) {
   const auto r = readStartRegion(R"({"lower": [1000, 0], "upper": [2700, 0]})", 2);
   ASSERT_EQ(r.points.size(), 2u);
@@ -161,50 +173,28 @@ TEST(Autodesign, BeyondTheBiLevelReachNeedsThreeLevels) {
 }
 
 TEST(Autodesign, TooFewLevelsSaysWhatWouldBeNeeded) {
-  try {
-    designHierarchy(request("cs1-wide", R"({"lower": [20000, 0], "upper": [20000, 0]})", 200.0, 2));
-    FAIL() << "two levels cannot reach 20000 with 30 decisions";
-  } catch (const pcmpc::Error& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find("do not reach every start point"), std::string::npos) << m;
-    EXPECT_NE(m.find("--max-levels 3"), std::string::npos) << m;
-  }
+  // two levels cannot reach 20000 with 30 decisions
+  const std::string m = designError(request("cs1-wide", R"({"lower": [20000, 0], "upper": [20000, 0]})", 200.0, 2));
+  EXPECT_MESSAGE(m, "do not reach every start point");
+  EXPECT_MESSAGE(m, "--max-levels 3");
 }
 
 TEST(Autodesign, ABudgetNoDesignMeetsIsRefused) {
-  try {
-    designHierarchy(request("cs1", R"({"lower": [2700, 0], "upper": [2700, 0]})", 1e-6));
-    FAIL();
-  } catch (const pcmpc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no design meets the budget of 1e-06 ms"), std::string::npos) << e.what();
-  }
+  EXPECT_MESSAGE(designError(request("cs1", R"({"lower": [2700, 0], "upper": [2700, 0]})", 1e-6)), "no design meets the budget of 1e-06 ms");
 }
 
 TEST(Autodesign, AStartPointOutsideTheStateBoundsIsRefused) {
-  try {
-    designHierarchy(request("cs1", R"({"lower": [-100, 0], "upper": [0, 0]})"));
-    FAIL();
-  } catch (const pcmpc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("start point [-100, 0] lies outside the state bounds X"), std::string::npos) << e.what();
-  }
+  EXPECT_MESSAGE(designError(request("cs1", R"({"lower": [-100, 0], "upper": [0, 0]})")), "start point [-100, 0] lies outside the state bounds X");
 }
 
 TEST(Autodesign, WhereNoControllerCanStartItSaysSo) {
   // at x1 = 0 with velocity 9000 no input in [-5, 5] stops the mass before x1 = -50 (an LP without
   // tubes; found after the level search, 8 s: not under PCMPC_TEST_QUICK)
-  if (pcmpcTestCount(10) == 10) try {
-    designHierarchy(request("cs1", R"({"lower": [0, 9000], "upper": [0, 9000]})"));
-    FAIL();
-  } catch (const pcmpc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no controller can start at [0, 9000]"), std::string::npos) << e.what();
+  if (pcmpcTestCount(10) == 10) {
+    EXPECT_MESSAGE(designError(request("cs1", R"({"lower": [0, 9000], "upper": [0, 9000]})")), "no controller can start at [0, 9000]");
   }
   // at the bound x1 = -50 at rest: reachable without tubes, not with the Child's tube of 19.7
-  try {
-    designHierarchy(request("cs1", R"({"lower": [-50, 0], "upper": [-50, 0]})"));
-    FAIL();
-  } catch (const pcmpc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no tube MPC can start at [-50, 0]"), std::string::npos) << e.what();
-  }
+  EXPECT_MESSAGE(designError(request("cs1", R"({"lower": [-50, 0], "upper": [-50, 0]})")), "no tube MPC can start at [-50, 0]");
 }
 
 TEST(Autodesign, NonlinearCaseStudy2WithTheCompensatedChild) {

@@ -60,33 +60,28 @@ TEST(DesignE2E, DesignedStackValidatesAndRunsACampaignFromTheRegion) {
   EXPECT_GT(hi - lo, 100);
 }
 
+// `pcmpc design SYSTEM(cs1) ARGS` exits with `rc` and says `text`.
+void expectDesign(const std::string& args, int rc, const std::string& text) {
+  const Cli c = runCli("design " + system("cs1") + " " + args);
+  EXPECT_EQ(c.rc, rc) << args << "\n" << c.out;
+  EXPECT_TRUE(contains(c.out, text)) << args << "\n" << c.out;
+}
+
 TEST(DesignE2E, UsageErrors) {
-  const Cli a = runCli("design " + system("cs1") + " --budget-ms 2");
-  EXPECT_EQ(a.rc, 2);
-  EXPECT_TRUE(contains(a.out, "--start REGION is required")) << a.out;
-  const Cli b = runCli("design " + system("cs1") + " --start '{\"lower\": [0, 0], \"upper\": [1, 0]}' --budget-ms fast");
-  EXPECT_EQ(b.rc, 2);
-  EXPECT_TRUE(contains(b.out, "--budget-ms: expected a number of milliseconds > 0, got 'fast'")) << b.out;
+  expectDesign("--budget-ms 2", 2, "--start REGION is required");
+  expectDesign("--start '{\"lower\": [0, 0], \"upper\": [1, 0]}' --budget-ms fast", 2, "--budget-ms: expected a number of milliseconds > 0, got 'fast'");
   // a mistake in the box given on the command line is a command-line mistake (exit 2)
-  const Cli c = runCli("design " + system("cs1") + " --start '{\"lower\": [0], \"upper\": [1]}' --budget-ms 2");
-  EXPECT_EQ(c.rc, 2);
-  EXPECT_TRUE(contains(c.out, "--start: /lower: expected 2 entries (one per state), got 1")) << c.out;
-  const Cli e = runCli("design " + system("cs1") + " --start '{\"lower\": [0, 0], \"upper\": [1, 0], \"uper\": [1, 1]}' --budget-ms 2");
-  EXPECT_EQ(e.rc, 2);
-  EXPECT_TRUE(contains(e.out, "--start: unknown key \"uper\"")) << e.out;
+  expectDesign("--start '{\"lower\": [0], \"upper\": [1]}' --budget-ms 2", 2, "--start: /lower: expected 2 entries (one per state), got 1");
+  expectDesign("--start '{\"lower\": [0, 0], \"upper\": [1, 0], \"uper\": [1, 1]}' --budget-ms 2", 2, "--start: unknown key \"uper\"");
   // one in a CSV file is an input mistake (exit 1), at its line; a first line with a number is no header
   const auto dir = scratch("design-usage");
   std::ofstream(dir / "typo.csv") << "2700,O\n1000,0\n";
-  const Cli f = runCli("design " + system("cs1") + " --start " + (dir / "typo.csv").string() + " --budget-ms 2");
-  EXPECT_EQ(f.rc, 1);
-  EXPECT_TRUE(contains(f.out, "typo.csv:1: 'O' is not a number")) << f.out;
+  expectDesign("--start " + (dir / "typo.csv").string() + " --budget-ms 2", 1, "typo.csv:1: 'O' is not a number");
   const Cli g = runCli("design");
   EXPECT_EQ(g.rc, 2);
   EXPECT_TRUE(contains(g.out, "a SYSTEM file is required")) << g.out;
   // an unwritable output is found before the design's work
-  const Cli h = runCli("design " + system("cs1") + " --start '{\"lower\": [0, 0], \"upper\": [1, 0]}' --budget-ms 2 -o /proc/nope/x.json");
-  EXPECT_EQ(h.rc, 1);
-  EXPECT_TRUE(contains(h.out, "/proc/nope")) << h.out;
+  expectDesign("--start '{\"lower\": [0, 0], \"upper\": [1, 0]}' --budget-ms 2 -o /proc/nope/x.json", 1, "/proc/nope");
 }
 
 TEST(DesignE2E, ARegionBeyondTheLevelCapSaysWhatIsNeeded) {

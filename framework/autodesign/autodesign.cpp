@@ -206,7 +206,6 @@ VectorXd roomAround(const sets::Polytope& P, const VectorXd& r, double share) {
   return h;
 }
 
-VectorXd inputRoom(const sets::Polytope& V, const VectorXd& vss, double share) { return roomAround(V, vss, share); }
 
 // The smallest d in [lo, hi] with ok(d), given ok(hi) (ok monotone in d up to LP noise).
 template <class F>
@@ -434,7 +433,7 @@ Outcome designHierarchy(const Request& req) {
       D.notes.push_back(tried + ": its tube " + str(lr.maxAbsE) + " takes more than half of X's room " + str(roomX));
       continue;
     }
-    const VectorXd v = inputRoom(c.V, c.vss, 1.0), u = inputRoom(s.system.U, c.vss, 1.0);
+    const VectorXd v = roomAround(c.V, c.vss, 1.0), u = roomAround(s.system.U, c.vss, 1.0);
     const double share = (v.array() / u.array()).minCoeff();
     if (share > bestInput + 1e-9) {
       bestInput = share;
@@ -503,7 +502,6 @@ Outcome designHierarchy(const Request& req) {
     const std::string note = reachNote();
     return Error(note.empty() ? msg : note);
   };
-  Outcome out;
   auto why = [](std::vector<Choice>& v, std::string what, std::string value, std::string reason) {
     v.push_back({std::move(what), std::move(value), std::move(reason)});
   };
@@ -586,6 +584,13 @@ Outcome designHierarchy(const Request& req) {
       // the target: the level below's target moved toward the region (its terminal region is then
       // nearer the start), as far as the hand-over check allows
       const VectorXd centre = (region.lower + region.upper) / 2;
+      // the level below's sets (the Child's for the first Parent), designed once for every trial
+      config::Setup sBelow;
+      const hierarchy::LevelSpec* lowSpec = &child;
+      if (below) {
+        sBelow = D.load({{"candidate", D.stack(parents, childN, secondaryN)}}, inside);
+        lowSpec = &sBelow.controllers.front().controller->level(static_cast<int>(parents.size())).spec();
+      }
       bool placed = false;
       for (const double moveShare : l == 1 ? std::vector<double>{0.0} : std::vector<double>{0.0, 0.25, 0.5}) {
         for (int shrink = 0; shrink < 4 && !placed; ++shrink) {
@@ -598,15 +603,9 @@ Outcome designHierarchy(const Request& req) {
           p.horizon = belowN + belowM + 2;
           p.blocking = 1;
           p.updateEvery = belowM;
-          config::Setup sBelow;
-          const hierarchy::LevelSpec* lowSpec = &child;
-          if (below) {
-            sBelow = D.load({{"candidate", D.stack(parents, childN, secondaryN)}}, inside);
-            lowSpec = &sBelow.controllers.front().controller->level(static_cast<int>(parents.size())).spec();
-          }
           if (!lowSpec->X.contains(p.target)) continue;
           const VectorXd box = roomAround(lowSpec->X, p.target, kTubeRoomShare);
-          const VectorXd input = inputRoom(lowSpec->V, lowSpec->vss, p.beta);
+          const VectorXd input = roomAround(lowSpec->V, lowSpec->vss, p.beta);
           if ((box.array() <= 0).any() || (input.array() <= 0).any()) continue;
           if (D.n <= 4) {
             p.tube = {{"designer", "max-invariant"}, {"options", {{"box", vec(box)}, {"input", vec(input)}}}};

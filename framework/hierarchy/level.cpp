@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <deque>
 #include <functional>
 #include <cmath>
 #include <limits>
@@ -782,6 +783,7 @@ solver::QpSolution solveScreened(const Level::Structure& st, const MatrixXd& T, 
 // k mod r, with z_{i+1} = (A + B Kp) z_i + B w_blk(i) + B o_i and yc = [z_0; w]:
 // z = T yc + psi, the cost Hessian, and each row block's map A_j T_i (and |A_j T_i| for the bound).
 struct Level::Condensed {
+  std::uint64_t id = 0;  ///< unique among all set-ups ever made (a workspace's caches key on it)
   long phase = 0;
   std::uint64_t parentId = 0;
   bool fixed = false;
@@ -800,6 +802,8 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
       return *c;
   const Index n = st.n, m = st.m;
   auto c = std::make_shared<Condensed>();
+  static std::atomic<std::uint64_t> setups{0};
+  c->id = ++setups;
   c->phase = phase;
   c->parentId = parentId;
   c->fixed = req.fixInitialState;
@@ -873,7 +877,7 @@ void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
 // The per-solve workspace: every buffer of a step's problem, kept between solves.
 struct Level::Work {
   Structure st;
-  VectorXd psi, Rs, en, gn, em, hiBuf, offBuf, y, Z, shift, wc, wh, dyn;
+  VectorXd psi, Rs, en, gn, em, hiBuf, offBuf, y, Z, shift, wc, wh, dyn, yc, zc;
   MatrixXd wLo, wHi;
   solver::QpProblem qp;
   solver::QpSolution sol;
@@ -891,6 +895,16 @@ struct Level::Work {
     Index r;
   };
   std::vector<ActiveRow> lastActive;
+  // The spread of each row block over the pruning box, |A_j T_i| [eHalf; wh], per set-up, for the
+  // input half-widths wh it was last computed for: constant for a top level and for an unblocked
+  // level under a parent, so a step recomputes it only when wh changes. (In the workspace, not in
+  // the set-up: replicas on other threads share the set-ups.)
+  struct Spread {
+    std::uint64_t of = 0;  ///< Condensed::id
+    VectorXd wh;
+    std::vector<VectorXd> rows;
+  };
+  std::deque<Spread> spreads;  ///< (a deque: the pointers stay valid as it grows)
   long lastK = 0;
   Index lastKept = 0;            ///< rows of qp.Ain the last solve used (beyond: 0 x <= 1)
   std::vector<int> keptOf;      ///< global row -> its row in qp.Ain, or -1
@@ -1097,6 +1111,37 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         wh.segment(m * b, m) = 0.5 * (wHi.col(b) - wLo.col(b));
       }
       const bool boundable = wc.allFinite() && wh.allFinite() && eHalf.allFinite();
+      const Work::Spread* spread = nullptr;
+      if (boundable) {
+        // The interval bound of A_j z_i over z_0 in anchor (-) box(eHalf) and the blocks' input
+        // boxes wc +- wh is A_j zc_i + |A_j T_i| [eHalf; wh], with the centre trajectory
+        // zc = T [anchor; wc] + psi: one product with T, then n columns per row (not n + m nb).
+        if (wk.yc.size() < n + m * st.nb) wk.yc.resize(n + m * st.nb);  // grows only: phases differ in their blocks
+        auto yc = wk.yc.head(n + m * st.nb);
+        yc.head(n) = req.anchor;
+        yc.tail(m * st.nb) = wc;
+        wk.zc.noalias() = T.leftCols(n + m * st.nb) * yc;
+        wk.zc += psi;
+        Work::Spread* sp = nullptr;
+        for (auto& e : wk.spreads)
+          if (e.of == c.id) sp = &e;
+        if (!sp) {  // a set-up seen for the first time (once per blocking phase)
+          if (wk.spreads.size() >= 16) wk.spreads.clear();  // (set-ups not kept by the level: bounded)
+          wk.spreads.emplace_back();
+          sp = &wk.spreads.back();
+          sp->of = c.id;
+        }
+        if (sp->wh.size() != wh.size() || sp->wh != wh || sp->rows.size() != st.rows.size()) {
+          sp->rows.resize(st.rows.size());
+          for (size_t j = 0; j < st.rows.size(); ++j) {
+            if (st.rows[j].zi <= 0) continue;
+            sp->rows[j].noalias() = c.absAT[j].leftCols(n) * eHalf;
+            sp->rows[j].noalias() += c.absAT[j].middleCols(n, m * st.nb) * wh;
+          }
+          sp->wh = wh;
+        }
+        spread = sp;
+      }
       // qp.Ain keeps the most rows ever kept (it only grows): the kept rows first, then rows
       // 0 x <= 1 that no solver can find violated or active, so that a step does not reallocate it
       if (qp.Ain.cols() != nc) {
@@ -1147,12 +1192,8 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         const MatrixXd& AT = c.AT[j];  // A_j T_i, set up once
         off.noalias() = blk.A() * psi.segment(n * blk.zi, n);
         if (boundable && blk.zi > 0) {
-          const MatrixXd& absAT = c.absAT[j];
-          hi = off;
-          hi.noalias() += AT.leftCols(n) * req.anchor;
-          hi.noalias() += AT.middleCols(n, m * st.nb) * wc;
-          hi.noalias() += absAT.middleCols(n, m * st.nb) * wh;
-          hi.noalias() += absAT.leftCols(n) * eHalf;
+          hi.noalias() = blk.A() * wk.zc.segment(n * blk.zi, n);
+          hi += spread->rows[j];
           for (Index r = 0; r < k; ++r)
             if (hi(r) >= bb(r) - 1e-9 * (1.0 + std::abs(bb(r)))) {
               qp.Ain.row(kept) = AT.row(r);

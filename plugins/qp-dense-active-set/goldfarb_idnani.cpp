@@ -24,11 +24,13 @@ void GoldfarbIdnani::resize(Index n, Index m) {
   // between solves reuses them
   J_.resize(n, n);
   R_.resize(n, n);
-  if (N_.rows() != n || N_.cols() < m) N_.resize(n, std::max(m, N_.rows() == n ? N_.cols() : Index(0)));
   if (b0_.size() < m) {
     b0_.resize(m);
     rowNorm_.resize(m);
     s_.resize(m);
+    invNorm_.resize(m);
+    thr_.resize(m);
+    d2_.resize(m);
   }
   if (u_.size() < std::max(n, m)) u_.resize(std::max(n, m));
   x_.resize(n);
@@ -40,6 +42,7 @@ void GoldfarbIdnani::resize(Index n, Index m) {
   y1_.resize(n);
   J2g_.resize(n);
   tmp_.resize(n);
+  normal_.resize(n);
   active_.clear();
   active_.reserve(static_cast<size_t>(std::max(n, m)));
   skipped_.assign(static_cast<size_t>(m), 0);  // (assign: no allocation within the capacity)
@@ -51,7 +54,9 @@ bool GoldfarbIdnani::addToFactorization(const Eigen::Ref<const VectorXd>& normal
   for (Index j = n_ - 1; j > q_; --j) {
     const double a = d_(j - 1), b = d_(j);
     if (b == 0.0) continue;
-    const double h = std::hypot(a, b), c = a / h, s = b / h;
+    const double h = std::sqrt(a * a + b * b);  // (not hypot: 5 % of a solve, and no entry is near overflow)
+    if (h == 0.0) continue;  // both underflow
+    const double c = a / h, s = b / h;
     d_(j - 1) = h;
     d_(j) = 0.0;
     for (Index i = 0; i < n_; ++i) {
@@ -72,7 +77,9 @@ void GoldfarbIdnani::dropFromFactorization(int k) {
   for (int j = k; j < q_ - 1; ++j) {
     const double a = R_(j, j), b = R_(j + 1, j);
     if (b == 0.0) continue;
-    const double h = std::hypot(a, b), c = a / h, s = b / h;
+    const double h = std::sqrt(a * a + b * b);
+    if (h == 0.0) continue;
+    const double c = a / h, s = b / h;
     for (int col = j; col < q_ - 1; ++col) {
       const double p = R_(j, col), q = R_(j + 1, col);
       R_(j, col) = c * p + s * q;
@@ -136,6 +143,15 @@ QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* 
   return out;
 }
 
+void GoldfarbIdnani::normalOf(Index c, const QpProblem& p) {
+  // constraint c in Goldfarb-Idnani's form n_c' x >= b0_c, scaled to unit norm: equalities
+  // a'x = b as is, inequalities a'x <= b as (-a)'x >= -b (a column of the problem's rows)
+  if (c < meq_)
+    normal_ = p.Aeq.row(c).transpose() / rowNorm_(c);
+  else
+    normal_ = p.Ain.row(c - meq_).transpose() * (-1.0 / rowNorm_(c));
+}
+
 void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out) {
   solver::checkShapes(p);
   const auto t0 = std::chrono::steady_clock::now();
@@ -146,27 +162,34 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
   n_ = p.H.rows();
   out.activeSet.reserve(static_cast<size_t>(n_));  // at most n active rows
   meq_ = p.beq.size();
-  // trailing rows 0 x <= b with b >= 0 hold for every x (a caller's padding of a fixed-size
-  // buffer): left out of the method
-  Index mIn = p.bin.size();
-  while (mIn > 0 && p.bin(mIn - 1) >= 0 && p.Ain.row(mIn - 1).isZero(0.0)) --mIn;
-  m_ = meq_ + mIn;
   resize(n_, meq_ + p.bin.size());  // the buffers for every row the problem may use
   gvec_ = p.g;
-  // Constraints in Goldfarb-Idnani's form n_i' x >= b0_i, rows scaled to unit norm:
-  // equalities a'x = b as is, inequalities a'x <= b as (-a)'x >= -b.
+  // The rows are used where they are (no normalised copy): the slacks of all inequalities are one
+  // column-major product Ain x, scaled by the row norms of one column-wise pass.
   for (Index i = 0; i < meq_; ++i) {
     const double nr = p.Aeq.row(i).norm();
     rowNorm_(i) = nr > 0 ? nr : 1.0;
-    N_.col(i) = p.Aeq.row(i).transpose() / rowNorm_(i);
     b0_(i) = p.beq(i) / rowNorm_(i);
   }
-  for (Index i = 0; i < mIn; ++i) {
-    const double nr = p.Ain.row(i).norm();
-    rowNorm_(meq_ + i) = nr > 0 ? nr : 1.0;
-    N_.col(meq_ + i) = -p.Ain.row(i).transpose() / rowNorm_(meq_ + i);
-    b0_(meq_ + i) = -p.bin(i) / rowNorm_(meq_ + i);
+  Index mIn = p.bin.size();
+  if (mIn > 0) {
+    auto rn = rowNorm_.segment(meq_, mIn);
+    rn.setZero();
+    for (Index j = 0; j < n_; ++j) rn += p.Ain.col(j).cwiseAbs2();
+    // trailing rows 0 x <= b with b >= 0 hold for every x (a caller's padding of a fixed-size
+    // buffer): left out of the method
+    while (mIn > 0 && rn(mIn - 1) == 0.0 && p.bin(mIn - 1) >= 0) --mIn;
+    for (Index i = 0; i < mIn; ++i) {
+      const double nr = std::sqrt(rn(i));
+      rn(i) = nr > 0 ? nr : 1.0;
+    }
+    b0_.segment(meq_, mIn) = -p.bin.head(mIn).cwiseQuotient(rn.head(mIn));
+    // the slack test of the main loop without a division per row: distances d = (Ain x - b) / |a|
+    // against the threshold tolerance (1 + |b0|) + tolerance |x|_inf
+    invNorm_.head(mIn) = rn.head(mIn).cwiseInverse();
+    thr_.head(mIn) = opt_.tolerance * (1.0 + b0_.segment(meq_, mIn).array().abs());
   }
+  m_ = meq_ + mIn;
   llt_ = factorize(p.H);
   if (!llt_) {
     out.status = QpStatus::NumericalFailure;
@@ -181,16 +204,16 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
     return opt_.timeLimit > 0 &&
            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > opt_.timeLimit;
   };
-  auto slack = [&](Index i) { return N_.col(i).dot(x_) - b0_(i); };
+  auto slack = [&](Index i) { return normal_.dot(x_) - b0_(i); };  // of the constraint in normal_
   auto tol = [&](Index i) { return opt_.tolerance * (1.0 + std::abs(b0_(i)) + x_.lpNorm<Eigen::Infinity>()); };
 
-  // The full-step / partial-step loop for one constraint p (Goldfarb-Idnani step 2).
-  // Returns false when the problem is infeasible.
+  // The full-step / partial-step loop for one constraint p (Goldfarb-Idnani step 2), whose
+  // normal is in normal_. Returns false when the problem is infeasible.
   auto addConstraint = [&](Index pc, bool equality) -> bool {
     double up = 0.0;  // multiplier of the constraint being added
     for (;;) {
       ++iterations;
-      d_.noalias() = J_.transpose() * N_.col(pc);
+      d_.noalias() = J_.transpose() * normal_;
       z_.noalias() = J_.rightCols(n_ - q_) * d_.tail(n_ - q_);
       if (q_ > 0) {
         r_.head(q_) = d_.head(q_);
@@ -206,7 +229,7 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
             k = j;
           }
       // full step: the step that makes constraint pc active
-      const double zn = z_.dot(N_.col(pc));
+      const double zn = z_.dot(normal_);
       const double sp = slack(pc);
       const double t2 = (z_.norm() > 1e-14 && std::abs(zn) > 1e-300) ? -sp / zn : kInf;
       if (equality && !std::isfinite(t2)) return std::abs(sp) <= tol(pc);  // dependent equality
@@ -223,7 +246,7 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
       for (int j = 0; j < q_; ++j) u_(j) -= t * r_(j);
       up += t;
       if (t == t2) {
-        if (!addToFactorization(N_.col(pc))) return false;
+        if (!addToFactorization(normal_)) return false;
         active_.push_back(static_cast<int>(pc));
         u_(q_ - 1) = up;
         return true;
@@ -233,6 +256,7 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
   };
 
   for (Index i = 0; i < meq_; ++i) {
+    normalOf(i, p);
     if (!addConstraint(i, true)) {
       out.status = QpStatus::Infeasible;
       out.iterations = iterations;
@@ -246,7 +270,8 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
       const Index c = meq_ + idx;
       if (idx < 0 || c >= m_ || q_ >= n_) continue;
       if (std::find(active_.begin(), active_.end(), static_cast<int>(c)) != active_.end()) continue;
-      if (addToFactorization(N_.col(c))) active_.push_back(static_cast<int>(c));
+      normalOf(c, p);
+      if (addToFactorization(normal_)) active_.push_back(static_cast<int>(c));
     }
     for (;;) {
       facePoint();
@@ -266,6 +291,7 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
   // Constraints whose tiny violation is only round-off on a degenerate face (no primal step can
   // reduce it and no dual step exists) are set aside; the final KKT check decides.
   std::vector<char>& skipped = skipped_;  // (resize: all 0)
+  auto ax = s_.segment(meq_, mIn);  // Ain x at the current point (the last pass: the returned x)
   for (;;) {
     if (iterations >= opt_.maxIterations) {
       out.status = QpStatus::IterationLimit;
@@ -275,17 +301,19 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
       out.status = QpStatus::TimeLimit;
       break;
     }
-    // the most violated inequality (rows are normalised, so slacks are distances)
+    // the most violated inequality (slacks divided by the row norms are distances)
     Index pc = -1;
     double worst = 0.0;
-    if (m_ > meq_) {
-      s_.segment(meq_, m_ - meq_).noalias() = N_.middleCols(meq_, m_ - meq_).transpose() * x_;  // one GEMV for all slacks
-      const double xn = x_.lpNorm<Eigen::Infinity>();
-      for (Index i = meq_; i < m_; ++i) {
-        const double si = s_(i) - b0_(i);
-        if (si < worst && si < -opt_.tolerance * (1.0 + std::abs(b0_(i)) + xn) && !skipped[static_cast<size_t>(i)]) {
-          worst = si;
-          pc = i;
+    if (mIn > 0) {
+      ax.noalias() = p.Ain.topRows(mIn) * x_;  // one column-major GEMV for all slacks
+      const double txn = opt_.tolerance * x_.lpNorm<Eigen::Infinity>();
+      auto dist = d2_.head(mIn);
+      dist = (ax - p.bin.head(mIn)).cwiseProduct(invNorm_.head(mIn));  // > 0: violated by that distance
+      for (Index i = 0; i < mIn; ++i) {
+        const double di = dist(i);
+        if (di > worst && di > thr_(i) + txn && !skipped[static_cast<size_t>(meq_ + i)]) {
+          worst = di;
+          pc = meq_ + i;
         }
       }
     }
@@ -293,6 +321,7 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
       out.status = QpStatus::Optimal;
       break;
     }
+    normalOf(pc, p);
     if (!addConstraint(pc, false)) {
       if (-slack(pc) <= 1e3 * tol(pc)) {
         skipped[static_cast<size_t>(pc)] = 1;
@@ -318,8 +347,35 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
       out.activeSet.push_back(static_cast<int>(c - meq_));
     }
   }
-  if (out.status == QpStatus::Optimal && solver::kktResidual(p, out, kkt_) > opt_.kktTolerance)
+  if (out.status == QpStatus::Optimal && kktResidual(p, out, mIn) > opt_.kktTolerance)
     out.status = QpStatus::NumericalFailure;
+}
+
+double GoldfarbIdnani::kktResidual(const QpProblem& p, const QpSolution& out, Index mIn) {
+  // The KKT conditions of solver::kktResidual, each scaled the same way, from what the method
+  // already has: Ain x of the last pass (taken at the returned x) and the active rows, the only
+  // ones with a nonzero multiplier -- no pass over the rows beyond that.
+  // stationarity: H x + g + Aeq' mu + Ain' lambda = 0 (tmp_ holds H x)
+  const double scale = 1.0 + p.g.lpNorm<Eigen::Infinity>() + tmp_.lpNorm<Eigen::Infinity>();
+  r_ = tmp_ + p.g;
+  double res = 0.0;
+  for (Index i = 0; i < meq_; ++i) {
+    r_.noalias() += out.lambdaEq(i) * p.Aeq.row(i).transpose();
+    res = std::max(res, std::abs(p.beq(i) - p.Aeq.row(i).dot(x_)) / (1.0 + p.beq.lpNorm<Eigen::Infinity>()));
+  }
+  const double xNorm = x_.lpNorm<Eigen::Infinity>(), lamScale = 1.0 + out.lambdaIn.lpNorm<Eigen::Infinity>();
+  for (int a : out.activeSet) {
+    const double lam = out.lambdaIn(a);
+    r_.noalias() += lam * p.Ain.row(a).transpose();
+    const double slackA = p.bin(a) - s_(meq_ + a), rowScale = 1.0 + std::abs(p.bin(a)) + rowNorm_(meq_ + a) * xNorm;
+    res = std::max(res, std::max(0.0, -lam));                                       // dual sign
+    res = std::max(res, std::abs(lam * slackA) / (rowScale * lamScale));            // complementarity
+  }
+  for (Index i = 0; i < mIn; ++i) {  // primal (the padding rows beyond mIn hold for every x)
+    const double rowScale = 1.0 + std::abs(p.bin(i)) + rowNorm_(meq_ + i) * xNorm;
+    res = std::max(res, std::max(0.0, s_(meq_ + i) - p.bin(i)) / rowScale);
+  }
+  return std::max(res, r_.lpNorm<Eigen::Infinity>() / scale);
 }
 
 }  // namespace pcmpc::plugins

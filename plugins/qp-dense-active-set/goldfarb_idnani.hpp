@@ -40,6 +40,9 @@ class GoldfarbIdnani final : public solver::QpSolver {
   bool addToFactorization(const Eigen::Ref<const Eigen::VectorXd>& normal);  // false when linearly dependent
   void dropFromFactorization(int k);
   void facePoint();  // x, u from the current active set (warm start)
+  void normalOf(Eigen::Index c, const solver::QpProblem& p);  // normal_ = constraint c's unit normal
+  /// solver::kktResidual's measure from the method's own data (Ain x of the last pass, the active rows)
+  double kktResidual(const solver::QpProblem& p, const solver::QpSolution& out, Eigen::Index mIn);
   void resize(Eigen::Index n, Eigen::Index m);
 
   GoldfarbIdnaniOptions opt_;
@@ -56,10 +59,11 @@ class GoldfarbIdnani final : public solver::QpSolver {
   const Factorization* factorize(const Eigen::MatrixXd& H);
   const Factorization* llt_ = nullptr;
   // workspace, reused across solves of the same size
-  Eigen::MatrixXd J_, R_, N_;  // N_: constraint normals in ">=" form, rows normalised (column per constraint)
-  Eigen::VectorXd b0_, rowNorm_, x_, z_, d_, r_, u_, s_, gvec_, bA_, y1_, J2g_, tmp_;
+  Eigen::MatrixXd J_, R_;
+  // b0_: right-hand sides in ">=" form divided by the row norms; s_: A x of the last pass
+  Eigen::VectorXd b0_, rowNorm_, x_, z_, d_, r_, u_, s_, gvec_, bA_, y1_, J2g_, tmp_, normal_;
+  Eigen::VectorXd invNorm_, thr_, d2_;  // per inequality: 1 / |a_i|, tolerance (1 + |b0_i|), distance
   std::vector<char> skipped_;
-  solver::KktWorkspace kkt_;
   std::vector<int> active_;    // constraint indices (0..meq-1 equalities, then inequalities)
   Eigen::Index n_ = 0, meq_ = 0, m_ = 0;
   int q_ = 0;

@@ -71,6 +71,25 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
+// out += A x by plain column loops: a level's row blocks and dynamics are a few columns wide, where
+// a general matrix-vector call costs more than its multiply-adds (DESIGN section 8: a step's work)
+inline void addProduct(const MatrixXd& A, const double* x, double* out) {
+  const Index r = A.rows(), c = A.cols();
+  const double* a = A.data();
+  for (Index j = 0; j < c; ++j, a += r) {
+    const double xj = x[j];
+    for (Index i = 0; i < r; ++i) out[i] += a[i] * xj;
+  }
+}
+// out -= A x (the same loops)
+inline void subProduct(const MatrixXd& A, const double* x, double* out) {
+  const Index r = A.rows(), c = A.cols();
+  const double* a = A.data();
+  for (Index j = 0; j < c; ++j, a += r) {
+    const double xj = x[j];
+    for (Index i = 0; i < r; ++i) out[i] -= a[i] * xj;
+  }
+}
 }  // namespace
 
 // Multiple-shooting form of one request: y = [z_0; ...; z_N; w_0; ...; w_{nb-1}],
@@ -214,7 +233,7 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
                   std::to_string(req.k + N) + "; update_every must be below N_parent - N_child");
     for (int i = 0; i < N; ++i) {  // paper eq. (input_increment): v = v^P + K_P (z - z^P) + dv
       st.o.col(i) = req.parent->input(req.k + i);
-      st.o.col(i).noalias() -= st.Kp * req.parent->state(req.k + i);
+      subProduct(st.Kp, req.parent->state(req.k + i).data(), st.o.col(i).data());
     }
   }
   // ---- linear constraint rows
@@ -235,18 +254,27 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
     st.fixedZ0 = req.anchor;  // DESIGN section 8: z^P_0 := z^{P,old}_{k+d} (an equality of the QP)
   } else {
     // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
-    st.add(0, -1, negTubeH_).noalias() = E.h() - E.H() * req.anchor;
+    auto b = st.add(0, -1, negTubeH_);
+    b = E.h();
+    subProduct(E.H(), req.anchor.data(), b.data());
   }
   // paper eq. (state): z_i in X_l for i = 1..N (and i = 0 for a tube with a sampled model-error bound)
   for (int i = firstX; i <= N; ++i) st.add(i, -1, s.X.H()) = s.X.h();
   if (underParent) {
     // paper eq. (child_nominal_input): v^P_i + dv_i in V_P
     const sets::Polytope& VP = req.parentSpec->V;
-    for (int i = 0; i < N; ++i)
-      st.add(-1, st.blk[static_cast<size_t>(i)], VP.H()).noalias() = VP.h() - VP.H() * req.parent->input(req.k + i);
+    for (int i = 0; i < N; ++i) {
+      auto b = st.add(-1, st.blk[static_cast<size_t>(i)], VP.H());
+      b = VP.h();
+      subProduct(VP.H(), req.parent->input(req.k + i).data(), b.data());
+    }
     // paper eq. (state2): z_j in {z^P_j} (+) E_P for j = 0..N
     const sets::Polytope& EP = req.parentSpec->tube.polytope;
-    for (int j = 0; j <= N; ++j) st.add(j, -1, EP.H()).noalias() = EP.h() + EP.H() * req.parent->state(req.k + j);
+    for (int j = 0; j <= N; ++j) {
+      auto b = st.add(j, -1, EP.H());
+      b = EP.h();
+      addProduct(EP.H(), req.parent->state(req.k + j).data(), b.data());
+    }
   } else {
     // paper eq. (input): v in V_l, one input per block
     for (int b = 0; b < st.nb; ++b) st.add(-1, b, s.V.H()) = s.V.h();
@@ -301,7 +329,9 @@ Plan Level::warmStart(const LevelRequest& req) const {
   return p;
 }
 
-void Level::warmStart(const LevelRequest& req, Plan& p) const {
+void Level::warmStart(const LevelRequest& req, Plan& p) const { warmStartWith(req, p, spec_.linear && spec_.A.size() > 0); }
+
+void Level::warmStartWith(const LevelRequest& req, Plan& p, bool fast) const {
   const LevelSpec& s = spec_;
   const int N = s.horizon;
   const Index n = s.model->nx(), m = s.model->nu();
@@ -339,9 +369,17 @@ void Level::warmStart(const LevelRequest& req, Plan& p) const {
       vi = s.vss + alpha * dv;
     }
     p.v.col(i) = vi;
-    s.model->calc(*data, zi, vi);
-    p.z.col(i + 1) = data->xnext;
+    if (fast) {  // a linear level's model is z+ = A z + B v (its structure): no virtual call per step
+      p.z.col(i + 1).setZero();
+      addProduct(s.A, zi.data(), p.z.col(i + 1).data());
+      addProduct(s.B, vi.data(), p.z.col(i + 1).data());
+    } else {
+      s.model->calc(*data, zi, vi);
+      p.z.col(i + 1) = data->xnext;
+    }
   }
+  // the model's own checks (a non-finite state is a model fault) where the fast path skipped them
+  if (fast && !(p.z.allFinite() && p.v.allFinite())) warmStartWith(req, p, false);
 }
 
 namespace {
@@ -352,7 +390,7 @@ void blockInputs(const Level::Structure& st, const Plan& p, VectorXd& w) {
     int first = 0;
     while (st.blk[static_cast<size_t>(first)] != b) ++first;
     w.segment(st.m * b, st.m) = p.v.col(first) - st.o.col(first);
-    w.segment(st.m * b, st.m).noalias() -= st.Kp * p.z.col(first);
+    subProduct(st.Kp, p.z.col(first).data(), w.data() + st.m * b);
   }
 }
 // Largest violation of the structured rows, and of the block parametrisation, by a plan (the
@@ -365,20 +403,18 @@ double rowsViolation(const Level::Structure& st, const Plan& p) {
   for (const auto& blk : st.rows) {
     const Index k = blk.A().rows();
     if (!k) continue;
-    t.resize(std::max<Index>(t.size(), k));
+    if (t.size() < k) t.resize(k);  // grows only: the head
     auto lhs = t.head(k);
-    if (blk.zi >= 0)
-      lhs.noalias() = blk.A() * p.z.col(blk.zi);
-    else
-      lhs.noalias() = blk.A() * w.segment(st.m * blk.wb, st.m);
-    viol = std::max(viol, (lhs - st.b(blk)).maxCoeff());
+    lhs = -st.b(blk);
+    addProduct(blk.A(), blk.zi >= 0 ? p.z.col(blk.zi).data() : w.data() + st.m * blk.wb, lhs.data());
+    viol = std::max(viol, lhs.maxCoeff());
   }
-  t.resize(std::max<Index>(t.size(), st.m));
+  if (t.size() < st.m) t.resize(st.m);
   for (int i = 0; i < st.N; ++i) {
     auto vi = t.head(st.m);
-    vi = w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i);
-    vi.noalias() += st.Kp * p.z.col(i);
-    viol = std::max(viol, (vi - p.v.col(i)).lpNorm<Eigen::Infinity>() - 1e-9);
+    vi = w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i) - p.v.col(i);
+    addProduct(st.Kp, p.z.col(i).data(), vi.data());
+    viol = std::max(viol, vi.lpNorm<Eigen::Infinity>() - 1e-9);
   }
   if (st.fixedZ0.size())
     viol = std::max(viol, (p.z.col(0) - st.fixedZ0).lpNorm<Eigen::Infinity>() - 1e-9 * (1.0 + st.fixedZ0.lpNorm<Eigen::Infinity>()));
@@ -789,6 +825,9 @@ struct Level::Condensed {
   bool fixed = false;
   Eigen::Index rows = 0;
   MatrixXd Kp, Ac, T, H;
+  // the gradient is affine in the offsets o (under a parent; o = 0 for a top level): g = Go vec(o) + g0
+  MatrixXd Go;
+  VectorXd g0;
   std::vector<MatrixXd> AT, absAT;  ///< per row block of Structure::rows (empty for input blocks)
 };
 
@@ -833,6 +872,31 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
     c->H.noalias() += 2 * Sv.transpose() * spec_.R * Sv;
   }
   c->H = 0.5 * (c->H + c->H.transpose()).eval();
+  {
+    // paper eq. (cost_fun), its linear term: with psi_i = Psi_i vec(o) (psi_{i+1} = Ac psi_i + B o_i),
+    // v_i = Sv_i yc + Kp psi_i + o_i and g = sum_i T_i' 2 W (psi_i - r) + Sv_i' 2 R (o_i + Kp psi_i - v_ss)
+    const Index mN = m * st.N;
+    MatrixXd Psi = MatrixXd::Zero(n, mN), PsiNext(n, mN), SvR(nc, m), TW(nc, n);
+    c->Go.setZero(nc, mN);
+    c->g0.setZero(nc);
+    for (int i = 0; i <= st.N; ++i) {
+      const auto Ti = c->T.middleRows(n * i, n);
+      const MatrixXd& W = i < st.N ? spec_.Q : spec_.P;
+      TW.noalias() = 2 * Ti.transpose() * W;
+      c->Go.noalias() += TW * Psi;
+      c->g0.noalias() -= TW * spec_.target;
+      if (i == st.N) break;
+      Sv.noalias() = st.Kp * Ti;
+      Sv.block(0, n + m * st.blk[static_cast<size_t>(i)], m, m) += MatrixXd::Identity(m, m);
+      SvR.noalias() = 2 * Sv.transpose() * spec_.R;
+      c->Go.noalias() += SvR * (st.Kp * Psi);
+      c->Go.middleCols(m * i, m) += SvR;
+      c->g0.noalias() -= SvR * spec_.vss;
+      PsiNext.noalias() = c->Ac * Psi;
+      PsiNext.middleCols(m * i, m) += spec_.B;
+      Psi.swap(PsiNext);
+    }
+  }
   for (int b = st.nb; b < nbq; ++b) c->H.block(n + m * b, n + m * b, m, m).setIdentity();  // the unused block
   c->AT.resize(st.rows.size());
   c->absAT.resize(st.rows.size());
@@ -1035,35 +1099,21 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     const Condensed& c = condensed(st, req);
     const MatrixXd& T = c.T;
     const Index nc = T.cols();
+    // the offsets' trajectory psi (psi_{i+1} = Ac psi_i + B o_i, psi_0 = 0): zero for a top level
     VectorXd& psi = wk.psi;
     psi.setZero(n * (st.N + 1));
-    for (int i = 0; i < st.N; ++i) {
-      psi.segment(n * (i + 1), n).noalias() = c.Ac * psi.segment(n * i, n);
-      psi.segment(n * (i + 1), n).noalias() += spec_.B * st.o.col(i);
-    }
+    const bool offsets = req.parent != nullptr;  // st.o = 0 otherwise
+    if (offsets)
+      for (int i = 0; i < st.N; ++i) {
+        addProduct(c.Ac, psi.data() + n * i, psi.data() + n * (i + 1));
+        addProduct(spec_.B, st.o.data() + m * i, psi.data() + n * (i + 1));
+      }
     solver::QpProblem& qp = wk.qp;
-    // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2
+    // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2, its gradient
+    // affine in the offsets (set up once): g = Go vec(o) + g0
     qp.H = c.H;
-    qp.g.setZero(nc);
-    VectorXd& Rs = wk.Rs;  // size m
-    VectorXd& en = wk.en;  // size n
-    VectorXd& gn = wk.gn;
-    VectorXd& em = wk.em;  // size m
-    for (int i = 0; i <= st.N; ++i) {
-      const auto Ti = T.middleRows(n * i, n);
-      const MatrixXd& W = i < st.N ? spec_.Q : spec_.P;
-      en = psi.segment(n * i, n) - spec_.target;
-      gn.noalias() = 2 * W * en;
-      qp.g.noalias() += Ti.transpose() * gn;
-      if (i == st.N) break;
-      // v_i = Sv yc + sv with Sv = Kp T_i + E_blk(i), sv = Kp psi_i + o_i - v_ss
-      em = st.o.col(i) - spec_.vss;
-      em.noalias() += st.Kp * psi.segment(n * i, n);
-      Rs.noalias() = 2 * spec_.R * em;
-      gn.noalias() = st.Kp.transpose() * Rs;
-      qp.g.noalias() += Ti.transpose() * gn;
-      qp.g.segment(n + m * st.blk[static_cast<size_t>(i)], m) += Rs;
-    }
+    qp.g = c.g0;
+    if (offsets) qp.g.noalias() += c.Go * Eigen::Map<const VectorXd>(st.o.data(), m * st.N);
     if (st.fixedZ0.size()) {  // DESIGN section 8: z_0 = z^{P,old}_{k+d}
       qp.Aeq.setZero(n, nc);
       qp.Aeq.leftCols(n).setIdentity();
@@ -1190,10 +1240,11 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
           continue;
         }
         const MatrixXd& AT = c.AT[j];  // A_j T_i, set up once
-        off.noalias() = blk.A() * psi.segment(n * blk.zi, n);
+        off.setZero();
+        if (offsets) addProduct(blk.A(), psi.data() + n * blk.zi, off.data());
         if (boundable && blk.zi > 0) {
-          hi.noalias() = blk.A() * wk.zc.segment(n * blk.zi, n);
-          hi += spread->rows[j];
+          hi = spread->rows[j];
+          addProduct(blk.A(), wk.zc.data() + n * blk.zi, hi.data());
           for (Index r = 0; r < k; ++r)
             if (hi(r) >= bb(r) - 1e-9 * (1.0 + std::abs(bb(r)))) {
               qp.Ain.row(kept) = AT.row(r);
@@ -1316,18 +1367,18 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     res.plan.k0 = req.k;
     res.plan.z.resize(n, st.N + 1);
     res.plan.v.resize(m, st.N);
-    for (int i = 0; i <= st.N; ++i) res.plan.z.col(i) = y.segment(st.zCol(i), n);
+    res.plan.z = Eigen::Map<const MatrixXd>(y.data(), n, st.N + 1);  // (y's head: z_0 .. z_N)
     for (int i = 0; i < st.N; ++i) {
       res.plan.v.col(i) = y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
-      res.plan.v.col(i).noalias() += st.Kp * res.plan.z.col(i);
+      addProduct(st.Kp, res.plan.z.col(i).data(), res.plan.v.col(i).data());
     }
     if (spec_.linear) {
       double dyn = 0.0;  // the condensed solution satisfies the dynamics up to round-off
       VectorXd& d = wk.dyn;
       for (int i = 0; i < st.N; ++i) {
         d = res.plan.z.col(i + 1);
-        d.noalias() -= spec_.A * res.plan.z.col(i);
-        d.noalias() -= spec_.B * res.plan.v.col(i);
+        subProduct(spec_.A, res.plan.z.col(i).data(), d.data());
+        subProduct(spec_.B, res.plan.v.col(i).data(), d.data());
         dyn = std::max(dyn, d.lpNorm<Eigen::Infinity>());
       }
       res.residual = dyn;

@@ -192,6 +192,8 @@ class Level {
   struct Structure;  // the problem's affine structure for one request (defined in level.cpp)
 
  private:
+  /// warmStart, through A and B for a linear level (fast) or the model's calc
+  void warmStartWith(const LevelRequest& req, Plan& p, bool fast) const;
   Structure build(const LevelRequest& req, bool dense) const;
   void build(const LevelRequest& req, bool dense, Structure& st) const;  ///< into st (its buffers reused)
   struct Condensed;  // the condensed QP's set-up for one role and blocking phase (level.cpp)

@@ -71,25 +71,19 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
-// out += A x by plain column loops: a level's row blocks and dynamics are a few columns wide, where
-// a general matrix-vector call costs more than its multiply-adds (DESIGN section 8: a step's work)
-inline void addProduct(const MatrixXd& A, const double* x, double* out) {
+// out += sign A x by plain column loops: a level's row blocks and dynamics are a few columns wide,
+// where a general matrix-vector call costs more than its multiply-adds (DESIGN section 8)
+template <int Sign>
+inline void accumulateProduct(const MatrixXd& A, const double* x, double* out) {
   const Index r = A.rows(), c = A.cols();
   const double* a = A.data();
   for (Index j = 0; j < c; ++j, a += r) {
-    const double xj = x[j];
+    const double xj = Sign * x[j];
     for (Index i = 0; i < r; ++i) out[i] += a[i] * xj;
   }
 }
-// out -= A x (the same loops)
-inline void subProduct(const MatrixXd& A, const double* x, double* out) {
-  const Index r = A.rows(), c = A.cols();
-  const double* a = A.data();
-  for (Index j = 0; j < c; ++j, a += r) {
-    const double xj = x[j];
-    for (Index i = 0; i < r; ++i) out[i] -= a[i] * xj;
-  }
-}
+inline void addProduct(const MatrixXd& A, const double* x, double* out) { accumulateProduct<1>(A, x, out); }
+inline void subProduct(const MatrixXd& A, const double* x, double* out) { accumulateProduct<-1>(A, x, out); }
 }  // namespace
 
 // Multiple-shooting form of one request: y = [z_0; ...; z_N; w_0; ...; w_{nb-1}],
@@ -941,7 +935,7 @@ void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
 // The per-solve workspace: every buffer of a step's problem, kept between solves.
 struct Level::Work {
   Structure st;
-  VectorXd psi, Rs, en, gn, em, hiBuf, offBuf, y, Z, shift, wc, wh, dyn, yc, zc;
+  VectorXd psi, hiBuf, offBuf, y, Z, shift, wc, wh, dyn, yc, zc;
   MatrixXd wLo, wHi;
   solver::QpProblem qp;
   solver::QpSolution sol;

@@ -251,3 +251,23 @@ TEST(Cli, BenchComparesControllersThatDifferOnlyInTheirSolvers) {
   EXPECT_TRUE(b["ratios"].contains("tmpc-ipm/tmpc")) << b["ratios"].dump();
   EXPECT_FALSE(b["ratios"].contains("tmpc-ipm/parent-child"));  // the stack differs in more than its solvers
 }
+
+// A run that ends before the last phase says why: case study 1 with the Parent's target 200 away
+// from the Child's (outside r (+) E_P) never hands over, and the note gives both distances, on the
+// terminal and in summary.json; the example itself reaches the secondary and has no note.
+TEST(Cli, ARunThatNeverHandsOverSaysWhyAndTheExampleDoesNot) {
+  Json c = caseStudy1();
+  c["controllers"]["parent-child"]["levels"][0]["target"] = {200, 0};
+  const fs::path dir = e2e::scratch("phase-note");
+  std::ofstream(dir / "far.json") << c.dump(2);
+  const Cli r = runCli("run " + (dir / "far.json").string() + " --controller parent-child -o " + (dir / "far").string(), kStdout);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "note: parent-child: the run ended with parent-child/parent 1 active (no hand-over to the secondary)")) << r.out;
+  const std::string note = json::readFile((dir / "far" / "parent-child" / "summary.json").string())["phase_note"].get<std::string>();
+  EXPECT_TRUE(contains(note, "the target of parent-child/child lies 123.2 outside that set")) << note;
+  EXPECT_TRUE(json::readFile((dir / "far" / "parent-child" / "summary.json").string())["phase_switch_steps"].empty());
+  const Cli ok = runCli("run " + e2e::example("cs1-linear.json") + " --controller parent-child -o " + (dir / "ok").string(), kStdout);
+  ASSERT_EQ(ok.rc, 0) << ok.out;
+  EXPECT_FALSE(contains(ok.out, "note:")) << ok.out;
+  EXPECT_EQ(json::readFile((dir / "ok" / "parent-child" / "summary.json").string())["phase_note"].get<std::string>(), "");
+}

@@ -201,3 +201,4 @@ TEST(Design, StackRulesNameTheLevelThatBreaksThem) {
   choice.levels[0].spec.updateEvery = 2;  // 5 is not a multiple of the Child's 2
   EXPECT_THROW(design::checkStack(choice), ConfigError);
 }
+

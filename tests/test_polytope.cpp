@@ -206,3 +206,33 @@ TEST(Polytope, HullOfPointsAndOrderedVertices) {
   EXPECT_THROW(Polytope::box(VectorXd::Constant(2, -1), VectorXd::Constant(2, std::numeric_limits<double>::infinity())).vertices(),
                pcmpc::Error);
 }
+
+// distance() is max_i (H_i x - h_i) / |H_i| over the nonzero rows (a zero row with a negative
+// bound: +inf), checked row by row against that definition, on sets of more than one chunk of
+// rows (the implementation works in chunks of 64) and with unnormalised rows.
+TEST(Polytope, DistanceIsTheLargestScaledExcessOverTheFacets) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> nd;
+  std::uniform_real_distribution<double> scale(0.1, 10.0);
+  for (int n : {1, 2, 3, 7}) {
+    for (int k : {1, 5, 63, 64, 65, 200}) {
+      MatrixXd H = MatrixXd::NullaryExpr(k, n, [&] { return nd(rng); });
+      for (int i = 0; i < k; ++i) H.row(i) *= scale(rng);  // rows of very different norms
+      const VectorXd h = VectorXd::NullaryExpr(k, [&] { return nd(rng); });
+      const Polytope P(H, h);
+      for (int trial = 0; trial < 20; ++trial) {
+        const VectorXd x = 3.0 * VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+        double ref = -std::numeric_limits<double>::infinity();
+        for (int i = 0; i < k; ++i) ref = std::max(ref, (H.row(i).dot(x) - h(i)) / H.row(i).norm());
+        EXPECT_NEAR(P.distance(x), ref, 1e-12 * (1.0 + std::abs(ref))) << "n " << n << " k " << k;
+        EXPECT_EQ(P.contains(x, 0.0), ref <= 0.0) << "n " << n << " k " << k;
+      }
+    }
+  }
+  // zero rows: ignored with a nonnegative bound, +inf (an empty set) with a negative one
+  MatrixXd H(3, 2);
+  H << 1, 0, 0, 0, 0, 2;
+  const VectorXd x = (VectorXd(2) << 0.5, -1.0).finished();
+  EXPECT_NEAR(Polytope(H, (VectorXd(3) << 1, 0, 1).finished()).distance(x), -0.5, 1e-15);
+  EXPECT_EQ(Polytope(H, (VectorXd(3) << 1, -1, 1).finished()).distance(x), std::numeric_limits<double>::infinity());
+}

@@ -102,6 +102,8 @@ int cmdRun(const Args& a) {
               cell("%.3f", j.perIteration.median), cell("%.3f", j.perIteration.p95)},
              j.complete ? "" : (j.error.empty() ? "  (incomplete)" : "  (failed)"));
   }
+  for (const auto& j : summaries)
+    if (!j.phaseNote.empty()) std::printf("\nnote: %s: %s\n", j.controller.c_str(), j.phaseNote.c_str());
   std::printf("\nresults in %s\n", dir.c_str());
   for (const auto& f : failures) std::fprintf(stderr, "pcmpc: error: %s\n", f.c_str());
   if (!failures.empty()) return 1;

@@ -94,6 +94,10 @@ class Controller {
   /// The actual state x within the lowest level's terminal set enlarged by its tube and one
   /// disturbance step of W (infinity-norm box): the neighbourhood of the target a run should reach.
   virtual bool converged(const Eigen::VectorXd& x, const sets::Polytope& W) const = 0;
+  /// Why the last step was still in a phase before the last one (a Parent not dropped, no hand-over
+  /// to the secondary): how far the nominal of the level below was from the switch set r (+) E,
+  /// and whether its own target lies in that set. Empty when the last phase was reached.
+  virtual std::string phaseNote() const { return {}; }
   /// Per level (a secondary last): whether its tube guarantee holds.
   virtual std::vector<TubeGuarantee> tubeGuarantees() const = 0;
 

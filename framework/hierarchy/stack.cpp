@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cstdio>
 #include <condition_variable>
 #include <exception>
 #include <mutex>
@@ -510,7 +511,8 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
   if (top_ > 0) {
     const LevelSpec& ts = levels_[static_cast<size_t>(top_)].spec();
     scratchE_ = plans_[static_cast<size_t>(top_ - 1)].state(k) - ts.target;
-    if (ts.tube.polytope.contains(scratchE_, 1e-9)) {
+    switchDistance_ = ts.tube.polytope.distance(scratchE_);
+    if (switchDistance_ <= 1e-9) {
       if (top_ == 1 && secondary_) {
         handoverPending_ = true;  // decided at the next step, on the secondary's feasibility there
       } else {
@@ -521,7 +523,27 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
       }
     }
   }
+  lastK_ = k;
   rec.totalMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() - rec.asyncWaitMs;
+}
+
+std::string StackController::phaseNote() const {
+  if (lastK_ < 0 || top_ <= 0 || handoverPending_ || levels_.size() < 2) return {};
+  const LevelSpec& up = levels_[static_cast<size_t>(top_)].spec();
+  const LevelSpec& low = levels_[static_cast<size_t>(top_ - 1)].spec();
+  const double own = up.tube.polytope.distance(low.target - up.target);
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%.4g", switchDistance_);
+  std::string note = "the run ended with " + up.name + " active" + (top_ == 1 && secondary_ ? " (no hand-over to the secondary)" : "") +
+                     ": at k = " + std::to_string(lastK_) + " the nominal of " + low.name + " was " + buf + " outside r (+) E of " + up.name +
+                     " (it is dropped once that nominal is inside; paper section \"Stability\")";
+  std::snprintf(buf, sizeof buf, "%.4g", own);
+  if (own > 1e-9)
+    note += "; the target of " + low.name + " lies " + buf + " outside that set, so its nominal settles outside it: move the targets so that r(" +
+            low.name + ") - r(" + up.name + ") is inside E(" + up.name + ")";
+  else
+    note += "; the target of " + low.name + " lies inside it: a longer run may switch";
+  return note;
 }
 
 void StackController::forceResolve(long at, bool triggered) {

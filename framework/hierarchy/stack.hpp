@@ -61,6 +61,7 @@ class StackController final : public Controller {
   int deferredHandovers() const override { return deferredHandovers_; }
   bool nominalInTerminal(const Eigen::VectorXd& z) const override;
   bool converged(const Eigen::VectorXd& x, const sets::Polytope& W) const override;
+  std::string phaseNote() const override;
   std::vector<TubeGuarantee> tubeGuarantees() const override;
   int numLevels() const { return static_cast<int>(levels_.size()); }
   const Level& level(int l) const { return levels_[static_cast<size_t>(l)]; }
@@ -112,6 +113,8 @@ class StackController final : public Controller {
   double adoptAsync(long k);  ///< the plan due at k, if any; returns the wait in ms
   void launchAsync(long k);
   int triggered_ = 0, deferredHandovers_ = 0;
+  long lastK_ = -1;
+  double switchDistance_ = 0.0;  ///< at the last step: the level below's nominal beyond r_top (+) E_top
 };
 
 }  // namespace pcmpc::hierarchy

@@ -81,6 +81,7 @@ json toJson(const sim::RunSummary& s) {
           {"triggered_parent_resolves", s.triggeredParentResolves},
           {"deferred_handovers", s.deferredHandovers},
           {"phase_switch_steps", s.phaseSwitchSteps},
+          {"phase_note", s.phaseNote},
           {"warm_start_max_violation", warm},
           {"plan_residuals", residuals},
           {"solve_time_ms", times},

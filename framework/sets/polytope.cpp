@@ -78,6 +78,12 @@ Polytope::Polytope(MatrixXd H, VectorXd h) : H_(std::move(H)), h_(std::move(h)) 
                      std::to_string(h_.size()));
   if (!H_.allFinite()) throw NumericalError("Polytope: H has non-finite entries");
   if (h_.hasNaN()) throw NumericalError("Polytope: h has NaN entries");
+  invNorm_.resize(H_.rows());  // distance(): one division-free pass per point (zero rows: 0)
+  for (Index i = 0; i < H_.rows(); ++i) {
+    const double nrm = H_.row(i).norm();
+    invNorm_(i) = nrm > 0 ? 1.0 / nrm : 0.0;
+    zeroRows_ = zeroRows_ || nrm == 0;
+  }
 }
 
 Polytope Polytope::box(const VectorXd& lower, const VectorXd& upper) {
@@ -236,12 +242,26 @@ double Polytope::violation(const VectorXd& x) const {
 
 double Polytope::distance(const VectorXd& x) const {
   requireSize(x, dim(), "Polytope::distance: point");
+  // column by column over chunks of rows (contiguous, no allocation), then the largest scaled excess
   double d = -kInf;
-  for (Index i = 0; i < numConstraints(); ++i) {
-    const double nrm = H_.row(i).norm();
-    const double r = H_.row(i).dot(x) - h_(i);
-    if (nrm > 0) d = std::max(d, r / nrm);
-    else if (r > 0) d = kInf;  // a zero row with a negative bound: the set is empty
+  const Index k = numConstraints(), n = dim();
+  constexpr Index kChunk = 64;
+  double r[kChunk];
+  for (Index i0 = 0; i0 < k; i0 += kChunk) {
+    const Index c = std::min(kChunk, k - i0);
+    for (Index i = 0; i < c; ++i) r[i] = -h_(i0 + i);
+    for (Index j = 0; j < n; ++j) {
+      const double xj = x(j);
+      const double* col = H_.data() + j * k + i0;
+      for (Index i = 0; i < c; ++i) r[i] += col[i] * xj;
+    }
+    const double* inv = invNorm_.data() + i0;
+    if (!zeroRows_)
+      for (Index i = 0; i < c; ++i) d = std::max(d, r[i] * inv[i]);
+    else
+      for (Index i = 0; i < c; ++i)
+        if (inv[i] > 0) d = std::max(d, r[i] * inv[i]);
+        else if (r[i] > 0) d = kInf;  // a zero row with a negative bound: the set is empty
   }
   return d;
 }

@@ -104,6 +104,8 @@ class Polytope : public SupportSet {
  private:
   Eigen::MatrixXd H_;
   Eigen::VectorXd h_;
+  Eigen::VectorXd invNorm_;  ///< 1 / |H_i| (0 for a zero row), for distance()
+  bool zeroRows_ = false;    ///< some row of H is 0
 };
 
 }  // namespace pcmpc::sets

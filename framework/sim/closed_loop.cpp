@@ -87,6 +87,7 @@ RunResult runClosedLoop(hierarchy::Controller& c, const design::System& sys, con
   s.totalCost = cost;
   s.converged = c.converged(xf, sys.W);
   s.nominalInTerminal = !r.steps.empty() && c.nominalInTerminal(r.steps.back().z);
+  s.phaseNote = c.phaseNote();
   s.inputSaturations = saturations;
   s.maxInputExcess = maxExcess;
   s.finalState = xf;

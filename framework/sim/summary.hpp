@@ -59,6 +59,7 @@ struct RunSummary {
   AsyncSummary async;
   int triggeredParentResolves = 0, deferredHandovers = 0;
   std::vector<long> phaseSwitchSteps;
+  std::string phaseNote;  ///< hierarchy::Controller::phaseNote after the last step (empty: the last phase reached)
   std::vector<hierarchy::TubeGuarantee> tubeGuarantees;
   /// Tube violations summed over the levels.
   int tubeViolations() const {

@@ -964,6 +964,7 @@ struct Level::Work {
   };
   std::deque<Spread> spreads;  ///< (a deque: the pointers stay valid as it grows)
   long lastK = 0;
+  int lastN = -1, lastNb = -1;  ///< the horizon and input blocks of the last solve (its last stage and block)
   Index lastKept = 0;            ///< rows of qp.Ain the last solve used (beyond: 0 x <= 1)
   std::vector<int> keptOf;      ///< global row -> its row in qp.Ain, or -1
   std::vector<int> blockOfKept;  ///< row of qp.Ain -> its block
@@ -985,6 +986,7 @@ void Level::reset() {
   lastNlpOk_ = false;
   work_.work->lastActive.clear();
   work_.work->lastK = 0;
+  work_.work->lastN = work_.work->lastNb = -1;
 }
 
 LevelResult Level::solve(const LevelRequest& req) {
@@ -1264,16 +1266,24 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       }
       wk.ws.activeSet.clear();
       const long dk = req.k - wk.lastK, db = req.k / spec_.blocking - wk.lastK / spec_.blocking;
+      auto hint = [&](const MatrixXd* A, long zi, long wb, Index r) {  // row r of that block, if kept
+        if (wk.ws.activeSet.size() >= static_cast<size_t>(nc)) return;  // (at most nc: no allocation)
+        for (const auto& blk : st.rows)
+          if (blk.Ap == A && blk.zi == zi && blk.wb == wb) {
+            const int at = wk.keptOf[static_cast<size_t>(blk.off + r)];
+            if (at >= 0) wk.ws.activeSet.push_back(at);
+            return;
+          }
+      };
       for (const auto& a : wk.lastActive) {
         const bool initial = a.A == &negTubeH_;
         const long zi = a.zi < 0 ? -1 : (initial ? 0 : a.zi - dk), wb = a.wb < 0 ? -1 : a.wb - db;
-        if ((a.zi >= 0 && zi < 0) || (a.wb >= 0 && wb < 0)) continue;  // shifted out of the horizon
-        for (const auto& blk : st.rows)
-          if (blk.Ap == a.A && blk.zi == zi && blk.wb == wb) {
-            const int at = wk.keptOf[static_cast<size_t>(blk.off + a.r)];
-            if (at >= 0) wk.ws.activeSet.push_back(at);
-            break;
-          }
+        if ((a.zi >= 0 && zi >= 0) || (a.wb >= 0 && wb >= 0)) hint(a.A, zi, wb, a.r);  // else shifted out of the horizon
+        // the stages (input blocks) new at the horizon's end: what was active at the last one, again
+        if (!initial && a.zi >= 0 && a.zi == wk.lastN)
+          for (long s = std::max(0L, zi + 1); s <= st.N; ++s) hint(a.A, s, wb, a.r);
+        if (a.wb >= 0 && a.wb == wk.lastNb - 1)
+          for (long b = std::max(0L, wb + 1); b < st.nb; ++b) hint(a.A, zi, b, a.r);
       }
       spec_.qp->solveInto(qp, &wk.ws, sol);
       if (sol.ok()) {
@@ -1284,6 +1294,8 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
           wk.lastActive.push_back({blk.Ap, blk.zi, blk.wb, wk.rowOfKept[static_cast<size_t>(a)]});
         }
         wk.lastK = req.k;
+        wk.lastN = st.N;
+        wk.lastNb = st.nb;
       }
     }
     spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,

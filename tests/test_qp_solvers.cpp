@@ -100,6 +100,27 @@ TEST(QpSolvers, WarmStartGivesTheSameAnswerInFewerIterations) {
   EXPECT_LT(warmTotal, coldTotal / 2);
 }
 
+// prepare(H) factorises ahead (DESIGN section 8): the solves that follow, with that Hessian and
+// with others beyond the kept ones, give bit for bit what a solver without it gives; a Hessian that
+// is not positive definite is left to the solve, which reports it.
+TEST(QpSolvers, PreparedHessiansGiveTheSameAnswers) {
+  auto prepared = load("dense-active-set"), plain = load("dense-active-set");
+  std::mt19937 rng(21);
+  std::vector<QpProblem> ps;
+  for (int i = 0; i < 12; ++i) ps.push_back(randomQp(rng, 20 + i, 80, i % 3, false));
+  for (const auto& p : ps) prepared->prepare(p.H);  // more than the 8 kept: the first ones are dropped
+  for (const auto& p : ps) {
+    const auto a = prepared->solve(p), b = plain->solve(p);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_EQ(a.x, b.x);
+    EXPECT_EQ(a.iterations, b.iterations);
+  }
+  QpProblem bad = ps.front();
+  bad.H(0, 0) = -1.0;
+  prepared->prepare(bad.H);
+  EXPECT_EQ(prepared->solve(bad).status, solver::QpStatus::NumericalFailure);
+}
+
 TEST(QpSolvers, BadlyScaledCondensedMpcQpOfCaseStudy1) {
   // states ~1e3, objective ~1e8, inputs of a few units, terminal equality z_N = 0. From 2700 the
   // problem is infeasible (2 sqrt(2700 / 2.86) = 61.5 > 60 steps), from 2000 it is feasible.

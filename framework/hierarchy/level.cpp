@@ -927,7 +927,8 @@ void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
     req.fixInitialState = fixInitialState;
     const Structure st = build(req, false);
     if (spec_.qpLarge && !fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)) return;
-    condensed(st, req);
+    const Condensed& c = condensed(st, req);
+    spec_.qp->prepare(c.H);  // each phase's Hessian factorised now, not at its first solve
     maxRows_ = std::max(maxRows_, st.numRows());
   }
 }

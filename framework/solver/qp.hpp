@@ -50,6 +50,9 @@ class QpSolver {
   /// The solver's stage-structured interface (solver/ocp_qp.hpp) when it exploits the stages of a
   /// level's problem directly; nullptr (the default) when it takes condensed dense QPs only.
   virtual StagedQpSolver* staged() { return nullptr; }
+  /// Set-up (DESIGN section 8): a Hessian that solves will use, given before the first of them so
+  /// that a solver that factorises it can do so now, outside the control loop. Default: nothing.
+  virtual void prepare(const Eigen::MatrixXd& H) { (void)H; }
   /// Deadline mode: a wall-clock budget in seconds for the solves that follow (0: none), on top
   /// of the plugin's own time_limit option (the smaller one holds); a solve that runs out of it
   /// ends with QpStatus::TimeLimit. Returns false when the solver cannot honour a budget.

@@ -32,6 +32,11 @@ class GoldfarbIdnani final : public solver::QpSolver {
     opt_.timeLimit = solver::combinedTimeLimit(optionTimeLimit_, seconds);
     return true;
   }
+  /// Factorises H now (kept among the last keptFactorizations Hessians; a solve with an equal H
+  /// reuses it). A Hessian that is not positive definite is left to the solve, which reports it.
+  void prepare(const Eigen::MatrixXd& H) override {
+    if (opt_.keptFactorizations > 0 && H.rows() == H.cols()) factorize(H);
+  }
   solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm) override;
   /// The same into `out` (its buffers reused: no allocation once the sizes have been seen).
   void solveInto(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out) override;

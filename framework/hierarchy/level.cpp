@@ -380,11 +380,17 @@ namespace {
 // w of a plan: v - Kp z - o at each block's first step (into w).
 void blockInputs(const Level::Structure& st, const Plan& p, VectorXd& w) {
   if (w.size() < st.m * st.nb) w.resize(st.m * st.nb);  // grows only (phases differ in blocks): the head
-  for (int b = 0; b < st.nb; ++b) {
-    int first = 0;
-    while (st.blk[static_cast<size_t>(first)] != b) ++first;
+  auto fromStep = [&](int b, int first) {  // block b's input from its first step
     w.segment(st.m * b, st.m) = p.v.col(first) - st.o.col(first);
     subProduct(st.Kp, p.z.col(first).data(), w.data() + st.m * b);
+  };
+  int next = 0;  // blocks start in order along the horizon: one pass finds every first step
+  for (int i = 0; i < st.N && next < st.nb; ++i)
+    if (st.blk[static_cast<size_t>(i)] == next) fromStep(next++, i);
+  for (int b = next; b < st.nb; ++b) {  // (a block pattern out of order: searched for)
+    int first = 0;
+    while (st.blk[static_cast<size_t>(first)] != b) ++first;
+    fromStep(b, first);
   }
 }
 // Largest violation of the structured rows, and of the block parametrisation, by a plan (the
@@ -394,16 +400,17 @@ double rowsViolation(const Level::Structure& st, const Plan& p) {
   VectorXd& t = st.t1;
   blockInputs(st, p, w);
   double viol = -kInf;
-  for (const auto& blk : st.rows) {
-    const Index k = blk.A().rows();
-    if (!k) continue;
-    if (t.size() < k) t.resize(k);  // grows only: the head
-    auto lhs = t.head(k);
-    lhs = -st.b(blk);
-    addProduct(blk.A(), blk.zi >= 0 ? p.z.col(blk.zi).data() : w.data() + st.m * blk.wb, lhs.data());
-    viol = std::max(viol, lhs.maxCoeff());
+  // every block's rows at its place in bAll's numbering, then one pass for max (A (.) - b)
+  const Index used = st.numRows();
+  if (t.size() < std::max(used, st.m)) t.resize(std::max(used, st.m));  // grows only: the head
+  if (used > 0) {
+    auto lhs = t.head(used);
+    lhs = -st.bAll.head(used);
+    for (const auto& blk : st.rows)
+      if (blk.A().rows())
+        addProduct(blk.A(), blk.zi >= 0 ? p.z.col(blk.zi).data() : w.data() + st.m * blk.wb, lhs.data() + blk.off);
+    viol = lhs.maxCoeff();
   }
-  if (t.size() < st.m) t.resize(st.m);
   for (int i = 0; i < st.N; ++i) {
     auto vi = t.head(st.m);
     vi = w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i) - p.v.col(i);

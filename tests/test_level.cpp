@@ -201,3 +201,39 @@ TEST(Level, ASolveReportsItsStatusAsAnEnum) {
   EXPECT_TRUE(bad.infeasible);
   EXPECT_EQ(bad.describe(), "infeasible");
 }
+
+// The warm start carries the rows active at the horizon's last stage to the stage that enters it:
+// on case study 1's first steps (no disturbance) the Child's active set moves with the horizon, so
+// steps 1-4 are optimal at their warm start (0 rows added or dropped; without the carried rows
+// each needed 1: the new last stage's), with the same plan as a cold solve.
+TEST(Level, TheRowsActiveAtTheLastStageWarmStartTheStageThatEntersTheHorizon) {
+  auto s = config::loadSetup(cs1(), "", {"parent-child"});
+  auto& stack = *s.controllers[0].controller;
+  hierarchy::Level parent = stack.level(1);
+  hierarchy::Level child = stack.level(0), cold = stack.level(0).replica();
+  hierarchy::LevelRequest pr;
+  pr.k = 0;
+  pr.anchor = s.simulation.x0;
+  const auto rp = parent.solve(pr);
+  ASSERT_TRUE(rp.solved);
+  hierarchy::Plan last;
+  for (long k = 0; k < 5; ++k) {  // (at k = 5 the Child's active set changes)
+    hierarchy::LevelRequest cr;
+    cr.k = k;
+    cr.anchor = k == 0 ? s.simulation.x0 : last.state(k);  // the nominal's own next state
+    cr.warmStartState = cr.anchor;
+    cr.parent = &rp.plan;
+    cr.parentSpec = &parent.spec();
+    cr.previous = k > 0 ? &last : nullptr;
+    const auto r = child.solve(cr);
+    ASSERT_TRUE(r.solved) << "k = " << k << ": " << r.describe();
+    if (k > 0) {
+      EXPECT_EQ(r.iterations, 0) << "k = " << k;
+    }
+    cold.reset();  // no warm start: the same optimum
+    const auto rc = cold.solve(cr);
+    ASSERT_TRUE(rc.solved);
+    EXPECT_LT((rc.plan.z - r.plan.z).lpNorm<Eigen::Infinity>(), 1e-6 * (1.0 + r.plan.z.lpNorm<Eigen::Infinity>())) << "k = " << k;
+    last = r.plan;
+  }
+}

@@ -384,14 +384,11 @@ void blockInputs(const Level::Structure& st, const Plan& p, VectorXd& w) {
     w.segment(st.m * b, st.m) = p.v.col(first) - st.o.col(first);
     subProduct(st.Kp, p.z.col(first).data(), w.data() + st.m * b);
   };
-  int next = 0;  // blocks start in order along the horizon: one pass finds every first step
+  // control::blockPattern's blocks start in order along the horizon: one pass finds every first step
+  int next = 0;
   for (int i = 0; i < st.N && next < st.nb; ++i)
     if (st.blk[static_cast<size_t>(i)] == next) fromStep(next++, i);
-  for (int b = next; b < st.nb; ++b) {  // (a block pattern out of order: searched for)
-    int first = 0;
-    while (st.blk[static_cast<size_t>(first)] != b) ++first;
-    fromStep(b, first);
-  }
+  if (next < st.nb) throw Error("Level: the input blocks do not start in order along the horizon");
 }
 // Largest violation of the structured rows, and of the block parametrisation, by a plan (the
 // structure's scratch vectors: no allocation once they have the sizes).
@@ -1287,11 +1284,16 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         const bool initial = a.A == &negTubeH_;
         const long zi = a.zi < 0 ? -1 : (initial ? 0 : a.zi - dk), wb = a.wb < 0 ? -1 : a.wb - db;
         if ((a.zi >= 0 && zi >= 0) || (a.wb >= 0 && wb >= 0)) hint(a.A, zi, wb, a.r);  // else shifted out of the horizon
-        // the stages (input blocks) new at the horizon's end: what was active at the last one, again
-        if (!initial && a.zi >= 0 && a.zi == wk.lastN)
-          for (long s = std::max(0L, zi + 1); s <= st.N; ++s) hint(a.A, s, wb, a.r);
-        if (a.wb >= 0 && a.wb == wk.lastNb - 1)
-          for (long b = std::max(0L, wb + 1); b < st.nb; ++b) hint(a.A, zi, b, a.r);
+      }
+      // then the stages (input blocks) new at the horizon's end: what was active at the last one,
+      // tried again (after the rows known to be active, which come first within the nc rows)
+      for (const auto& a : wk.lastActive) {
+        const bool initial = a.A == &negTubeH_;
+        const long zi = a.zi < 0 ? -1 : a.zi - dk, wb = a.wb < 0 ? -1 : a.wb - db;
+        if (!initial && a.zi >= 0 && a.zi == wk.lastN && zi >= 0)  // (not when the whole horizon is new)
+          for (long s = zi + 1; s <= st.N; ++s) hint(a.A, s, wb, a.r);
+        if (a.wb >= 0 && a.wb == wk.lastNb - 1 && wb >= 0)
+          for (long b = wb + 1; b < st.nb; ++b) hint(a.A, zi, b, a.r);
       }
       spec_.qp->solveInto(qp, &wk.ws, sol);
       if (sol.ok()) {

@@ -243,21 +243,27 @@ StackController::StackController(std::string name, std::vector<LevelSpec> levels
     if (!s.linear || !s.qp || s.qp->staged())
       throw Error(s.name + ": an asynchronous Parent needs a linear level with a condensed QP solver (its fixed initial state is an equality)");
   }
-  // set up once: every role each level can take (under its parent; top once the levels above are
-  // dropped; the asynchronous Parent's fixed initial state)
+  prepareLevels();
+  reset();
+}
+
+void StackController::prepareLevels() {
+  // set up once: every role each level can take (top once the levels above are dropped; the
+  // asynchronous Parent's fixed initial state; under its parent last, the role it starts in, so
+  // that its Hessians are the newest in a solver's cache of factorisations)
   for (size_t l = 0; l < levels_.size(); ++l) {
-    if (l + 1 < levels_.size()) levels_[l].prepare(&levels_[l + 1].spec());
     levels_[l].prepare(nullptr);
     if (levels_[l].spec().asyncDelay > 0) levels_[l].prepare(nullptr, true);
+    if (l + 1 < levels_.size()) levels_[l].prepare(&levels_[l + 1].spec());
   }
   if (secondary_) secondary_->prepare(nullptr);
-  reset();
 }
 
 StackController StackController::replica() const {
   StackController copy(*this);
   for (size_t l = 0; l < levels_.size(); ++l) copy.levels_[l] = levels_[l].replica();
   if (secondary_) copy.secondary_.emplace(secondary_->replica());
+  copy.prepareLevels();  // the replicas' own solvers factorise now too (the set-ups are shared: found, not rebuilt)
   copy.reset();
   return copy;
 }
@@ -284,6 +290,7 @@ void StackController::reset() {
   inSecondary_ = false;
   handoverPending_ = false;
   deferredHandovers_ = 0;
+  lastK_ = -1;
   resolveAt_ = -1;
   triggered_ = 0;
 }
@@ -511,8 +518,7 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
   if (top_ > 0) {
     const LevelSpec& ts = levels_[static_cast<size_t>(top_)].spec();
     scratchE_ = plans_[static_cast<size_t>(top_ - 1)].state(k) - ts.target;
-    switchDistance_ = ts.tube.polytope.distance(scratchE_);
-    if (switchDistance_ <= 1e-9) {
+    if (ts.tube.polytope.contains(scratchE_, 1e-9)) {
       if (top_ == 1 && secondary_) {
         handoverPending_ = true;  // decided at the next step, on the secondary's feasibility there
       } else {
@@ -528,12 +534,20 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
 }
 
 std::string StackController::phaseNote() const {
-  if (lastK_ < 0 || top_ <= 0 || handoverPending_ || levels_.size() < 2) return {};
+  if (lastK_ < 0 || top_ <= 0 || levels_.size() < 2) return {};
   const LevelSpec& up = levels_[static_cast<size_t>(top_)].spec();
   const LevelSpec& low = levels_[static_cast<size_t>(top_ - 1)].spec();
+  if (handoverPending_)  // the nominal is inside r (+) E; the secondary's problem decides
+    return "the run ended with " + up.name + " active: the hand-over to the secondary was due" +
+           (deferredHandovers_ > 0 ? " and deferred " + std::to_string(deferredHandovers_) +
+                                         " times (the secondary's problem was infeasible at x_k; deferred_handovers)"
+                                   : " at the last step");
+  const Plan& below = plans_[static_cast<size_t>(top_ - 1)];
+  const double now = below.covers(lastK_, 0) ? up.tube.polytope.distance(below.state(lastK_) - up.target)
+                                             : std::numeric_limits<double>::quiet_NaN();
   const double own = up.tube.polytope.distance(low.target - up.target);
   char buf[160];
-  std::snprintf(buf, sizeof buf, "%.4g", switchDistance_);
+  std::snprintf(buf, sizeof buf, "%.4g", now);
   std::string note = "the run ended with " + up.name + " active" + (top_ == 1 && secondary_ ? " (no hand-over to the secondary)" : "") +
                      ": at k = " + std::to_string(lastK_) + " the nominal of " + low.name + " was " + buf + " outside r (+) E of " + up.name +
                      " (it is dropped once that nominal is inside; paper section \"Stability\")";

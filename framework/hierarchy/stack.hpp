@@ -113,8 +113,8 @@ class StackController final : public Controller {
   double adoptAsync(long k);  ///< the plan due at k, if any; returns the wait in ms
   void launchAsync(long k);
   int triggered_ = 0, deferredHandovers_ = 0;
-  long lastK_ = -1;
-  double switchDistance_ = 0.0;  ///< at the last step: the level below's nominal beyond r_top (+) E_top
+  long lastK_ = -1;  ///< the last step (phaseNote)
+  void prepareLevels();  ///< set-up of every level's roles (Level::prepare)
 };
 
 }  // namespace pcmpc::hierarchy

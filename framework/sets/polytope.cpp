@@ -81,8 +81,8 @@ Polytope::Polytope(MatrixXd H, VectorXd h) : H_(std::move(H)), h_(std::move(h)) 
   invNorm_.resize(H_.rows());  // distance(): one division-free pass per point (zero rows: 0)
   for (Index i = 0; i < H_.rows(); ++i) {
     const double nrm = H_.row(i).norm();
-    invNorm_(i) = nrm > 0 ? 1.0 / nrm : 0.0;
-    zeroRows_ = zeroRows_ || nrm == 0;
+    invNorm_(i) = nrm > 0 && std::isfinite(1.0 / nrm) ? 1.0 / nrm : 0.0;  // (a subnormal norm: as a zero row)
+    zeroRows_ = zeroRows_ || invNorm_(i) == 0.0;
   }
 }
 

@@ -129,10 +129,10 @@ const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H
                                                        factorizations_.begin() + static_cast<long>(i) + 1, factorizations_.end());
       return &factorizations_.back();
     }
-  if (factorizations_.size() >= opt_.keptFactorizations) factorizations_.erase(factorizations_.begin());
   Factorization f;
   f.H = H;
-  if (!compute(f)) return nullptr;
+  if (!compute(f)) return nullptr;  // (a Hessian that is not positive definite evicts nothing)
+  if (factorizations_.size() >= opt_.keptFactorizations) factorizations_.erase(factorizations_.begin());
   factorizations_.push_back(std::move(f));
   return &factorizations_.back();
 }

@@ -202,3 +202,25 @@ TEST(Design, StackRulesNameTheLevelThatBreaksThem) {
   EXPECT_THROW(design::checkStack(choice), ConfigError);
 }
 
+
+// The hand-over needs the Child's target inside r (+) E_P (its nominal settles there): a Parent
+// target 200 away from the Child's is warned about, naming both levels; cs1's 40 is not.
+TEST(Design, AChildTargetOutsideTheParentTubeAtItsTargetIsWarnedAbout) {
+  plugin::Registry reg;
+  const design::System sys = cs1System();
+  design::ControllerChoice choice = cs1Stack(sys, reg);
+  choice.secondary->spec.horizon = 11;
+  choice.levels.back().spec.target = (VectorXd(2) << 200, 0).finished();
+  design::Designer designer(sys, (VectorXd(2) << 2700, 0).finished());
+  designer.design(choice);
+  int found = 0;
+  for (const std::string& w : designer.warnings())
+    found += w.find("parent-child/parent 1: the target of parent-child/child lies 123.2 outside r (+) E") != std::string::npos;
+  EXPECT_EQ(found, 1);
+  // the example's targets (Parent [40, 0], Child [0, 0]): no such warning
+  design::Designer ok(sys, (VectorXd(2) << 2700, 0).finished());
+  design::ControllerChoice c2 = cs1Stack(sys, reg);
+  c2.secondary->spec.horizon = 11;
+  ok.design(c2);
+  EXPECT_TRUE(ok.warnings().empty());
+}

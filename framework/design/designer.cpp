@@ -646,6 +646,22 @@ struct Designer::Impl {
         warnings.push_back(up.name + ": could not show E subset of the controllable set of the controller that takes over (paper eq. EP_stability): " +
                            reports[l].epStability->reason);
     }
+    // The hand-over (paper section "Stability"): the lowest Parent is dropped once the Child's
+    // nominal enters r (+) E_P, and that nominal settles at the Child's own target. (Higher levels'
+    // targets may be waypoints that the nominal below only passes through: not checked.)
+    if (specs.size() > 1) {
+      const auto& up = specs[1];
+      const auto& low = specs[0];
+      const double out = up.tube.polytope.distance(low.target - up.target);
+      if (out > 1e-9) {
+        std::ostringstream os;
+        os.precision(4);
+        os << out;
+        warnings.push_back(up.name + ": the target of " + low.name + " lies " + os.str() + " outside r (+) E of " + up.name +
+                           " (a facet distance): the Child's nominal settles outside the hand-over set, so the secondary takes over "
+                           "only if the Child's path crosses it; choose targets whose difference lies inside E");
+      }
+    }
     if (specs.back().linear) {
       report.ray = rayFrom(specs.back());
       report.controllableVertices = controllableVertices(specs.back(), specs.back().terminal);

@@ -237,3 +237,90 @@ TEST(Level, TheRowsActiveAtTheLastStageWarmStartTheStageThatEntersTheHorizon) {
     last = r.plan;
   }
 }
+
+// Set up once (DESIGN section 8): a linear level hands its solver the Hessian of every role and
+// blocking phase at set-up (Level::prepare), so that case study 1's closed loops -- the stack's
+// Parent, Child and secondary, and the TMPC -- factorise no Hessian in their 60 steps. The counts
+// are the solver's own (QpSolver::factorizations); a prepare that did nothing would leave them at
+// 0 before the loop and have the loop's first solves add them.
+TEST(Level, PreparedLevelsFactoriseNoHessianInTheClosedLoop) {
+  auto s = config::loadSetup(cs1(), "", {"parent-child", "tmpc"});
+  ASSERT_EQ(s.controllers.size(), 2u);
+  for (auto& entry : s.controllers) {
+    auto& c = *entry.controller;
+    std::vector<const solver::QpSolver*> solvers;
+    for (int l = 0; l < c.numLevels(); ++l) solvers.push_back(c.level(l).spec().qp.get());
+    if (c.secondary()) solvers.push_back(c.secondary()->spec().qp.get());
+    std::vector<long> before;
+    for (const auto* q : solvers) {
+      ASSERT_NE(q, nullptr);
+      before.push_back(q->factorizations());
+      EXPECT_GT(before.back(), 0) << c.name() << ": nothing factorised at set-up";
+    }
+    c.reset();
+    auto data = s.system.model->createData();
+    VectorXd x = s.simulation.x0;
+    hierarchy::StepRecord r;
+    for (long k = 0; k < s.simulation.steps; ++k) {
+      c.step(k, x, r);
+      s.system.model->calc(*data, x, r.u);
+      x = data->xnext;
+    }
+    for (size_t i = 0; i < solvers.size(); ++i)
+      EXPECT_EQ(solvers[i]->factorizations(), before[i]) << c.name() << ", solver " << i << ": factorised in the loop";
+    for (const auto& st : c.stats()) EXPECT_GT(st.solves, 0) << c.name() << ": " << st.name;
+  }
+}
+
+// A warm level solves the set-up's problem with every row (its matrices built once, DESIGN
+// section 8); a cold one only the rows that can be active (DESIGN section 6). Both give the same
+// optimum: case study 1's Parent at its second solve (k = 6, six new stages at its horizon's end)
+// and its Child at k = 1 pushed off its nominal path (the anchor moved, so that the warm start
+// is not optimal), each against a cold replica.
+TEST(Level, AWarmLevelSolvesEveryRowAndGetsTheOptimumOfTheRowsThatCanBeActive) {
+  auto s = config::loadSetup(cs1(), "", {"parent-child"});
+  auto& stack = *s.controllers[0].controller;
+  hierarchy::Level parent = stack.level(1), parentCold = stack.level(1).replica();
+  hierarchy::Level child = stack.level(0), childCold = stack.level(0).replica();
+  auto same = [](const hierarchy::Plan& a, const hierarchy::Plan& b) {
+    return (a.z - b.z).lpNorm<Eigen::Infinity>() <= 1e-6 * (1.0 + a.z.lpNorm<Eigen::Infinity>()) &&
+           (a.v - b.v).lpNorm<Eigen::Infinity>() <= 1e-6 * (1.0 + a.v.lpNorm<Eigen::Infinity>());
+  };
+  hierarchy::LevelRequest pr;
+  pr.k = 0;
+  pr.anchor = s.simulation.x0;
+  const auto p0 = parent.solve(pr);
+  ASSERT_TRUE(p0.solved);
+  EXPECT_GT(p0.qpRows, 0);
+  hierarchy::LevelRequest pr6 = pr;
+  pr6.k = 6;
+  pr6.anchor = p0.plan.state(6);
+  pr6.previous = &p0.plan;
+  const auto p6 = parent.solve(pr6);
+  parentCold.reset();
+  const auto p6c = parentCold.solve(pr6);
+  ASSERT_TRUE(p6.solved && p6c.solved);
+  EXPECT_GT(p6.qpRows, p6c.qpRows) << "warm: every row; cold: those that can be active";
+  EXPECT_TRUE(same(p6.plan, p6c.plan));
+
+  hierarchy::LevelRequest cr;
+  cr.k = 0;
+  cr.anchor = s.simulation.x0;
+  cr.warmStartState = cr.anchor;
+  cr.parent = &p0.plan;
+  cr.parentSpec = &parent.spec();
+  const auto c0 = child.solve(cr);
+  ASSERT_TRUE(c0.solved);
+  hierarchy::LevelRequest cr1 = cr;
+  cr1.k = 1;
+  cr1.anchor = c0.plan.state(1) + (VectorXd(2) << 0.3, -0.6).finished();  // a disturbance within the Child's tube
+  cr1.warmStartState = cr1.anchor;
+  cr1.previous = &c0.plan;
+  const auto c1 = child.solve(cr1);
+  childCold.reset();
+  const auto c1c = childCold.solve(cr1);
+  ASSERT_TRUE(c1.solved && c1c.solved) << c1.describe() << " / " << c1c.describe();
+  EXPECT_EQ(c1.qpRows, 426) << "cs1's Child: 12 stages of corridor, state and input rows, and the initial-state rows";
+  EXPECT_LT(c1c.qpRows, c1.qpRows);
+  EXPECT_TRUE(same(c1.plan, c1c.plan));
+}

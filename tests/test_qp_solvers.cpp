@@ -109,16 +109,59 @@ TEST(QpSolvers, PreparedHessiansGiveTheSameAnswers) {
   std::vector<QpProblem> ps;
   for (int i = 0; i < 12; ++i) ps.push_back(randomQp(rng, 20 + i, 80, i % 3, false));
   for (const auto& p : ps) prepared->prepare(p.H);  // more than the 8 kept: the first ones are dropped
-  for (const auto& p : ps) {
-    const auto a = prepared->solve(p), b = plain->solve(p);
+  EXPECT_EQ(prepared->factorizations(), 12);
+  // the 8 kept ones (the last prepared) are solved without a factorisation; each of the 4 dropped
+  // ones is factorised again by its solve
+  for (size_t i = ps.size(); i-- > 0;) {
+    const long before = prepared->factorizations();
+    const auto a = prepared->solve(ps[i]), b = plain->solve(ps[i]);
     ASSERT_TRUE(a.ok() && b.ok());
     EXPECT_EQ(a.x, b.x);
     EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_EQ(prepared->factorizations() - before, i >= 4 ? 0 : 1) << "problem " << i;
   }
+  EXPECT_EQ(plain->factorizations(), 12);  // one per distinct Hessian
+  for (const auto& p : ps) (void)plain->solve(p);
+  EXPECT_EQ(plain->factorizations(), 16);  // its 8 kept are ps[0..7], the last solved: only ps[8..11] are new
   QpProblem bad = ps.front();
   bad.H(0, 0) = -1.0;
   prepared->prepare(bad.H);
   EXPECT_EQ(prepared->solve(bad).status, solver::QpStatus::NumericalFailure);
+}
+
+// QpProblem::matricesId (DESIGN section 8): a caller that keeps H and the rows fixed and changes
+// only g and the right-hand sides says so, and the solver keeps the rows' norms between solves.
+// The answers are bit for bit those of a solver told nothing, also with trailing zero rows whose
+// right-hand side turns negative (no longer padding: the problem is infeasible).
+TEST(QpSolvers, ProblemsWithKnownMatricesGiveTheSameAnswers) {
+  auto known = load("dense-active-set"), plain = load("dense-active-set");
+  std::mt19937 rng(5);
+  std::normal_distribution<double> nd;
+  for (int set = 0; set < 3; ++set) {
+    QpProblem p = randomQp(rng, 12 + 5 * set, 60, set % 2, false);
+    p.Ain.conservativeResize(p.Ain.rows() + 4, Eigen::NoChange);  // 4 trailing zero rows
+    p.Ain.bottomRows(4).setZero();
+    p.bin.conservativeResize(p.bin.size() + 4);
+    p.bin.tail(4).setOnes();
+    const VectorXd b0 = p.bin, g0 = p.g;
+    for (int step = 0; step < 6; ++step) {
+      p.g = g0 + VectorXd::NullaryExpr(g0.size(), [&] { return nd(rng); });
+      p.bin.head(b0.size() - 4) = b0.head(b0.size() - 4) + 0.2 * VectorXd::NullaryExpr(b0.size() - 4, [&] { return std::abs(nd(rng)); });
+      if (step == 5) p.bin(p.bin.size() - 2) = -1.0;  // 0 x <= -1
+      QpProblem q = p;
+      q.matricesId = 100 + static_cast<std::uint64_t>(set);
+      const auto a = known->solve(q), b = plain->solve(p);
+      ASSERT_EQ(a.status, b.status) << "set " << set << ", step " << step;
+      if (step == 5) {
+        EXPECT_EQ(a.status, QpStatus::Infeasible);
+        continue;
+      }
+      ASSERT_TRUE(a.ok());
+      EXPECT_EQ(a.x, b.x) << "set " << set << ", step " << step;
+      EXPECT_EQ(a.activeSet, b.activeSet);
+    }
+  }
+  EXPECT_EQ(known->factorizations(), 3);  // one per Hessian
 }
 
 TEST(QpSolvers, BadlyScaledCondensedMpcQpOfCaseStudy1) {

@@ -8,6 +8,7 @@
 #include <deque>
 #include <functional>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 #include "control/condensing.hpp"
@@ -914,28 +915,6 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
   return *condensed_.back();
 }
 
-void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
-  if (!spec_.linear || !spec_.qp || spec_.qp->staged()) return;
-  if (!parentSpec && !spec_.terminal) return;  // never a top level
-  const int N = spec_.horizon, r = spec_.blocking;
-  const Index n = spec_.model->nx(), m = spec_.model->nu();
-  Plan parent;  // any plan long enough: the set-up does not depend on its values
-  parent.z = MatrixXd::Zero(n, N + r + 1);
-  parent.v = MatrixXd::Zero(m, N + r);
-  for (int phase = 0; phase < r; ++phase) {
-    LevelRequest req;
-    req.k = phase;
-    req.anchor = VectorXd::Zero(n);
-    req.parent = parentSpec ? &parent : nullptr;
-    req.parentSpec = parentSpec;
-    req.fixInitialState = fixInitialState;
-    const Structure st = build(req, false);
-    if (spec_.qpLarge && !fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)) return;
-    const Condensed& c = condensed(st, req);
-    spec_.qp->prepare(c.H);  // each phase's Hessian factorised now, not at its first solve
-    maxRows_ = std::max(maxRows_, st.numRows());
-  }
-}
 
 // The per-solve workspace: every buffer of a step's problem, kept between solves.
 struct Level::Work {
@@ -968,6 +947,19 @@ struct Level::Work {
     std::vector<VectorXd> rows;
   };
   std::deque<Spread> spreads;  ///< (a deque: the pointers stay valid as it grows)
+  // A set-up's problem with every row (DESIGN section 8): H and Ain are built once, a step writes
+  // only g and bin. Solved instead of the pruned problem once the level is warm (Level::solve).
+  struct AllRows {
+    std::uint64_t of = 0;  ///< Condensed::id
+    solver::QpProblem qp;
+    std::vector<int> blockOf, rowOf;  ///< row of qp.Ain -> its block, its row in the block
+  };
+  std::deque<AllRows> allRows;
+  /// The set-up's all-rows problem, built at its first use, with at least `room` rows (the rows
+  /// beyond the set-up's are 0 x <= 1: every problem of a level has as many rows, so that the
+  /// solver's result keeps its sizes)
+  AllRows& allRowsFor(const Condensed& c, const Structure& st, Index room);
+  static void pad(AllRows& e, Index room);
   long lastK = 0;
   int lastN = -1, lastNb = -1;  ///< the horizon and input blocks of the last solve (its last stage and block)
   Index lastKept = 0;            ///< rows of qp.Ain the last solve used (beyond: 0 x <= 1)
@@ -975,6 +967,56 @@ struct Level::Work {
   std::vector<int> blockOfKept;  ///< row of qp.Ain -> its block
   std::vector<int> rowOfKept;    ///< row of qp.Ain -> its row in the block
 };
+// The set-up's all-rows problem in the workspace, built at its first use (Level::prepare does it
+// for every phase, so that the loop does not allocate).
+void Level::Work::pad(AllRows& e, Index room) {
+  const Index had = e.qp.Ain.rows();
+  if (had >= room) return;
+  static std::atomic<std::uint64_t> ids{0};
+  e.qp.matricesId = ++ids + (std::uint64_t{1} << 62);  // other matrices: another id
+  e.qp.Ain.conservativeResize(room, Eigen::NoChange);
+  e.qp.Ain.bottomRows(room - had).setZero();
+  e.qp.bin.conservativeResize(room);
+  e.qp.bin.tail(room - had).setOnes();
+  e.blockOf.resize(static_cast<size_t>(room), 0);
+  e.rowOf.resize(static_cast<size_t>(room), 0);
+}
+
+Level::Work::AllRows& Level::Work::allRowsFor(const Condensed& c, const Structure& st, Index room) {
+  for (auto& e : allRows)
+    if (e.of == c.id) {
+      pad(e, room);
+      return e;
+    }
+  if (allRows.size() >= 16) allRows.clear();  // (set-ups not kept by the level: bounded)
+  allRows.emplace_back();
+  AllRows& e = allRows.back();
+  e.of = c.id;
+  const Index n = st.n, m = st.m, nc = c.T.cols(), rows = std::max(st.numRows(), room);
+  static std::atomic<std::uint64_t> ids{0};
+  e.qp.matricesId = ++ids;  // its H and Ain never change
+  e.qp.H = c.H;
+  e.qp.g.setZero(nc);
+  e.qp.Aeq.resize(0, nc);
+  e.qp.beq.resize(0);
+  e.qp.Ain.setZero(rows, nc);
+  e.qp.bin.setOnes(rows);  // (the padding rows' 0 x <= 1; the others are written per step)
+  e.blockOf.assign(static_cast<size_t>(rows), 0);
+  e.rowOf.assign(static_cast<size_t>(rows), 0);
+  for (size_t j = 0; j < st.rows.size(); ++j) {
+    const auto& blk = st.rows[j];
+    const Index k = blk.A().rows();
+    if (blk.zi < 0)
+      e.qp.Ain.block(blk.off, n + m * blk.wb, k, m) = blk.A();
+    else
+      e.qp.Ain.middleRows(blk.off, k) = c.AT[j];
+    for (Index r = 0; r < k; ++r) {
+      e.blockOf[static_cast<size_t>(blk.off + r)] = static_cast<int>(j);
+      e.rowOf[static_cast<size_t>(blk.off + r)] = static_cast<int>(r);
+    }
+  }
+  return e;
+}
 Level::WorkHolder::WorkHolder() : work(std::make_unique<Work>()) {}
 Level::WorkHolder::~WorkHolder() = default;
 Level::WorkHolder::WorkHolder(const WorkHolder&) : work(std::make_unique<Work>()) {}
@@ -984,6 +1026,37 @@ Level::WorkHolder& Level::WorkHolder::operator=(const WorkHolder&) {
 }
 Level::WorkHolder::WorkHolder(WorkHolder&&) noexcept = default;
 Level::WorkHolder& Level::WorkHolder::operator=(WorkHolder&&) noexcept = default;
+
+void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
+  if (!spec_.linear || !spec_.qp || spec_.qp->staged()) return;
+  if (!parentSpec && !spec_.terminal) return;  // never a top level
+  const int N = spec_.horizon, r = spec_.blocking;
+  const Index n = spec_.model->nx(), m = spec_.model->nu();
+  Plan parent;  // any plan long enough: the set-up does not depend on its values
+  parent.z = MatrixXd::Zero(n, N + r + 1);
+  parent.v = MatrixXd::Zero(m, N + r);
+  for (int phase = 0; phase < r; ++phase) {
+    LevelRequest req;
+    req.k = phase;
+    req.anchor = VectorXd::Zero(n);
+    req.parent = parentSpec ? &parent : nullptr;
+    req.parentSpec = parentSpec;
+    req.fixInitialState = fixInitialState;
+    const Structure st = build(req, false);
+    if (spec_.qpLarge && !fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)) return;
+    const Condensed& c = condensed(st, req);
+    maxRows_ = std::max(maxRows_, st.numRows());
+    if (spec_.rowScreening && st.numRows() > kScreenAboveRows) spec_.qp->prepare(c.H);
+    else work_.work->allRowsFor(c, st, maxRows_);
+  }
+  // each phase's problem with every row, padded to the level's most rows (every role's so far), and
+  // the solver given it: it factorises the Hessian and derives what it keeps from the rows now,
+  // not at the first solve
+  for (auto& e : work_.work->allRows) {
+    Work::pad(e, maxRows_);
+    spec_.qp->prepare(e.qp);
+  }
+}
 
 void Level::reset() {
   lastActiveRows_.clear();
@@ -1007,6 +1080,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
   res.fault.clear();
   res.solveMs = 0.0;
   res.iterations = 0;
+  res.qpRows = 0;
   res.residual = 0.0;
   res.kktResidual = std::numeric_limits<double>::quiet_NaN();
   Work& wk = *work_.work;
@@ -1109,27 +1183,42 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         addProduct(c.Ac, psi.data() + n * i, psi.data() + n * (i + 1));
         addProduct(spec_.B, st.o.data() + m * i, psi.data() + n * (i + 1));
       }
-    solver::QpProblem& qp = wk.qp;
+    const bool screen = spec_.rowScreening && st.numRows() > kScreenAboveRows;
+    // Every row (the set-up's problem, whose matrices never change), or only those that can be
+    // active (below): every row once the level is warm, i.e. its last solve's active set is the
+    // warm start. Such a solve takes few iterations, so copying the rows that can be active costs
+    // more than the solver's passes over those it would drop (case study 1: 17 % fewer instructions
+    // per Child step, 12 % per TMPC step); a cold solve takes many, and is pruned.
+    const bool useAll = !screen && st.fixedZ0.size() == 0 && !wk.lastActive.empty();
+    Work::AllRows* all = useAll ? &wk.allRowsFor(c, st, maxRows_) : nullptr;
+    solver::QpProblem& qp = useAll ? all->qp : wk.qp;
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2, its gradient
     // affine in the offsets (set up once): g = Go vec(o) + g0
-    qp.H = c.H;
+    if (!useAll) qp.H = c.H;  // (the all-rows problem has it from its set-up)
     qp.g = c.g0;
     if (offsets) qp.g.noalias() += c.Go * Eigen::Map<const VectorXd>(st.o.data(), m * st.N);
     if (st.fixedZ0.size()) {  // DESIGN section 8: z_0 = z^{P,old}_{k+d}
       qp.Aeq.setZero(n, nc);
       qp.Aeq.leftCols(n).setIdentity();
       qp.beq = st.fixedZ0;
-    } else {
+    } else if (!useAll) {
       qp.Aeq.resize(0, nc);
       qp.beq.resize(0);
     }
-    const bool screen = spec_.rowScreening && st.numRows() > kScreenAboveRows;
     solver::QpSolution& sol = wk.sol;
     Index kept = 0;
     const auto tq = std::chrono::steady_clock::now();
     if (screen) {
       sol = solveScreened(st, T, psi, res.warmStart, *spec_.qp, qp, lastActiveRows_, kept, budget);
       wk.lastKept = qp.Ain.rows();  // every row of its working set is in use
+    } else if (useAll) {
+      // every row at its place in bAll's numbering: only the right-hand sides are written
+      for (const auto& blk : st.rows) {
+        auto out = qp.bin.segment(blk.off, blk.A().rows());
+        out = st.b(blk);
+        if (offsets && blk.zi >= 0) subProduct(blk.A(), psi.data() + n * blk.zi, out.data());
+      }
+      kept = st.numRows();
     } else {
       // Rows that cannot be active are dropped (DESIGN section 6): an interval bound of A z_i over
       // z_0 in anchor (-) E (E's bounding box) and each block's input range.
@@ -1263,6 +1352,8 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       qp.Ain.middleRows(kept, dirty - kept).setZero();
       qp.bin.segment(kept, dirty - kept).setOnes();
       wk.lastKept = kept;
+    }
+    if (!screen) {
       // warm start: the last solve's active rows at the stages they have now (k moved on by dk
       // steps, the input blocks by db); the initial-state rows stay at stage 0
       if (wk.ws.activeSet.capacity() < static_cast<size_t>(nc)) {  // an active set has at most nc rows
@@ -1275,7 +1366,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         if (wk.ws.activeSet.size() >= static_cast<size_t>(nc)) return;  // (at most nc: no allocation)
         for (const auto& blk : st.rows)
           if (blk.Ap == A && blk.zi == zi && blk.wb == wb) {
-            const int at = wk.keptOf[static_cast<size_t>(blk.off + r)];
+            const int at = useAll ? static_cast<int>(blk.off + r) : wk.keptOf[static_cast<size_t>(blk.off + r)];
             if (at >= 0) wk.ws.activeSet.push_back(at);
             return;
           }
@@ -1298,10 +1389,12 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       spec_.qp->solveInto(qp, &wk.ws, sol);
       if (sol.ok()) {
         wk.lastActive.clear();
+        const std::vector<int>& blockOf = useAll ? all->blockOf : wk.blockOfKept;
+        const std::vector<int>& rowOf = useAll ? all->rowOf : wk.rowOfKept;
         for (int a : sol.activeSet) {
           if (a < 0 || a >= kept) continue;
-          const auto& blk = st.rows[static_cast<size_t>(wk.blockOfKept[static_cast<size_t>(a)])];
-          wk.lastActive.push_back({blk.Ap, blk.zi, blk.wb, wk.rowOfKept[static_cast<size_t>(a)]});
+          const auto& blk = st.rows[static_cast<size_t>(blockOf[static_cast<size_t>(a)])];
+          wk.lastActive.push_back({blk.Ap, blk.zi, blk.wb, rowOf[static_cast<size_t>(a)]});
         }
         wk.lastK = req.k;
         wk.lastN = st.N;
@@ -1309,10 +1402,11 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       }
     }
     spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
-                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : "kept", sol.iterations, msSince(tq),
+                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : useAll ? "(warm: every row)" : "kept", sol.iterations, msSince(tq),
                   std::chrono::duration<double, std::milli>(tq - t0).count(), solver::toString(sol.status));
     res.status = levelStatus(sol.status);
     res.iterations = sol.iterations;
+    res.qpRows = kept;
     res.infeasible = sol.status == solver::QpStatus::Infeasible;
     res.deadlineFallback = timed && sol.status == solver::QpStatus::TimeLimit;
     if (sol.ok() || (res.deadlineFallback && sol.x.size() == nc)) {  // a cut solve's last iterate: below

@@ -128,6 +128,10 @@ struct LevelResult {
   std::string describe() const;
   double solveMs = 0.0;
   int iterations = 0;
+  /// A condensed QP level: the rows of the problem given to the solver -- all of the level's rows
+  /// once it is warm, those that can be active for a cold solve (DESIGN section 6), the working set
+  /// under constraint generation; 0 for other levels.
+  Eigen::Index qpRows = 0;
   double warmStartViolation = 0.0;  ///< largest constraint violation of the warm start (Theorem 2: <= 0)
   /// Largest residual of the returned plan: for a QP level max_i |z_{i+1} - A z_i - B v_i|_inf,
   /// for an NLP level the solver's primal residual (dynamics and rows) at its returned point.

@@ -1,6 +1,7 @@
 #pragma once
 // Dense convex QPs:  min 1/2 x'Hx + g'x  s.t.  Aeq x = beq,  Ain x <= bin.
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 
 #include "plugin/family.hpp"
@@ -15,6 +16,10 @@ struct QpProblem {
   Eigen::VectorXd beq;
   Eigen::MatrixXd Ain;
   Eigen::VectorXd bin;
+  /// Set-up hint (DESIGN section 8): nonzero when H, Aeq and Ain equal those of every earlier
+  /// problem with the same id (only g, beq and bin differ), so that a solver may keep what it derives
+  /// from them (a factorisation, the row norms). 0, the default: no such promise.
+  std::uint64_t matricesId = 0;
   Eigen::Index numVariables() const { return H.rows(); }
 };
 
@@ -53,6 +58,13 @@ class QpSolver {
   /// Set-up (DESIGN section 8): a Hessian that solves will use, given before the first of them so
   /// that a solver that factorises it can do so now, outside the control loop. Default: nothing.
   virtual void prepare(const Eigen::MatrixXd& H) { (void)H; }
+  /// The same for a whole problem that solves will use with other g, beq and bin (its
+  /// QpProblem::matricesId set): a solver may also derive what it needs from its rows now.
+  /// Default: prepare(p.H).
+  virtual void prepare(const QpProblem& p) { prepare(p.H); }
+  /// Hessian factorisations done so far, by prepare and by the solves (diagnostics: a loop whose
+  /// Hessians were prepared adds none); -1 when the solver does not count them.
+  virtual long factorizations() const { return -1; }
   /// Deadline mode: a wall-clock budget in seconds for the solves that follow (0: none), on top
   /// of the plugin's own time_limit option (the smaller one holds); a solve that runs out of it
   /// ends with QpStatus::TimeLimit. Returns false when the solver cannot honour a budget.

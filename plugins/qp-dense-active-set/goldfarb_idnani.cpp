@@ -45,7 +45,8 @@ void GoldfarbIdnani::resize(Index n, Index m) {
   normal_.resize(n);
   active_.clear();
   active_.reserve(static_cast<size_t>(std::max(n, m)));
-  skipped_.assign(static_cast<size_t>(m), 0);  // (assign: no allocation within the capacity)
+  skipped_.clear();
+  skipped_.reserve(static_cast<size_t>(m));  // (no allocation within the capacity)
 }
 
 bool GoldfarbIdnani::addToFactorization(const Eigen::Ref<const VectorXd>& normal) {
@@ -114,8 +115,9 @@ void GoldfarbIdnani::facePoint() {
   Rq.solveInPlace(uq);
 }
 
-const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H) {
-  auto compute = [&H](Factorization& f) {
+GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H, std::uint64_t matricesId) {
+  auto compute = [this, &H](Factorization& f) {
+    ++factorizations_count_;
     f.llt.compute(H);
     if (f.llt.info() != Eigen::Success) return false;
     f.J0.setIdentity(H.rows(), H.rows());
@@ -124,7 +126,8 @@ const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H
   };
   if (opt_.keptFactorizations == 0) return compute(scratch_) ? &scratch_ : nullptr;
   for (size_t i = factorizations_.size(); i-- > 0;)
-    if (factorizations_[i].H.rows() == H.rows() && factorizations_[i].H == H) {
+    if ((matricesId != 0 && factorizations_[i].matricesId == matricesId) ||
+        (factorizations_[i].H.rows() == H.rows() && factorizations_[i].H == H)) {
       if (i + 1 != factorizations_.size()) std::rotate(factorizations_.begin() + static_cast<long>(i),
                                                        factorizations_.begin() + static_cast<long>(i) + 1, factorizations_.end());
       return &factorizations_.back();
@@ -135,6 +138,50 @@ const GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H
   if (factorizations_.size() >= opt_.keptFactorizations) factorizations_.erase(factorizations_.begin());
   factorizations_.push_back(std::move(f));
   return &factorizations_.back();
+}
+
+Index GoldfarbIdnani::rowNorms(const MatrixXd& Ain, Eigen::Ref<VectorXd> rn) {
+  const Index all = Ain.rows();
+  rn.setZero();
+  for (Index j = 0; j < Ain.cols(); ++j) rn += Ain.col(j).cwiseAbs2();
+  Index zeroTail = 0;
+  while (zeroTail < all && rn(all - 1 - zeroTail) == 0.0) ++zeroTail;
+  for (Index i = 0; i < all; ++i) {
+    const double nr = std::sqrt(rn(i));
+    rn(i) = nr > 0 ? nr : 1.0;
+  }
+  return zeroTail;
+}
+
+const GoldfarbIdnani::RowNorms* GoldfarbIdnani::knownRows(const QpProblem& p) {
+  if (p.matricesId == 0) return nullptr;
+  for (size_t i = rowNorms_.size(); i-- > 0;)
+    if (rowNorms_[i].id == p.matricesId && rowNorms_[i].norm.size() == p.Ain.rows()) {
+      if (i + 1 != rowNorms_.size())
+        std::rotate(rowNorms_.begin() + static_cast<long>(i), rowNorms_.begin() + static_cast<long>(i) + 1, rowNorms_.end());
+      return &rowNorms_.back();
+    }
+  return nullptr;
+}
+
+void GoldfarbIdnani::keepRows(const QpProblem& p, const Eigen::Ref<const VectorXd>& norms, Index zeroTail) {
+  if (p.matricesId == 0 || opt_.keptFactorizations == 0) return;
+  if (rowNorms_.size() >= opt_.keptFactorizations) rowNorms_.erase(rowNorms_.begin());
+  rowNorms_.reserve(opt_.keptFactorizations);
+  RowNorms e;  // (allocates: once per problem id, at set-up when the caller prepares it)
+  e.id = p.matricesId;
+  e.norm = norms;
+  e.inv = norms.cwiseInverse();
+  e.zeroTail = zeroTail;
+  rowNorms_.push_back(std::move(e));
+}
+
+void GoldfarbIdnani::prepare(const QpProblem& p) {
+  prepare(p.H);
+  if (p.matricesId == 0 || opt_.keptFactorizations == 0 || p.Ain.cols() != p.H.rows() || knownRows(p)) return;
+  VectorXd rn(p.Ain.rows());
+  const Index zeroTail = rowNorms(p.Ain, rn);
+  keepRows(p, rn, zeroTail);
 }
 
 QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm) {
@@ -171,30 +218,40 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
     rowNorm_(i) = nr > 0 ? nr : 1.0;
     b0_(i) = p.beq(i) / rowNorm_(i);
   }
-  Index mIn = p.bin.size();
-  if (mIn > 0) {
-    auto rn = rowNorm_.segment(meq_, mIn);
-    rn.setZero();
-    for (Index j = 0; j < n_; ++j) rn += p.Ain.col(j).cwiseAbs2();
-    // trailing rows 0 x <= b with b >= 0 hold for every x (a caller's padding of a fixed-size
-    // buffer): left out of the method
-    while (mIn > 0 && rn(mIn - 1) == 0.0 && p.bin(mIn - 1) >= 0) --mIn;
-    for (Index i = 0; i < mIn; ++i) {
-      const double nr = std::sqrt(rn(i));
-      rn(i) = nr > 0 ? nr : 1.0;
-    }
-    b0_.segment(meq_, mIn) = -p.bin.head(mIn).cwiseQuotient(rn.head(mIn));
-    // the slack test of the main loop without a division per row: distances d = (Ain x - b) / |a|
-    // against the threshold tolerance (1 + |b0|) + tolerance |x|_inf
-    invNorm_.head(mIn) = rn.head(mIn).cwiseInverse();
-    thr_.head(mIn) = opt_.tolerance * (1.0 + b0_.segment(meq_, mIn).array().abs());
-  }
-  m_ = meq_ + mIn;
-  llt_ = factorize(p.H);
+  llt_ = factorize(p.H, p.matricesId);
   if (!llt_) {
     out.status = QpStatus::NumericalFailure;
     return;
   }
+  if (p.matricesId != 0) llt_->matricesId = p.matricesId;  // (the next problem with this id finds it at once)
+  Index mIn = p.bin.size();
+  if (mIn > 0) {
+    const Index all = mIn;
+    auto rn = rowNorm_.segment(meq_, all);
+    // the rows' norms (zero rows as 1) and how many trailing rows are zero: derived once for
+    // problems whose matrices the caller says are unchanged (QpProblem::matricesId)
+    const RowNorms* known = knownRows(p);
+    Index zeroTail = 0;
+    if (known) {
+      rn = known->norm;
+      zeroTail = known->zeroTail;
+    } else {
+      zeroTail = rowNorms(p.Ain, rn);
+      keepRows(p, rn, zeroTail);
+    }
+    // trailing rows 0 x <= b with b >= 0 hold for every x (a caller's padding of a fixed-size
+    // buffer): left out of the method
+    while (mIn > all - zeroTail && p.bin(mIn - 1) >= 0) --mIn;
+    b0_.segment(meq_, mIn) = -p.bin.head(mIn).cwiseQuotient(rn.head(mIn));
+    // the slack test of the main loop without a division per row: distances d = (Ain x - b) / |a|
+    // against the threshold tolerance (1 + |b0|) + tolerance |x|_inf
+    if (known)
+      invNorm_.head(mIn) = known->inv.head(mIn);
+    else
+      invNorm_.head(mIn) = rn.head(mIn).cwiseInverse();
+    thr_.head(mIn) = opt_.tolerance * (1.0 + b0_.segment(meq_, mIn).array().abs());
+  }
+  m_ = meq_ + mIn;
   J_ = llt_->J0;  // J = L^{-T}
   q_ = 0;
   x_ = -p.g;  // unconstrained minimum
@@ -290,7 +347,7 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
 
   // Constraints whose tiny violation is only round-off on a degenerate face (no primal step can
   // reduce it and no dual step exists) are set aside; the final KKT check decides.
-  std::vector<char>& skipped = skipped_;  // (resize: all 0)
+  auto isSkipped = [&](Index c) { return std::find(skipped_.begin(), skipped_.end(), c) != skipped_.end(); };
   auto ax = s_.segment(meq_, mIn);  // Ain x at the current point (the last pass: the returned x)
   for (;;) {
     if (iterations >= opt_.maxIterations) {
@@ -311,9 +368,20 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
       dist = (ax - p.bin.head(mIn)).cwiseProduct(invNorm_.head(mIn));  // > 0: violated by that distance
       for (Index i = 0; i < mIn; ++i) {
         const double di = dist(i);
-        if (di > worst && di > thr_(i) + txn && !skipped[static_cast<size_t>(meq_ + i)]) {
+        if (di > worst && di > thr_(i) + txn) {
           worst = di;
           pc = meq_ + i;
+        }
+      }
+      if (pc >= 0 && !skipped_.empty() && isSkipped(pc)) {  // (rare: again without the rows set aside)
+        pc = -1;
+        worst = 0.0;
+        for (Index i = 0; i < mIn; ++i) {
+          const double di = dist(i);
+          if (di > worst && di > thr_(i) + txn && !isSkipped(meq_ + i)) {
+            worst = di;
+            pc = meq_ + i;
+          }
         }
       }
     }
@@ -323,8 +391,8 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
     }
     normalOf(pc, p);
     if (!addConstraint(pc, false)) {
-      if (-slack(pc) <= 1e3 * tol(pc)) {
-        skipped[static_cast<size_t>(pc)] = 1;
+      if (-slack(pc) <= 1e3 * tol(pc) && skipped_.size() < skipped_.capacity()) {
+        skipped_.push_back(pc);
         continue;
       }
       out.status = QpStatus::Infeasible;
@@ -372,8 +440,8 @@ double GoldfarbIdnani::kktResidual(const QpProblem& p, const QpSolution& out, In
     res = std::max(res, std::abs(lam * slackA) / (rowScale * lamScale));            // complementarity
   }
   for (Index i = 0; i < mIn; ++i) {  // primal (the padding rows beyond mIn hold for every x)
-    const double rowScale = 1.0 + std::abs(p.bin(i)) + rowNorm_(meq_ + i) * xNorm;
-    res = std::max(res, std::max(0.0, s_(meq_ + i) - p.bin(i)) / rowScale);
+    const double excess = s_(meq_ + i) - p.bin(i);
+    if (excess > 0) res = std::max(res, excess / (1.0 + std::abs(p.bin(i)) + rowNorm_(meq_ + i) * xNorm));
   }
   return std::max(res, r_.lpNorm<Eigen::Infinity>() / scale);
 }

@@ -37,6 +37,9 @@ class GoldfarbIdnani final : public solver::QpSolver {
   void prepare(const Eigen::MatrixXd& H) override {
     if (opt_.keptFactorizations > 0 && H.rows() == H.cols()) factorize(H);
   }
+  /// The same, and for a problem with a matricesId the rows' norms kept under it.
+  void prepare(const solver::QpProblem& p) override;
+  long factorizations() const override { return factorizations_count_; }
   solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm) override;
   /// The same into `out` (its buffers reused: no allocation once the sizes have been seen).
   void solveInto(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out) override;
@@ -58,17 +61,30 @@ class GoldfarbIdnani final : public solver::QpSolver {
   struct Factorization {
     Eigen::MatrixXd H, J0;
     Eigen::LLT<Eigen::MatrixXd> llt;
+    std::uint64_t matricesId = 0;  ///< QpProblem::matricesId of the last problem solved with this H (0: none)
   };
+  // What is derived from the rows of a problem whose matrices the caller keeps (QpProblem::
+  // matricesId): the inequalities' norms (1 for a zero row), their inverses, the trailing zero rows.
+  struct RowNorms {
+    std::uint64_t id = 0;
+    Eigen::VectorXd norm, inv;
+    Eigen::Index zeroTail = 0;
+  };
+  std::vector<RowNorms> rowNorms_;  ///< most recently used last, at most keptFactorizations
+  const RowNorms* knownRows(const solver::QpProblem& p);  ///< p's, if kept
+  void keepRows(const solver::QpProblem& p, const Eigen::Ref<const Eigen::VectorXd>& norms, Eigen::Index zeroTail);
+  static Eigen::Index rowNorms(const Eigen::MatrixXd& Ain, Eigen::Ref<Eigen::VectorXd> rn);  ///< returns the zero tail
   std::vector<Factorization> factorizations_;  ///< most recently used last
   Factorization scratch_;                      ///< keptFactorizations == 0
-  const Factorization* factorize(const Eigen::MatrixXd& H);
-  const Factorization* llt_ = nullptr;
+  Factorization* factorize(const Eigen::MatrixXd& H, std::uint64_t matricesId = 0);
+  Factorization* llt_ = nullptr;
+  long factorizations_count_ = 0;
   // workspace, reused across solves of the same size
   Eigen::MatrixXd J_, R_;
   // b0_: right-hand sides in ">=" form divided by the row norms; s_: A x of the last pass
   Eigen::VectorXd b0_, rowNorm_, x_, z_, d_, r_, u_, s_, gvec_, bA_, y1_, J2g_, tmp_, normal_;
   Eigen::VectorXd invNorm_, thr_, d2_;  // per inequality: 1 / |a_i|, tolerance (1 + |b0_i|), distance
-  std::vector<char> skipped_;
+  std::vector<Eigen::Index> skipped_;  ///< rows set aside in this solve (round-off on a degenerate face)
   std::vector<int> active_;    // constraint indices (0..meq-1 equalities, then inequalities)
   Eigen::Index n_ = 0, meq_ = 0, m_ = 0;
   int q_ = 0;

@@ -274,8 +274,8 @@ TEST(Level, PreparedLevelsFactoriseNoHessianInTheClosedLoop) {
 
 // A warm level solves the set-up's problem with every row (its matrices built once, DESIGN
 // section 8); a cold one only the rows that can be active (DESIGN section 6). Both give the same
-// optimum: case study 1's Parent at its second solve (k = 6, six new stages at its horizon's end)
-// and its Child at k = 1 pushed off its nominal path (the anchor moved, so that the warm start
+// optimum: case study 1's Parent at its solves k = 6 .. 30 (two blocking phases, each set-up's
+// problem reused, the anchor moved off the plan within the Parent's tube) and its Child at k = 1 pushed off its nominal path (the anchor moved, so that the warm start
 // is not optimal), each against a cold replica.
 TEST(Level, AWarmLevelSolvesEveryRowAndGetsTheOptimumOfTheRowsThatCanBeActive) {
   auto s = config::loadSetup(cs1(), "", {"parent-child"});
@@ -292,16 +292,20 @@ TEST(Level, AWarmLevelSolvesEveryRowAndGetsTheOptimumOfTheRowsThatCanBeActive) {
   const auto p0 = parent.solve(pr);
   ASSERT_TRUE(p0.solved);
   EXPECT_GT(p0.qpRows, 0);
-  hierarchy::LevelRequest pr6 = pr;
-  pr6.k = 6;
-  pr6.anchor = p0.plan.state(6);
-  pr6.previous = &p0.plan;
-  const auto p6 = parent.solve(pr6);
-  parentCold.reset();
-  const auto p6c = parentCold.solve(pr6);
-  ASSERT_TRUE(p6.solved && p6c.solved);
-  EXPECT_GT(p6.qpRows, p6c.qpRows) << "warm: every row; cold: those that can be active";
-  EXPECT_TRUE(same(p6.plan, p6c.plan));
+  hierarchy::Plan last = p0.plan;
+  for (long k = 6; k <= 30; k += 6) {  // blocking phases 2, 0, 2, 0, 2: each set-up's problem reused
+    hierarchy::LevelRequest prk = pr;
+    prk.k = k;
+    prk.anchor = last.state(k) + (VectorXd(2) << 2.0 * (k % 12 == 0 ? 1 : -1), 0.5).finished();  // inside E_P
+    prk.previous = &last;
+    const auto pk = parent.solve(prk);
+    parentCold.reset();
+    const auto pkc = parentCold.solve(prk);
+    ASSERT_TRUE(pk.solved && pkc.solved) << "k = " << k;
+    EXPECT_GT(pk.qpRows, pkc.qpRows) << "k = " << k << ": warm, every row; cold, those that can be active";
+    EXPECT_TRUE(same(pk.plan, pkc.plan)) << "k = " << k;
+    last = pk.plan;
+  }
 
   hierarchy::LevelRequest cr;
   cr.k = 0;

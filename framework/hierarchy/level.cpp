@@ -1027,6 +1027,13 @@ Level::WorkHolder& Level::WorkHolder::operator=(const WorkHolder&) {
 Level::WorkHolder::WorkHolder(WorkHolder&&) noexcept = default;
 Level::WorkHolder& Level::WorkHolder::operator=(WorkHolder&&) noexcept = default;
 
+bool Level::allRowsApply(const Structure& st, const LevelRequest& req) const {
+  // a solver that keeps what it derives from a problem's matrices (QpProblem::matricesId), not
+  // under constraint generation, and no fixed z_0 (its equality rows are added per step)
+  return spec_.qp && spec_.qp->keepsMatrices() && !(spec_.rowScreening && st.numRows() > kScreenAboveRows) &&
+         !req.fixInitialState && st.fixedZ0.size() == 0;
+}
+
 void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
   if (!spec_.linear || !spec_.qp || spec_.qp->staged()) return;
   if (!parentSpec && !spec_.terminal) return;  // never a top level
@@ -1043,11 +1050,12 @@ void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
     req.parentSpec = parentSpec;
     req.fixInitialState = fixInitialState;
     const Structure st = build(req, false);
-    if (spec_.qpLarge && !fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)) return;
+    if (spec_.qpLarge && !fixInitialState && useLargeSolver(n + m * st.nb, st.numRows(), spec_.rowScreening)) continue;
     const Condensed& c = condensed(st, req);
     maxRows_ = std::max(maxRows_, st.numRows());
-    if (spec_.rowScreening && st.numRows() > kScreenAboveRows) spec_.qp->prepare(c.H);
-    else work_.work->allRowsFor(c, st, maxRows_);
+    // (a fixed z_0, the asynchronous Parent's, is solved pruned: Level::solve)
+    if (allRowsApply(st, req)) work_.work->allRowsFor(c, st, maxRows_);
+    else spec_.qp->prepare(c.H);
   }
   // each phase's problem with every row, padded to the level's most rows (every role's so far), and
   // the solver given it: it factorises the Hessian and derives what it keeps from the rows now,
@@ -1189,7 +1197,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     // warm start. Such a solve takes few iterations, so copying the rows that can be active costs
     // more than the solver's passes over those it would drop (case study 1: 17 % fewer instructions
     // per Child step, 12 % per TMPC step); a cold solve takes many, and is pruned.
-    const bool useAll = !screen && st.fixedZ0.size() == 0 && !wk.lastActive.empty();
+    const bool useAll = allRowsApply(st, req) && !wk.lastActive.empty() && &c != uncached_.get();
     Work::AllRows* all = useAll ? &wk.allRowsFor(c, st, maxRows_) : nullptr;
     solver::QpProblem& qp = useAll ? all->qp : wk.qp;
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2, its gradient

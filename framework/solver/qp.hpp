@@ -65,6 +65,10 @@ class QpSolver {
   /// Hessian factorisations done so far, by prepare and by the solves (diagnostics: a loop whose
   /// Hessians were prepared adds none); -1 when the solver does not count them.
   virtual long factorizations() const { return -1; }
+  /// Whether the solver keeps what it derives from a problem's matrices under QpProblem::
+  /// matricesId (a linear level then hands it, once warm, its set-up's problem with every row,
+  /// whose matrices never change). Default: false (the level gives the rows that can be active).
+  virtual bool keepsMatrices() const { return false; }
   /// Deadline mode: a wall-clock budget in seconds for the solves that follow (0: none), on top
   /// of the plugin's own time_limit option (the smaller one holds); a solve that runs out of it
   /// ends with QpStatus::TimeLimit. Returns false when the solver cannot honour a budget.

@@ -168,7 +168,7 @@ void GoldfarbIdnani::keepRows(const QpProblem& p, const Eigen::Ref<const VectorX
   if (p.matricesId == 0 || opt_.keptFactorizations == 0) return;
   if (rowNorms_.size() >= opt_.keptFactorizations) rowNorms_.erase(rowNorms_.begin());
   rowNorms_.reserve(opt_.keptFactorizations);
-  RowNorms e;  // (allocates: once per problem id, at set-up when the caller prepares it)
+  RowNorms e;  // (allocates: once per problem id kept, at set-up when the caller prepares it)
   e.id = p.matricesId;
   e.norm = norms;
   e.inv = norms.cwiseInverse();
@@ -177,7 +177,10 @@ void GoldfarbIdnani::keepRows(const QpProblem& p, const Eigen::Ref<const VectorX
 }
 
 void GoldfarbIdnani::prepare(const QpProblem& p) {
-  prepare(p.H);
+  if (opt_.keptFactorizations > 0 && p.H.rows() == p.H.cols()) {
+    Factorization* f = factorize(p.H, p.matricesId);
+    if (f && p.matricesId != 0) f->matricesId = p.matricesId;
+  }
   if (p.matricesId == 0 || opt_.keptFactorizations == 0 || p.Ain.cols() != p.H.rows() || knownRows(p)) return;
   VectorXd rn(p.Ain.rows());
   const Index zeroTail = rowNorms(p.Ain, rn);

@@ -40,6 +40,7 @@ class GoldfarbIdnani final : public solver::QpSolver {
   /// The same, and for a problem with a matricesId the rows' norms kept under it.
   void prepare(const solver::QpProblem& p) override;
   long factorizations() const override { return factorizations_count_; }
+  bool keepsMatrices() const override { return opt_.keptFactorizations > 0; }
   solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm) override;
   /// The same into `out` (its buffers reused: no allocation once the sizes have been seen).
   void solveInto(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out) override;

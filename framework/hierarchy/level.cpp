@@ -8,7 +8,6 @@
 #include <deque>
 #include <functional>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 
 #include "control/condensing.hpp"
@@ -83,6 +82,8 @@ inline void accumulateProduct(const MatrixXd& A, const double* x, double* out) {
     for (Index i = 0; i < r; ++i) out[i] += a[i] * xj;
   }
 }
+// whether a condensed level of this many rows is solved by constraint generation (row_screening)
+inline bool screensRows(const LevelSpec& s, Index rows) { return s.rowScreening && rows > kScreenAboveRows; }
 inline void addProduct(const MatrixXd& A, const double* x, double* out) { accumulateProduct<1>(A, x, out); }
 inline void subProduct(const MatrixXd& A, const double* x, double* out) { accumulateProduct<-1>(A, x, out); }
 }  // namespace
@@ -899,7 +900,7 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
   for (int b = st.nb; b < nbq; ++b) c->H.block(n + m * b, n + m * b, m, m).setIdentity();  // the unused block
   c->AT.resize(st.rows.size());
   c->absAT.resize(st.rows.size());
-  const bool screened = spec_.rowScreening && st.numRows() > kScreenAboveRows;  // maps its rows itself
+  const bool screened = screensRows(spec_, st.numRows());  // maps its rows itself
   for (size_t j = 0; j < st.rows.size() && !screened; ++j) {
     const auto& blk = st.rows[j];
     if (blk.zi < 0) continue;
@@ -967,13 +968,17 @@ struct Level::Work {
   std::vector<int> blockOfKept;  ///< row of qp.Ain -> its block
   std::vector<int> rowOfKept;    ///< row of qp.Ain -> its row in the block
 };
-// The set-up's all-rows problem in the workspace, built at its first use (Level::prepare does it
-// for every phase, so that the loop does not allocate).
+namespace {
+std::uint64_t newMatricesId() {  // QpProblem::matricesId: one per matrices ever built
+  static std::atomic<std::uint64_t> ids{0};
+  return ++ids;
+}
+}  // namespace
+
 void Level::Work::pad(AllRows& e, Index room) {
   const Index had = e.qp.Ain.rows();
   if (had >= room) return;
-  static std::atomic<std::uint64_t> ids{0};
-  e.qp.matricesId = ++ids + (std::uint64_t{1} << 62);  // other matrices: another id
+  e.qp.matricesId = newMatricesId();  // other matrices: another id
   e.qp.Ain.conservativeResize(room, Eigen::NoChange);
   e.qp.Ain.bottomRows(room - had).setZero();
   e.qp.bin.conservativeResize(room);
@@ -982,6 +987,8 @@ void Level::Work::pad(AllRows& e, Index room) {
   e.rowOf.resize(static_cast<size_t>(room), 0);
 }
 
+// The set-up's all-rows problem in the workspace, built at its first use (Level::prepare does it
+// for every phase, so that the loop does not allocate).
 Level::Work::AllRows& Level::Work::allRowsFor(const Condensed& c, const Structure& st, Index room) {
   for (auto& e : allRows)
     if (e.of == c.id) {
@@ -993,8 +1000,7 @@ Level::Work::AllRows& Level::Work::allRowsFor(const Condensed& c, const Structur
   AllRows& e = allRows.back();
   e.of = c.id;
   const Index n = st.n, m = st.m, nc = c.T.cols(), rows = std::max(st.numRows(), room);
-  static std::atomic<std::uint64_t> ids{0};
-  e.qp.matricesId = ++ids;  // its H and Ain never change
+  e.qp.matricesId = newMatricesId();  // its H and Ain never change
   e.qp.H = c.H;
   e.qp.g.setZero(nc);
   e.qp.Aeq.resize(0, nc);
@@ -1030,7 +1036,7 @@ Level::WorkHolder& Level::WorkHolder::operator=(WorkHolder&&) noexcept = default
 bool Level::allRowsApply(const Structure& st, const LevelRequest& req) const {
   // a solver that keeps what it derives from a problem's matrices (QpProblem::matricesId), not
   // under constraint generation, and no fixed z_0 (its equality rows are added per step)
-  return spec_.qp && spec_.qp->keepsMatrices() && !(spec_.rowScreening && st.numRows() > kScreenAboveRows) &&
+  return spec_.qp && spec_.qp->keepsMatrices() && !screensRows(spec_, st.numRows()) &&
          !req.fixInitialState && st.fixedZ0.size() == 0;
 }
 
@@ -1191,7 +1197,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         addProduct(c.Ac, psi.data() + n * i, psi.data() + n * (i + 1));
         addProduct(spec_.B, st.o.data() + m * i, psi.data() + n * (i + 1));
       }
-    const bool screen = spec_.rowScreening && st.numRows() > kScreenAboveRows;
+    const bool screen = screensRows(spec_, st.numRows());
     // Every row (the set-up's problem, whose matrices never change), or only those that can be
     // active (below): every row once the level is warm, i.e. its last solve's active set is the
     // warm start. Such a solve takes few iterations, so copying the rows that can be active costs

@@ -130,10 +130,12 @@ GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H, std:
         (factorizations_[i].H.rows() == H.rows() && factorizations_[i].H == H)) {
       if (i + 1 != factorizations_.size()) std::rotate(factorizations_.begin() + static_cast<long>(i),
                                                        factorizations_.begin() + static_cast<long>(i) + 1, factorizations_.end());
+      if (matricesId != 0) factorizations_.back().matricesId = matricesId;  // (found by it next time)
       return &factorizations_.back();
     }
   Factorization f;
   f.H = H;
+  f.matricesId = matricesId;
   if (!compute(f)) return nullptr;  // (a Hessian that is not positive definite evicts nothing)
   if (factorizations_.size() >= opt_.keptFactorizations) factorizations_.erase(factorizations_.begin());
   factorizations_.push_back(std::move(f));
@@ -177,10 +179,7 @@ void GoldfarbIdnani::keepRows(const QpProblem& p, const Eigen::Ref<const VectorX
 }
 
 void GoldfarbIdnani::prepare(const QpProblem& p) {
-  if (opt_.keptFactorizations > 0 && p.H.rows() == p.H.cols()) {
-    Factorization* f = factorize(p.H, p.matricesId);
-    if (f && p.matricesId != 0) f->matricesId = p.matricesId;
-  }
+  if (opt_.keptFactorizations > 0 && p.H.rows() == p.H.cols()) factorize(p.H, p.matricesId);
   if (p.matricesId == 0 || opt_.keptFactorizations == 0 || p.Ain.cols() != p.H.rows() || knownRows(p)) return;
   VectorXd rn(p.Ain.rows());
   const Index zeroTail = rowNorms(p.Ain, rn);
@@ -226,7 +225,6 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
     out.status = QpStatus::NumericalFailure;
     return;
   }
-  if (p.matricesId != 0) llt_->matricesId = p.matricesId;  // (the next problem with this id finds it at once)
   Index mIn = p.bin.size();
   if (mIn > 0) {
     const Index all = mIn;

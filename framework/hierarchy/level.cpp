@@ -962,6 +962,7 @@ struct Level::Work {
   AllRows& allRowsFor(const Condensed& c, const Structure& st, Index room);
   static void pad(AllRows& e, Index room);
   long lastK = 0;
+  bool warm = false;  ///< a condensed solve succeeded since the last reset (its active set, maybe empty, is the warm start)
   int lastN = -1, lastNb = -1;  ///< the horizon and input blocks of the last solve (its last stage and block)
   Index lastKept = 0;            ///< rows of qp.Ain the last solve used (beyond: 0 x <= 1)
   std::vector<int> keptOf;      ///< global row -> its row in qp.Ain, or -1
@@ -1077,6 +1078,7 @@ void Level::reset() {
   lastNlp_ = {};
   lastNlpOk_ = false;
   work_.work->lastActive.clear();
+  work_.work->warm = false;
   work_.work->lastK = 0;
   work_.work->lastN = work_.work->lastNb = -1;
 }
@@ -1199,11 +1201,11 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       }
     const bool screen = screensRows(spec_, st.numRows());
     // Every row (the set-up's problem, whose matrices never change), or only those that can be
-    // active (below): every row once the level is warm, i.e. its last solve's active set is the
-    // warm start. Such a solve takes few iterations, so copying the rows that can be active costs
+    // active (below): every row once the level is warm, i.e. a solve succeeded since the last reset
+    // and its active set (empty or not) is the warm start. Such a solve takes few iterations, so copying the rows that can be active costs
     // more than the solver's passes over those it would drop (case study 1: 17 % fewer instructions
     // per Child step, 12 % per TMPC step); a cold solve takes many, and is pruned.
-    const bool useAll = allRowsApply(st, req) && !wk.lastActive.empty() && &c != uncached_.get();
+    const bool useAll = allRowsApply(st, req) && wk.warm && &c != uncached_.get();
     Work::AllRows* all = useAll ? &wk.allRowsFor(c, st, maxRows_) : nullptr;
     solver::QpProblem& qp = useAll ? all->qp : wk.qp;
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2, its gradient
@@ -1411,6 +1413,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
           wk.lastActive.push_back({blk.Ap, blk.zi, blk.wb, rowOf[static_cast<size_t>(a)]});
         }
         wk.lastK = req.k;
+        wk.warm = true;
         wk.lastN = st.N;
         wk.lastNb = st.nb;
       }

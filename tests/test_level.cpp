@@ -277,33 +277,40 @@ TEST(Level, PreparedLevelsFactoriseNoHessianInTheClosedLoop) {
 // optimum: case study 1's Parent at its solves k = 6 .. 30 (two blocking phases, each set-up's
 // problem reused, the anchor moved off the plan within the Parent's tube) and its Child at k = 1 pushed off its nominal path (the anchor moved, so that the warm start
 // is not optimal), each against a cold replica.
-TEST(Level, AWarmLevelSolvesEveryRowAndGetsTheOptimumOfTheRowsThatCanBeActive) {
+TEST(Level, EveryRowThroughTheStagesGivesIpoptsOptimumOfTheRowsThatCanBeActive) {
+  // dense-active-set keeps the matrices: each level solves its set-up's problem with every row,
+  // from the first solve on, and the solver takes Ain x through the stages (StageRows). Ipopt does
+  // not: it gets the rows that can be active, copied afresh -- an independent solver on an
+  // independently built problem.
+  json::Json b = cs1();
+  for (int l = 0; l < 2; ++l)
+    b["controllers"]["parent-child"]["levels"][l]["solver"] = {{"plugin", "ipopt"}, {"options", {{"tolerance", 1e-10}}}};
   auto s = config::loadSetup(cs1(), "", {"parent-child"});
-  auto& stack = *s.controllers[0].controller;
-  hierarchy::Level parent = stack.level(1), parentCold = stack.level(1).replica();
-  hierarchy::Level child = stack.level(0), childCold = stack.level(0).replica();
+  auto si = config::loadSetup(b, "", {"parent-child"});
+  hierarchy::Level parent = s.controllers[0].controller->level(1), parentRef = si.controllers[0].controller->level(1);
+  hierarchy::Level child = s.controllers[0].controller->level(0), childRef = si.controllers[0].controller->level(0);
   auto same = [](const hierarchy::Plan& a, const hierarchy::Plan& b) {
-    return (a.z - b.z).lpNorm<Eigen::Infinity>() <= 1e-6 * (1.0 + a.z.lpNorm<Eigen::Infinity>()) &&
-           (a.v - b.v).lpNorm<Eigen::Infinity>() <= 1e-6 * (1.0 + a.v.lpNorm<Eigen::Infinity>());
+    return (a.z - b.z).lpNorm<Eigen::Infinity>() <= 1e-5 * (1.0 + a.z.lpNorm<Eigen::Infinity>()) &&
+           (a.v - b.v).lpNorm<Eigen::Infinity>() <= 1e-5 * (1.0 + a.v.lpNorm<Eigen::Infinity>());
   };
   hierarchy::LevelRequest pr;
   pr.k = 0;
   pr.anchor = s.simulation.x0;
-  const auto p0 = parent.solve(pr);
-  ASSERT_TRUE(p0.solved);
-  EXPECT_GT(p0.qpRows, 0);
+  const auto p0 = parent.solve(pr), p0r = parentRef.solve(pr);
+  ASSERT_TRUE(p0.solved && p0r.solved) << p0.describe() << " / " << p0r.describe();
+  EXPECT_EQ(p0.qpRows, 635) << "the Parent's first solve: every row of its set-up's problem";
+  EXPECT_LT(p0r.qpRows, 400) << "Ipopt's: the rows that can be active";
+  EXPECT_TRUE(same(p0.plan, p0r.plan));
   hierarchy::Plan last = p0.plan;
   for (long k = 6; k <= 30; k += 6) {  // blocking phases 2, 0, 2, 0, 2: each set-up's problem reused
     hierarchy::LevelRequest prk = pr;
     prk.k = k;
     prk.anchor = last.state(k) + (VectorXd(2) << 2.0 * (k % 12 == 0 ? 1 : -1), 0.5).finished();  // inside E_P
     prk.previous = &last;
-    const auto pk = parent.solve(prk);
-    parentCold.reset();
-    const auto pkc = parentCold.solve(prk);
-    ASSERT_TRUE(pk.solved && pkc.solved) << "k = " << k;
-    EXPECT_GT(pk.qpRows, pkc.qpRows) << "k = " << k << ": warm, every row; cold, those that can be active";
-    EXPECT_TRUE(same(pk.plan, pkc.plan)) << "k = " << k;
+    const auto pk = parent.solve(prk), pkr = parentRef.solve(prk);
+    ASSERT_TRUE(pk.solved && pkr.solved) << "k = " << k;
+    EXPECT_GT(pk.qpRows, pkr.qpRows) << "k = " << k;
+    EXPECT_TRUE(same(pk.plan, pkr.plan)) << "k = " << k;
     last = pk.plan;
   }
 
@@ -313,18 +320,21 @@ TEST(Level, AWarmLevelSolvesEveryRowAndGetsTheOptimumOfTheRowsThatCanBeActive) {
   cr.warmStartState = cr.anchor;
   cr.parent = &p0.plan;
   cr.parentSpec = &parent.spec();
-  const auto c0 = child.solve(cr);
-  ASSERT_TRUE(c0.solved);
-  hierarchy::LevelRequest cr1 = cr;
-  cr1.k = 1;
-  cr1.anchor = c0.plan.state(1) + (VectorXd(2) << 0.3, -0.6).finished();  // a disturbance within the Child's tube
-  cr1.warmStartState = cr1.anchor;
+  hierarchy::LevelRequest crr = cr;
+  crr.parentSpec = &parentRef.spec();
+  const auto c0 = child.solve(cr), c0r = childRef.solve(crr);
+  ASSERT_TRUE(c0.solved && c0r.solved) << c0.describe() << " / " << c0r.describe();
+  EXPECT_EQ(c0.qpRows, 426) << "cs1's Child: 12 stages of corridor, state and input rows, and the initial-state rows";
+  EXPECT_TRUE(same(c0.plan, c0r.plan));
+  hierarchy::LevelRequest cr1 = cr, cr1r = crr;
+  cr1.k = cr1r.k = 1;
+  cr1.anchor = cr1r.anchor = c0.plan.state(1) + (VectorXd(2) << 0.3, -0.6).finished();  // a disturbance within the Child's tube
+  cr1.warmStartState = cr1r.warmStartState = cr1.anchor;
   cr1.previous = &c0.plan;
-  const auto c1 = child.solve(cr1);
-  childCold.reset();
-  const auto c1c = childCold.solve(cr1);
-  ASSERT_TRUE(c1.solved && c1c.solved) << c1.describe() << " / " << c1c.describe();
-  EXPECT_EQ(c1.qpRows, 426) << "cs1's Child: 12 stages of corridor, state and input rows, and the initial-state rows";
-  EXPECT_LT(c1c.qpRows, c1.qpRows);
-  EXPECT_TRUE(same(c1.plan, c1c.plan));
+  cr1r.previous = &c0r.plan;
+  const auto c1 = child.solve(cr1), c1r = childRef.solve(cr1r);
+  ASSERT_TRUE(c1.solved && c1r.solved) << c1.describe() << " / " << c1r.describe();
+  EXPECT_EQ(c1.qpRows, 426);
+  EXPECT_LT(c1r.qpRows, c1.qpRows);
+  EXPECT_TRUE(same(c1.plan, c1r.plan));
 }

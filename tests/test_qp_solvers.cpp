@@ -9,6 +9,7 @@
 #include "control/condensing.hpp"
 #include "plugin/registry.hpp"
 #include "solver/qp.hpp"
+#include "util/error.hpp"
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
@@ -162,6 +163,52 @@ TEST(QpSolvers, ProblemsWithKnownMatricesGiveTheSameAnswers) {
     }
   }
   EXPECT_EQ(known->factorizations(), 3);  // one per Hessian
+}
+
+namespace {
+// Ain x as the dense product plus an error in one row (0: none), counting its calls
+struct CountingProduct final : solver::RowProduct {
+  const MatrixXd* Ain = nullptr;
+  double error = 0.0;
+  int calls = 0;
+  void multiply(const Eigen::Ref<const VectorXd>& x, Eigen::Ref<VectorXd> out) override {
+    ++calls;
+    out.noalias() = *Ain * x;
+    out(out.size() / 2) += error;
+  }
+};
+}  // namespace
+
+TEST(QpSolvers, ARowProductIsUsedForTheSlacksAndOneThatDisagreesWithAinIsRefused) {
+  auto withProduct = load("dense-active-set"), plain = load("dense-active-set");
+  std::mt19937 rng(11);
+  QpProblem p = randomQp(rng, 15, 70, 0, false);
+  CountingProduct prod;
+  prod.Ain = &p.Ain;
+  QpProblem q = p;
+  q.matricesId = 7;
+  q.rowProduct = &prod;
+  withProduct->prepare(q);  // checks the product against Ain
+  const int afterPrepare = prod.calls;
+  const auto a = withProduct->solve(q), b = plain->solve(p);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_GT(prod.calls, afterPrepare) << "the solver takes its slacks from the caller's product";
+  EXPECT_LE((a.x - b.x).lpNorm<Eigen::Infinity>(), 1e-9 * (1.0 + b.x.lpNorm<Eigen::Infinity>()));
+  EXPECT_EQ(a.activeSet, b.activeSet);
+
+  CountingProduct wrong;
+  wrong.Ain = &p.Ain;
+  wrong.error = 1e-3;
+  QpProblem w = p;
+  w.matricesId = 8;
+  w.rowProduct = &wrong;
+  try {
+    withProduct->prepare(w);
+    FAIL() << "a row product that disagrees with Ain was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("row product"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("row 35"), std::string::npos) << e.what();
+  }
 }
 
 TEST(QpSolvers, BadlyScaledCondensedMpcQpOfCaseStudy1) {

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <atomic>
 #include <chrono>
 #include <deque>
@@ -115,7 +116,7 @@ struct Level::Structure {
     usedRows += A.rows();
     return bAll.segment(usedRows - A.rows(), A.rows());
   }
-  mutable VectorXd w, t1;  ///< scratch of rowsViolation (a plan's block inputs, one stage's input)
+  mutable VectorXd w, t1, tv;  ///< scratch of rowsViolation (a plan's block inputs, every row's A (.) - b, one stage's input)
   MatrixXd Sv, SvR;        ///< scratch of the NLP's cost (v = Sv y + sv)
   VectorXd sv;
   MatrixXd C;  ///< dense rows over y (assembled for the NLP and the checks)
@@ -393,15 +394,17 @@ void blockInputs(const Level::Structure& st, const Plan& p, VectorXd& w) {
   if (next < st.nb) throw Error("Level: the input blocks do not start in order along the horizon");
 }
 // Largest violation of the structured rows, and of the block parametrisation, by a plan (the
-// structure's scratch vectors: no allocation once they have the sizes).
+// structure's scratch vectors: no allocation once they have the sizes). Leaves every row's
+// A (.) - b at the plan in st.t1's head (bAll's numbering).
 double rowsViolation(const Level::Structure& st, const Plan& p) {
   VectorXd& w = st.w;
   VectorXd& t = st.t1;
   blockInputs(st, p, w);
+  if (st.tv.size() != st.m) st.tv.resize(st.m);
   double viol = -kInf;
   // every block's rows at its place in bAll's numbering, then one pass for max (A (.) - b)
   const Index used = st.numRows();
-  if (t.size() < std::max(used, st.m)) t.resize(std::max(used, st.m));  // grows only: the head
+  if (t.size() < used) t.resize(used);  // grows only: the head
   if (used > 0) {
     auto lhs = t.head(used);
     lhs = -st.bAll.head(used);
@@ -411,7 +414,7 @@ double rowsViolation(const Level::Structure& st, const Plan& p) {
     viol = lhs.maxCoeff();
   }
   for (int i = 0; i < st.N; ++i) {
-    auto vi = t.head(st.m);
+    VectorXd& vi = st.tv;
     vi = w.segment(st.m * st.blk[static_cast<size_t>(i)], st.m) + st.o.col(i) - p.v.col(i);
     addProduct(st.Kp, p.z.col(i).data(), vi.data());
     viol = std::max(viol, vi.lpNorm<Eigen::Infinity>() - 1e-9);
@@ -917,6 +920,105 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
 }
 
 
+namespace {
+// Ain x of a set-up's all-rows problem through its stages (solver::RowProduct): the predicted
+// states z_{i+1} = Ac z_i + B w_{blk(i)} from z_0 (the rows of T = [Phi Gamma 0], paper eq.
+// (pred) condensed), then each run of row blocks with one matrix on consecutive stages (or input
+// blocks) as one product A [z_i ... z_{i+c-1}], whose column-major result is the run's rows.
+class StageRows final : public solver::RowProduct {
+ public:
+  StageRows(const MatrixXd& Ac, const MatrixXd& B, const std::vector<int>& blk, const std::vector<Level::Structure::Rows>& rows,
+            Index allRows, Index cols)
+      : n_(Ac.rows()), m_(B.cols()), Ac_(Ac), B_(B), blk_(blk), Z_(Ac.rows(), static_cast<Index>(blk.size()) + 1),
+        rows_(allRows), cols_(cols) {
+    for (const auto& r : rows) {
+      const bool onState = r.zi >= 0;
+      const int at = onState ? r.zi : r.wb;
+      if (!runs_.empty()) {
+        Run& last = runs_.back();
+        if (last.src == r.Ap && last.onState == onState && last.first + last.count == at &&
+            last.off + last.A.rows() * last.count == r.off) {
+          ++last.count;
+          continue;
+        }
+      }
+      runs_.push_back({r.Ap, r.A(), onState, at, 1, r.off});
+    }
+    for (auto& r : runs_) r.src = nullptr;  // (the matrices are copied: the design may go before this)
+  }
+  void multiply(const Eigen::Ref<const VectorXd>& x, Eigen::Ref<VectorXd> out) override {
+    switch (n_) {  // the states' recursion with the state dimension known to the compiler where it is small
+      case 1: predict<1>(x); break;
+      case 2: predict<2>(x); break;
+      case 3: predict<3>(x); break;
+      case 4: predict<4>(x); break;
+      default: predict<0>(x); break;
+    }
+    for (const auto& r : runs_) {  // out = A [c_first ... c_{first+count-1}]
+      const double* src = r.onState ? Z_.data() + n_ * r.first : x.data() + n_ + m_ * r.first;
+      switch (r.A.cols()) {
+        case 1: runProduct<1>(r, src, out.data() + r.off); break;
+        case 2: runProduct<2>(r, src, out.data() + r.off); break;
+        case 3: runProduct<3>(r, src, out.data() + r.off); break;
+        case 4: runProduct<4>(r, src, out.data() + r.off); break;
+        default: runProduct<0>(r, src, out.data() + r.off); break;
+      }
+    }
+    if (out.size() > rows_) out.tail(out.size() - rows_).setZero();  // the padding rows 0 x <= 1
+  }
+  Index cols() const { return cols_; }
+
+ private:
+  struct Run {
+    const MatrixXd* src;  ///< the design's matrix while the runs are merged
+    MatrixXd A;
+    bool onState;
+    int first, count;
+    Index off;
+  };
+  // z_{i+1} = Ac z_i + B w_{blk(i)} into Z_'s columns (NX: the state dimension, 0 when not fixed)
+  template <int NX>
+  void predict(const Eigen::Ref<const VectorXd>& x) {
+    const Index n = NX > 0 ? NX : n_, m = m_;
+    const int N = static_cast<int>(blk_.size());
+    const double* __restrict a = Ac_.data();
+    const double* __restrict b = B_.data();
+    double* __restrict Z = Z_.data();
+    for (Index r = 0; r < n; ++r) Z[r] = x(r);
+    for (int i = 0; i < N; ++i) {
+      const double* z = Z + n * i;
+      const double* w = x.data() + n + m * blk_[static_cast<size_t>(i)];
+      double* zn = Z + n * (i + 1);
+      for (Index r = 0; r < n; ++r) {
+        double acc = 0.0;
+        for (Index c = 0; c < n; ++c) acc += a[r + n * c] * z[c];
+        for (Index c = 0; c < m; ++c) acc += b[r + n * c] * w[c];
+        zn[r] = acc;
+      }
+    }
+  }
+  // o = A [s_0 ... s_{count-1}] for one run (D: A's columns, 0 when not fixed; the columns s_c
+  // are consecutive in src, D apart)
+  template <int D>
+  static void runProduct(const Run& r, const double* __restrict src, double* __restrict o) {
+    const Index k = r.A.rows(), d = D > 0 ? D : r.A.cols();
+    const double* __restrict A = r.A.data();
+    for (int c = 0; c < r.count; ++c, src += d, o += k)
+      for (Index i = 0; i < k; ++i) {
+        double acc = A[i] * src[0];
+        for (Index j = 1; j < d; ++j) acc += A[i + k * j] * src[j];
+        o[i] = acc;
+      }
+  }
+  Index n_, m_;
+  MatrixXd Ac_, B_;
+  std::vector<int> blk_;
+  MatrixXd Z_;  ///< the predicted states, one column per stage
+  std::vector<Run> runs_;
+  Index rows_, cols_;
+};
+}  // namespace
+
 // The per-solve workspace: every buffer of a step's problem, kept between solves.
 struct Level::Work {
   Structure st;
@@ -954,15 +1056,16 @@ struct Level::Work {
     std::uint64_t of = 0;  ///< Condensed::id
     solver::QpProblem qp;
     std::vector<int> blockOf, rowOf;  ///< row of qp.Ain -> its block, its row in the block
+    std::unique_ptr<StageRows> product;  ///< qp.rowProduct
   };
   std::deque<AllRows> allRows;
   /// The set-up's all-rows problem, built at its first use, with at least `room` rows (the rows
   /// beyond the set-up's are 0 x <= 1: every problem of a level has as many rows, so that the
   /// solver's result keeps its sizes)
-  AllRows& allRowsFor(const Condensed& c, const Structure& st, Index room);
+  AllRows& allRowsFor(const Condensed& c, const Structure& st, Index room, const MatrixXd& B);
   static void pad(AllRows& e, Index room);
   long lastK = 0;
-  bool warm = false;  ///< a condensed solve succeeded since the last reset (its active set, maybe empty, is the warm start)
+  bool warm = false;  ///< a condensed solve succeeded since the last reset (its active set, maybe empty, is the warm start; else the candidate's)
   int lastN = -1, lastNb = -1;  ///< the horizon and input blocks of the last solve (its last stage and block)
   Index lastKept = 0;            ///< rows of qp.Ain the last solve used (beyond: 0 x <= 1)
   std::vector<int> keptOf;      ///< global row -> its row in qp.Ain, or -1
@@ -980,7 +1083,7 @@ void Level::Work::pad(AllRows& e, Index room) {
   const Index had = e.qp.Ain.rows();
   if (had >= room) return;
   e.qp.matricesId = newMatricesId();  // other matrices: another id
-  e.qp.Ain.conservativeResize(room, Eigen::NoChange);
+  e.qp.Ain.conservativeResize(room, Eigen::NoChange);  // (the row product writes the padding rows as 0)
   e.qp.Ain.bottomRows(room - had).setZero();
   e.qp.bin.conservativeResize(room);
   e.qp.bin.tail(room - had).setOnes();
@@ -990,7 +1093,7 @@ void Level::Work::pad(AllRows& e, Index room) {
 
 // The set-up's all-rows problem in the workspace, built at its first use (Level::prepare does it
 // for every phase, so that the loop does not allocate).
-Level::Work::AllRows& Level::Work::allRowsFor(const Condensed& c, const Structure& st, Index room) {
+Level::Work::AllRows& Level::Work::allRowsFor(const Condensed& c, const Structure& st, Index room, const MatrixXd& B) {
   for (auto& e : allRows)
     if (e.of == c.id) {
       pad(e, room);
@@ -1022,6 +1125,8 @@ Level::Work::AllRows& Level::Work::allRowsFor(const Condensed& c, const Structur
       e.rowOf[static_cast<size_t>(blk.off + r)] = static_cast<int>(r);
     }
   }
+  e.product = std::make_unique<StageRows>(c.Ac, B, st.blk, st.rows, st.numRows(), nc);
+  e.qp.rowProduct = e.product.get();
   return e;
 }
 Level::WorkHolder::WorkHolder() : work(std::make_unique<Work>()) {}
@@ -1061,7 +1166,7 @@ void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
     const Condensed& c = condensed(st, req);
     maxRows_ = std::max(maxRows_, st.numRows());
     // (a fixed z_0, the asynchronous Parent's, is solved pruned: Level::solve)
-    if (allRowsApply(st, req)) work_.work->allRowsFor(c, st, maxRows_);
+    if (allRowsApply(st, req)) work_.work->allRowsFor(c, st, maxRows_, spec_.B);
     else spec_.qp->prepare(c.H);
   }
   // each phase's problem with every row, padded to the level's most rows (every role's so far), and
@@ -1200,13 +1305,18 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         addProduct(spec_.B, st.o.data() + m * i, psi.data() + n * (i + 1));
       }
     const bool screen = screensRows(spec_, st.numRows());
-    // Every row (the set-up's problem, whose matrices never change), or only those that can be
-    // active (below): every row once the level is warm, i.e. a solve succeeded since the last reset
-    // and its active set (empty or not) is the warm start. Such a solve takes few iterations, so copying the rows that can be active costs
-    // more than the solver's passes over those it would drop (case study 1: 17 % fewer instructions
-    // per Child step, 12 % per TMPC step); a cold solve takes many, and is pruned.
-    const bool useAll = allRowsApply(st, req) && wk.warm && &c != uncached_.get();
-    Work::AllRows* all = useAll ? &wk.allRowsFor(c, st, maxRows_) : nullptr;
+    // Every row (the set-up's problem, whose matrices never change: a step writes only g and bin,
+    // and the solver takes A_j z_i through the stages, StageRows) when the solver keeps what it
+    // derives from the matrices; otherwise only the rows that can be active (below), copied afresh.
+    // Through the stages, a pass over all of case study 1's Parent rows costs fewer instructions
+    // than a dense pass over the 272 that can be active at its first solve.
+    const bool useAll = allRowsApply(st, req) && &c != uncached_.get();
+    // A cold level (no active set of its own yet: the first solve, or after a reset) whose candidate
+    // is feasible (under a parent always, Theorem 2) starts from the rows active at the candidate,
+    // e.g. the parent's saturated inputs (case study 1's first Child solve: 0.25 -> 0.10 ms).
+    const bool seeded = !wk.warm && st.fixedZ0.size() == 0 &&
+                        res.warmStartViolation <= 1e-9 * (1.0 + res.warmStart.z.lpNorm<Eigen::Infinity>());
+    Work::AllRows* all = useAll ? &wk.allRowsFor(c, st, maxRows_, spec_.B) : nullptr;
     solver::QpProblem& qp = useAll ? all->qp : wk.qp;
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2, its gradient
     // affine in the offsets (set up once): g = Go vec(o) + g0
@@ -1402,6 +1512,14 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         if (a.wb >= 0 && a.wb == wk.lastNb - 1 && wb >= 0)
           for (long b = wb + 1; b < st.nb; ++b) hint(a.A, zi, b, a.r);
       }
+      if (seeded) {  // the rows active at the candidate (rowsViolation left A (.) - b at it in st.t1)
+        const auto lhs = st.t1.head(st.numRows());
+        for (Index g = 0; g < lhs.size() && wk.ws.activeSet.size() < static_cast<size_t>(nc); ++g) {
+          if (lhs(g) < -1e-7 * (1.0 + std::abs(st.bAll(g)))) continue;
+          const int at = useAll ? static_cast<int>(g) : wk.keptOf[static_cast<size_t>(g)];
+          if (at >= 0) wk.ws.activeSet.push_back(at);
+        }
+      }
       spec_.qp->solveInto(qp, &wk.ws, sol);
       if (sol.ok()) {
         wk.lastActive.clear();
@@ -1419,7 +1537,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       }
     }
     spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
-                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : useAll ? "(warm: every row)" : "kept", sol.iterations, msSince(tq),
+                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : useAll ? (seeded ? "(every row, from the candidate's active rows)" : "(every row)") : "kept", sol.iterations, msSince(tq),
                   std::chrono::duration<double, std::milli>(tq - t0).count(), solver::toString(sol.status));
     res.status = levelStatus(sol.status);
     res.iterations = sol.iterations;

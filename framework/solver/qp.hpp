@@ -9,6 +9,17 @@
 
 namespace pcmpc::solver {
 
+/// Optional structure of a problem's inequality rows (DESIGN section 8): the product Ain x of every
+/// row, computed faster than the dense product (a level's rows through its stages, 2 k instead of
+/// 21 k multiply-adds for case study 1's Parent). A solver may call it in place of Ain * x.
+class RowProduct {
+ public:
+  virtual ~RowProduct() = default;
+  /// out = Ain x, every row (out has Ain.rows() entries; round-off aside, equal to the dense
+  /// product); allocates nothing
+  virtual void multiply(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> out) = 0;
+};
+
 struct QpProblem {
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
@@ -20,6 +31,9 @@ struct QpProblem {
   /// problem with the same id (only g, beq and bin differ), so that a solver may keep what it derives
   /// from them (a factorisation, the row norms). 0, the default: no such promise.
   std::uint64_t matricesId = 0;
+  /// Set-up hint: Ain x through the rows' structure (not owned; nullptr, the default: none). Its
+  /// owner keeps it alive, and equal to Ain, for as long as it hands out the problem.
+  RowProduct* rowProduct = nullptr;
   Eigen::Index numVariables() const { return H.rows(); }
 };
 

@@ -5,6 +5,9 @@
 #include <cstdlib>
 #include <cmath>
 #include <limits>
+#include <string>
+
+#include "util/error.hpp"
 
 namespace pcmpc::plugins {
 
@@ -184,6 +187,25 @@ void GoldfarbIdnani::prepare(const QpProblem& p) {
   VectorXd rn(p.Ain.rows());
   const Index zeroTail = rowNorms(p.Ain, rn);
   keepRows(p, rn, zeroTail);
+  if (p.rowProduct) checkRowProduct(p);
+}
+
+void GoldfarbIdnani::checkRowProduct(const QpProblem& p) {
+  // the caller's structured product against the dense one, at a point that touches every column
+  // (once per problem id, at set-up): a product that disagrees with Ain is the caller's bug
+  VectorXd x(p.Ain.cols()), structured(p.Ain.rows());
+  for (Index j = 0; j < x.size(); ++j) x(j) = 1.0 + 0.37 * static_cast<double>(j % 7) - 0.11 * static_cast<double>(j % 3);
+  const VectorXd dense = p.Ain * x;
+  p.rowProduct->multiply(x, structured);
+  const double scale = 1.0 + dense.lpNorm<Eigen::Infinity>();
+  const double diff = (structured - dense).lpNorm<Eigen::Infinity>();
+  if (!(diff <= 1e-9 * scale)) {
+    Index worst = 0;
+    (structured - dense).cwiseAbs().maxCoeff(&worst);
+    throw Error("dense-active-set: the problem's row product (QpProblem::rowProduct) disagrees with Ain (" +
+                std::to_string(p.Ain.rows()) + " x " + std::to_string(p.Ain.cols()) + ") by " + std::to_string(diff) +
+                " at row " + std::to_string(worst) + "; it must compute Ain x for every row");
+  }
 }
 
 QpSolution GoldfarbIdnani::solve(const QpProblem& p, const solver::QpWarmStart* warm) {
@@ -363,7 +385,10 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
     Index pc = -1;
     double worst = 0.0;
     if (mIn > 0) {
-      ax.noalias() = p.Ain.topRows(mIn) * x_;  // one column-major GEMV for all slacks
+      if (p.rowProduct)  // the caller's product through the rows' structure (every row)
+        p.rowProduct->multiply(x_, s_.segment(meq_, p.Ain.rows()));
+      else
+        ax.noalias() = p.Ain.topRows(mIn) * x_;  // one column-major GEMV for all slacks
       const double txn = opt_.tolerance * x_.lpNorm<Eigen::Infinity>();
       auto dist = d2_.head(mIn);
       dist = (ax - p.bin.head(mIn)).cwiseProduct(invNorm_.head(mIn));  // > 0: violated by that distance

@@ -53,6 +53,8 @@ class GoldfarbIdnani final : public solver::QpSolver {
   /// solver::kktResidual's measure from the method's own data (Ain x of the last pass, the active rows)
   double kktResidual(const solver::QpProblem& p, const solver::QpSolution& out, Eigen::Index mIn);
   void resize(Eigen::Index n, Eigen::Index m);
+  /// throws Error when the problem's QpProblem::rowProduct disagrees with its Ain (checked at prepare)
+  static void checkRowProduct(const solver::QpProblem& p);
 
   GoldfarbIdnaniOptions opt_;
   double optionTimeLimit_ = 0.0;

@@ -87,6 +87,35 @@ inline void accumulateProduct(const MatrixXd& A, const double* x, double* out) {
 inline bool screensRows(const LevelSpec& s, Index rows) { return s.rowScreening && rows > kScreenAboveRows; }
 inline void addProduct(const MatrixXd& A, const double* x, double* out) { accumulateProduct<1>(A, x, out); }
 inline void subProduct(const MatrixXd& A, const double* x, double* out) { accumulateProduct<-1>(A, x, out); }
+
+// o_c (=, +=, -=) A s_c for c = 0 .. count-1: row blocks of one matrix on consecutive stages as one
+// product, A (k x d, column-major) times the columns s_c (d apart in src) into o_c (k apart in o).
+// D: d when it is small (the compiler then unrolls the inner sum), 0 otherwise.
+enum class Into { Set, Add, Sub };
+template <int D, Into Op>
+void runProductD(const double* __restrict A, Index k, Index d, const double* __restrict src, int count, double* __restrict o) {
+  if (D > 0) d = D;
+  for (int c = 0; c < count; ++c, src += d, o += k)
+    for (Index i = 0; i < k; ++i) {
+      double acc = A[i] * src[0];
+      for (Index j = 1; j < d; ++j) acc += A[i + k * j] * src[j];
+      if (Op == Into::Set) o[i] = acc;
+      else if (Op == Into::Add) o[i] += acc;
+      else o[i] -= acc;
+    }
+}
+template <Into Op>
+void runProduct(const MatrixXd& A, const double* src, int count, double* o) {
+  const Index k = A.rows(), d = A.cols();
+  if (k == 0 || d == 0 || count <= 0) return;
+  switch (d) {
+    case 1: runProductD<1, Op>(A.data(), k, d, src, count, o); break;
+    case 2: runProductD<2, Op>(A.data(), k, d, src, count, o); break;
+    case 3: runProductD<3, Op>(A.data(), k, d, src, count, o); break;
+    case 4: runProductD<4, Op>(A.data(), k, d, src, count, o); break;
+    default: runProductD<0, Op>(A.data(), k, d, src, count, o); break;
+  }
+}
 }  // namespace
 
 // Multiple-shooting form of one request: y = [z_0; ...; z_N; w_0; ...; w_{nb-1}],
@@ -126,6 +155,32 @@ struct Level::Structure {
   Index zCol(int i) const { return n * i; }
   Index wCol(int b) const { return n * (N + 1) + m * b; }
 };
+
+namespace {
+// out (+=, -=) A_j x_j for every row block of a structure, at its place in bAll's numbering: x_j
+// the block's stage column of z (n apart) or input block of w (m apart); blocks on an absent
+// source (nullptr) are skipped. Consecutive blocks of one matrix on consecutive stages (or input
+// blocks) are one run product.
+template <Into Op>
+void blocksProduct(const Level::Structure& st, const double* z, const double* w, double* out) {
+  const auto& rows = st.rows;
+  for (size_t j = 0; j < rows.size();) {
+    const auto& r = rows[j];
+    const bool onState = r.zi >= 0;
+    const int at = onState ? r.zi : r.wb;
+    const Index k = r.A().rows();
+    int count = 1;
+    while (j + count < rows.size()) {
+      const auto& q = rows[j + count];
+      if (q.Ap != r.Ap || (q.zi >= 0) != onState || (onState ? q.zi : q.wb) != at + count || q.off != r.off + count * k) break;
+      ++count;
+    }
+    const double* src = onState ? z : w;
+    if (src) runProduct<Op>(r.A(), src + (onState ? st.n : st.m) * at, count, out + r.off);
+    j += static_cast<size_t>(count);
+  }
+}
+}  // namespace
 
 Level::Level(LevelSpec spec) : spec_(std::move(spec)) {
   static std::atomic<std::uint64_t> designs{0};
@@ -259,19 +314,16 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
   for (int i = firstX; i <= N; ++i) st.add(i, -1, s.X.H()) = s.X.h();
   if (underParent) {
     // paper eq. (child_nominal_input): v^P_i + dv_i in V_P
+    // (the parent's inputs and states at k.. are consecutive columns of its plan: one run product each)
     const sets::Polytope& VP = req.parentSpec->V;
-    for (int i = 0; i < N; ++i) {
-      auto b = st.add(-1, st.blk[static_cast<size_t>(i)], VP.H());
-      b = VP.h();
-      subProduct(VP.H(), req.parent->input(req.k + i).data(), b.data());
-    }
+    const Index vpOff = st.usedRows;
+    for (int i = 0; i < N; ++i) st.add(-1, st.blk[static_cast<size_t>(i)], VP.H()) = VP.h();
+    runProduct<Into::Sub>(VP.H(), req.parent->input(req.k).data(), N, st.bAll.data() + vpOff);
     // paper eq. (state2): z_j in {z^P_j} (+) E_P for j = 0..N
     const sets::Polytope& EP = req.parentSpec->tube.polytope;
-    for (int j = 0; j <= N; ++j) {
-      auto b = st.add(j, -1, EP.H());
-      b = EP.h();
-      addProduct(EP.H(), req.parent->state(req.k + j).data(), b.data());
-    }
+    const Index epOff = st.usedRows;
+    for (int j = 0; j <= N; ++j) st.add(j, -1, EP.H()) = EP.h();
+    runProduct<Into::Add>(EP.H(), req.parent->state(req.k).data(), N + 1, st.bAll.data() + epOff);
   } else {
     // paper eq. (input): v in V_l, one input per block
     for (int b = 0; b < st.nb; ++b) st.add(-1, b, s.V.H()) = s.V.h();
@@ -408,9 +460,7 @@ double rowsViolation(const Level::Structure& st, const Plan& p) {
   if (used > 0) {
     auto lhs = t.head(used);
     lhs = -st.bAll.head(used);
-    for (const auto& blk : st.rows)
-      if (blk.A().rows())
-        addProduct(blk.A(), blk.zi >= 0 ? p.z.col(blk.zi).data() : w.data() + st.m * blk.wb, lhs.data() + blk.off);
+    blocksProduct<Into::Add>(st, p.z.data(), w.data(), lhs.data());  // (p.z: one column per stage)
     viol = lhs.maxCoeff();
   }
   for (int i = 0; i < st.N; ++i) {
@@ -947,23 +997,27 @@ class StageRows final : public solver::RowProduct {
     for (auto& r : runs_) r.src = nullptr;  // (the matrices are copied: the design may go before this)
   }
   void multiply(const Eigen::Ref<const VectorXd>& x, Eigen::Ref<VectorXd> out) override {
-    switch (n_) {  // the states' recursion with the state dimension known to the compiler where it is small
-      case 1: predict<1>(x); break;
-      case 2: predict<2>(x); break;
-      case 3: predict<3>(x); break;
-      case 4: predict<4>(x); break;
-      default: predict<0>(x); break;
-    }
-    for (const auto& r : runs_) {  // out = A [c_first ... c_{first+count-1}]
-      const double* src = r.onState ? Z_.data() + n_ * r.first : x.data() + n_ + m_ * r.first;
-      switch (r.A.cols()) {
-        case 1: runProduct<1>(r, src, out.data() + r.off); break;
-        case 2: runProduct<2>(r, src, out.data() + r.off); break;
-        case 3: runProduct<3>(r, src, out.data() + r.off); break;
-        case 4: runProduct<4>(r, src, out.data() + r.off); break;
-        default: runProduct<0>(r, src, out.data() + r.off); break;
+    // the states' recursion with the dimensions known to the compiler where they are small
+    if (m_ == 1) {
+      switch (n_) {
+        case 1: predict<1, 1>(x); break;
+        case 2: predict<2, 1>(x); break;
+        case 3: predict<3, 1>(x); break;
+        case 4: predict<4, 1>(x); break;
+        default: predict<0, 1>(x); break;
       }
+    } else if (m_ == 2) {
+      switch (n_) {
+        case 2: predict<2, 2>(x); break;
+        case 3: predict<3, 2>(x); break;
+        case 4: predict<4, 2>(x); break;
+        default: predict<0, 2>(x); break;
+      }
+    } else {
+      predict<0, 0>(x);
     }
+    for (const auto& r : runs_)  // out = A [c_first ... c_{first+count-1}]
+      runProduct<Into::Set>(r.A, r.onState ? Z_.data() + n_ * r.first : x.data() + n_ + m_ * r.first, r.count, out.data() + r.off);
     if (out.size() > rows_) out.tail(out.size() - rows_).setZero();  // the padding rows 0 x <= 1
   }
   Index cols() const { return cols_; }
@@ -976,10 +1030,11 @@ class StageRows final : public solver::RowProduct {
     int first, count;
     Index off;
   };
-  // z_{i+1} = Ac z_i + B w_{blk(i)} into Z_'s columns (NX: the state dimension, 0 when not fixed)
-  template <int NX>
+  // z_{i+1} = Ac z_i + B w_{blk(i)} into Z_'s columns (NX, MU: the state and input dimensions, 0
+  // when not fixed)
+  template <int NX, int MU>
   void predict(const Eigen::Ref<const VectorXd>& x) {
-    const Index n = NX > 0 ? NX : n_, m = m_;
+    const Index n = NX > 0 ? NX : n_, m = MU > 0 ? MU : m_;
     const int N = static_cast<int>(blk_.size());
     const double* __restrict a = Ac_.data();
     const double* __restrict b = B_.data();
@@ -996,19 +1051,6 @@ class StageRows final : public solver::RowProduct {
         zn[r] = acc;
       }
     }
-  }
-  // o = A [s_0 ... s_{count-1}] for one run (D: A's columns, 0 when not fixed; the columns s_c
-  // are consecutive in src, D apart)
-  template <int D>
-  static void runProduct(const Run& r, const double* __restrict src, double* __restrict o) {
-    const Index k = r.A.rows(), d = D > 0 ? D : r.A.cols();
-    const double* __restrict A = r.A.data();
-    for (int c = 0; c < r.count; ++c, src += d, o += k)
-      for (Index i = 0; i < k; ++i) {
-        double acc = A[i] * src[0];
-        for (Index j = 1; j < d; ++j) acc += A[i + k * j] * src[j];
-        o[i] = acc;
-      }
   }
   Index n_, m_;
   MatrixXd Ac_, B_;
@@ -1339,11 +1381,8 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       wk.lastKept = qp.Ain.rows();  // every row of its working set is in use
     } else if (useAll) {
       // every row at its place in bAll's numbering: only the right-hand sides are written
-      for (const auto& blk : st.rows) {
-        auto out = qp.bin.segment(blk.off, blk.A().rows());
-        out = st.b(blk);
-        if (offsets && blk.zi >= 0) subProduct(blk.A(), psi.data() + n * blk.zi, out.data());
-      }
+      qp.bin.head(st.numRows()) = st.bAll.head(st.numRows());
+      if (offsets) blocksProduct<Into::Sub>(st, psi.data(), nullptr, qp.bin.data());  // b - A_j psi_i (state rows)
       kept = st.numRows();
     } else {
       // Rows that cannot be active are dropped (DESIGN section 6): an interval bound of A z_i over

@@ -52,9 +52,21 @@ void GoldfarbIdnani::resize(Index n, Index m) {
   skipped_.reserve(static_cast<size_t>(m));  // (no allocation within the capacity)
 }
 
+namespace {
+// (p, q) <- (c p + s q, -s p + c q) over two distinct columns of n entries (vectorised: they do not alias)
+inline void rotateColumns(double* __restrict p, double* __restrict q, Index n, double c, double s) {
+  for (Index i = 0; i < n; ++i) {
+    const double a = p[i], b = q[i];
+    p[i] = c * a + s * b;
+    q[i] = -s * a + c * b;
+  }
+}
+}  // namespace
+
 bool GoldfarbIdnani::addToFactorization(const Eigen::Ref<const VectorXd>& normal) {
-  d_.noalias() = J_.transpose() * normal;
+  d_.noalias() = J_.transpose() * normal;  // (Eigen's kernel: faster here than a dot product per column)
   // Givens rotations zero d(q+1..n-1) into d(q); the same rotations act on J's columns.
+  double* const J = J_.data();
   for (Index j = n_ - 1; j > q_; --j) {
     const double a = d_(j - 1), b = d_(j);
     if (b == 0.0) continue;
@@ -63,11 +75,7 @@ bool GoldfarbIdnani::addToFactorization(const Eigen::Ref<const VectorXd>& normal
     const double c = a / h, s = b / h;
     d_(j - 1) = h;
     d_(j) = 0.0;
-    for (Index i = 0; i < n_; ++i) {
-      const double p = J_(i, j - 1), q = J_(i, j);
-      J_(i, j - 1) = c * p + s * q;
-      J_(i, j) = -s * p + c * q;
-    }
+    rotateColumns(J + (j - 1) * n_, J + j * n_, n_, c, s);
   }
   if (std::abs(d_(q_)) <= 1e-12 * std::max(1.0, d_.head(q_ + 1).norm())) return false;  // dependent
   R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
@@ -90,11 +98,7 @@ void GoldfarbIdnani::dropFromFactorization(int k) {
       R_(j + 1, col) = -s * p + c * q;
     }
     R_(j + 1, j) = 0.0;
-    for (Index i = 0; i < n_; ++i) {
-      const double p = J_(i, j), q = J_(i, j + 1);
-      J_(i, j) = c * p + s * q;
-      J_(i, j + 1) = -s * p + c * q;
-    }
+    rotateColumns(J_.data() + j * n_, J_.data() + (j + 1) * n_, n_, c, s);
   }
   active_.erase(active_.begin() + k);
   for (int j = k; j < q_ - 1; ++j) u_(j) = u_(j + 1);

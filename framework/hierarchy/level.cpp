@@ -1107,7 +1107,6 @@ struct Level::Work {
   AllRows& allRowsFor(const Condensed& c, const Structure& st, Index room, const MatrixXd& B);
   static void pad(AllRows& e, Index room);
   long lastK = 0;
-  bool warm = false;  ///< a condensed solve succeeded since the last reset (its active set, maybe empty, is the warm start; else the candidate's)
   int lastN = -1, lastNb = -1;  ///< the horizon and input blocks of the last solve (its last stage and block)
   Index lastKept = 0;            ///< rows of qp.Ain the last solve used (beyond: 0 x <= 1)
   std::vector<int> keptOf;      ///< global row -> its row in qp.Ain, or -1
@@ -1225,7 +1224,6 @@ void Level::reset() {
   lastNlp_ = {};
   lastNlpOk_ = false;
   work_.work->lastActive.clear();
-  work_.work->warm = false;
   work_.work->lastK = 0;
   work_.work->lastN = work_.work->lastNb = -1;
 }
@@ -1353,11 +1351,6 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     // Through the stages, a pass over all of case study 1's Parent rows costs fewer instructions
     // than a dense pass over the 272 that can be active at its first solve.
     const bool useAll = allRowsApply(st, req) && &c != uncached_.get();
-    // A cold level (no active set of its own yet: the first solve, or after a reset) whose candidate
-    // is feasible (under a parent always, Theorem 2) starts from the rows active at the candidate,
-    // e.g. the parent's saturated inputs (case study 1's first Child solve: 0.25 -> 0.10 ms).
-    const bool seeded = !wk.warm && st.fixedZ0.size() == 0 &&
-                        res.warmStartViolation <= 1e-9 * (1.0 + res.warmStart.z.lpNorm<Eigen::Infinity>());
     Work::AllRows* all = useAll ? &wk.allRowsFor(c, st, maxRows_, spec_.B) : nullptr;
     solver::QpProblem& qp = useAll ? all->qp : wk.qp;
     // cost, paper eq. (cost_fun): sum |z_i - r|_Q^2 + |v_i - v_ss|_R^2 + |z_N - r|_P^2, its gradient
@@ -1551,14 +1544,6 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         if (a.wb >= 0 && a.wb == wk.lastNb - 1 && wb >= 0)
           for (long b = wb + 1; b < st.nb; ++b) hint(a.A, zi, b, a.r);
       }
-      if (seeded) {  // the rows active at the candidate (rowsViolation left A (.) - b at it in st.t1)
-        const auto lhs = st.t1.head(st.numRows());
-        for (Index g = 0; g < lhs.size() && wk.ws.activeSet.size() < static_cast<size_t>(nc); ++g) {
-          if (lhs(g) < -1e-7 * (1.0 + std::abs(st.bAll(g)))) continue;
-          const int at = useAll ? static_cast<int>(g) : wk.keptOf[static_cast<size_t>(g)];
-          if (at >= 0) wk.ws.activeSet.push_back(at);
-        }
-      }
       spec_.qp->solveInto(qp, &wk.ws, sol);
       if (sol.ok()) {
         wk.lastActive.clear();
@@ -1570,13 +1555,12 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
           wk.lastActive.push_back({blk.Ap, blk.zi, blk.wb, rowOf[static_cast<size_t>(a)]});
         }
         wk.lastK = req.k;
-        wk.warm = true;
         wk.lastN = st.N;
         wk.lastNb = st.nb;
       }
     }
     spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
-                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : useAll ? (seeded ? "(every row, from the candidate's active rows)" : "(every row)") : "kept", sol.iterations, msSince(tq),
+                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : useAll ? "(every row)" : "kept", sol.iterations, msSince(tq),
                   std::chrono::duration<double, std::milli>(tq - t0).count(), solver::toString(sol.status));
     res.status = levelStatus(sol.status);
     res.iterations = sol.iterations;

@@ -379,7 +379,8 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     secondary_->solve(secondaryRequest(k, x, plans_.front()), r);
     if (r.solved) {
       switches_.push_back(k - 1);  // like every switch: the last step of the phase that ends
-      spdlog::info("{}: k={} {} dropped, the secondary takes over", name_, k, levels_[1].spec().name);
+      spdlog::info("{}: k={} {} dropped, the secondary takes over (switch recorded at {}, the last step of the phase that ends)",
+                   name_, k, levels_[1].spec().name, k - 1);
       top_ = 0;
       inSecondary_ = true;
       handover = true;

@@ -195,6 +195,23 @@ TEST(QpSolvers, ARowProductIsUsedForTheSlacksAndOneThatDisagreesWithAinIsRefused
   EXPECT_GT(prod.calls, afterPrepare) << "the solver takes its slacks from the caller's product";
   EXPECT_LE((a.x - b.x).lpNorm<Eigen::Infinity>(), 1e-9 * (1.0 + b.x.lpNorm<Eigen::Infinity>()));
   EXPECT_EQ(a.activeSet, b.activeSet);
+  ASSERT_FALSE(a.activeSet.empty());
+  // its output is what the solver works with: once checked, a product that makes an active row look
+  // satisfied with room to spare gives another answer
+  prod.error = 0.0;
+  struct Shifted final : solver::RowProduct {
+    CountingProduct* base;
+    int row;
+    void multiply(const Eigen::Ref<const VectorXd>& x, Eigen::Ref<VectorXd> out) override {
+      base->multiply(x, out);
+      out(row) -= 1e3;
+    }
+  } shifted;
+  shifted.base = &prod;
+  shifted.row = a.activeSet.front();
+  q.rowProduct = &shifted;  // (same id: prepared and checked above with the true product)
+  const auto c = withProduct->solve(q);
+  EXPECT_TRUE(!c.ok() || (c.x - b.x).lpNorm<Eigen::Infinity>() > 1e-6) << "the product's values are not used";
 
   CountingProduct wrong;
   wrong.Ain = &p.Ain;

@@ -1093,7 +1093,7 @@ struct Level::Work {
   };
   std::deque<Spread> spreads;  ///< (a deque: the pointers stay valid as it grows)
   // A set-up's problem with every row (DESIGN section 8): H and Ain are built once, a step writes
-  // only g and bin. Solved instead of the pruned problem once the level is warm (Level::solve).
+  // only g and bin. Solved instead of the pruned problem from the first solve on (Level::solve).
   struct AllRows {
     std::uint64_t of = 0;  ///< Condensed::id
     solver::QpProblem qp;

@@ -129,8 +129,8 @@ struct LevelResult {
   double solveMs = 0.0;
   int iterations = 0;
   /// A condensed QP level: the rows of the problem given to the solver -- all of the level's rows
-  /// once it is warm (with a solver that keepsMatrices, and no fixed z_0), else those that can be
-  /// active (DESIGN section 6), the working set under constraint generation; 0 for other levels.
+  /// (with a solver that keepsMatrices, and no fixed z_0), else those that can be active (DESIGN
+  /// section 6), the working set under constraint generation; 0 for other levels.
   Eigen::Index qpRows = 0;
   double warmStartViolation = 0.0;  ///< largest constraint violation of the warm start (Theorem 2: <= 0)
   /// Largest residual of the returned plan: for a QP level max_i |z_{i+1} - A z_i - B v_i|_inf,

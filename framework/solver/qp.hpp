@@ -16,7 +16,8 @@ class RowProduct {
  public:
   virtual ~RowProduct() = default;
   /// out = Ain x, every row (out has Ain.rows() entries; round-off aside, equal to the dense
-  /// product); allocates nothing
+  /// product); x and out do not overlap; allocates nothing. dense-active-set checks it against Ain
+  /// once per QpProblem::matricesId (at prepare, or at the first solve of a problem not prepared).
   virtual void multiply(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> out) = 0;
 };
 

@@ -188,10 +188,10 @@ void GoldfarbIdnani::keepRows(const QpProblem& p, const Eigen::Ref<const VectorX
 void GoldfarbIdnani::prepare(const QpProblem& p) {
   if (opt_.keptFactorizations > 0 && p.H.rows() == p.H.cols()) factorize(p.H, p.matricesId);
   if (p.matricesId == 0 || opt_.keptFactorizations == 0 || p.Ain.cols() != p.H.rows() || knownRows(p)) return;
+  if (p.rowProduct) checkRowProduct(p);  // (before the rows are kept: a refused product is not kept under its id)
   VectorXd rn(p.Ain.rows());
   const Index zeroTail = rowNorms(p.Ain, rn);
   keepRows(p, rn, zeroTail);
-  if (p.rowProduct) checkRowProduct(p);
 }
 
 void GoldfarbIdnani::checkRowProduct(const QpProblem& p) {
@@ -263,6 +263,9 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
       rn = known->norm;
       zeroTail = known->zeroTail;
     } else {
+      // a problem not prepared: its product is checked when its rows are kept, once per id (a
+      // problem without an id is not checked: the check allocates)
+      if (p.rowProduct && p.matricesId != 0 && opt_.keptFactorizations > 0) checkRowProduct(p);
       zeroTail = rowNorms(p.Ain, rn);
       keepRows(p, rn, zeroTail);
     }

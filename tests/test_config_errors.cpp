@@ -192,6 +192,48 @@ TEST(ConfigErrors, UnknownResolveTrigger) {
   expectError(c, "/controllers/parent-child/resolve_trigger", "");
 }
 
+// a controller's key on a level, a level's key on a stack, a stack's key on a tmpc: an error at
+// that key, never ignored
+TEST(ConfigErrors, KeysOfAnotherKindOfObjectAreRefusedWhereTheyAre) {
+  Json c = base();
+  c["controllers"]["parent-child"]["levels"][0]["resolve_trigger"] = "paper";
+  expectError(c, "/controllers/parent-child/levels/0/resolve_trigger", "unknown key");
+  EXPECT_EQ(errorOf(c).find("known keys: type"), std::string::npos) << errorOf(c);  // a level's list has no controller keys
+  c = base();
+  c["controllers"]["parent-child"]["levels"][1]["secondary"] = Json::object();
+  expectError(c, "/controllers/parent-child/levels/1/secondary", "unknown key");
+  c = base();
+  c["controllers"]["parent-child"]["horizon"] = 20;
+  expectError(c, "/controllers/parent-child/horizon", "unknown key");
+  c = base();
+  c["controllers"]["tmpc"]["secondary"] = {{"horizon", 5}};
+  expectError(c, "/controllers/tmpc/secondary", "no secondary");
+  c = base();
+  c["controllers"]["tmpc"]["resolve_trigger"] = "paper";
+  expectError(c, "/controllers/tmpc/resolve_trigger", "belongs to a stack");
+}
+
+TEST(ConfigErrors, AReferenceToANameNotInTheFileIsAWarning) {
+  auto warningsOf = [](const Json& cfg) {
+    std::string all;
+    for (const auto& w : config::loadSetup(cfg, "").warnings) all += w + "\n";
+    return all;
+  };
+  Json c = base();
+  c["reference"] = {{"source", "paper"}, {"ms_per_solve", {{"parent-child/chld", 3.8}}}};
+  EXPECT_EQ(errorOf(c), "<no error>");  // (a file derived from an example may drop a named controller)
+  std::string w = warningsOf(c);
+  EXPECT_NE(w.find("/reference/ms_per_solve/parent-child~1chld: no level named 'parent-child/chld'"), std::string::npos) << w;
+  EXPECT_NE(w.find("parent-child/child, parent-child/parent 1, parent-child/secondary, tmpc"), std::string::npos) << w;
+  c = base();
+  c["reference"] = {{"source", "paper"}, {"ms_per_iteration", {{"tmcp", 8.21}}}};
+  w = warningsOf(c);
+  EXPECT_NE(w.find("/reference/ms_per_iteration/tmcp: no controller named 'tmcp'"), std::string::npos) << w;
+  c = base();
+  c["reference"] = {{"source", "paper"}, {"ms_per_iteration", {{"tmpc", 8.21}}}, {"ms_per_solve", {{"parent-child/parent 1", 2.7}}}};
+  EXPECT_EQ(warningsOf(c).find("/reference"), std::string::npos) << warningsOf(c);
+}
+
 // an asynchronous Parent (DESIGN section 8): where it is allowed, and what it needs
 TEST(ConfigErrors, AsynchronousParentsAreRefusedWhereTheArgumentDoesNotHold) {
   const std::string pp = "/controllers/parent-child/levels/0";

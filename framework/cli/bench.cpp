@@ -140,7 +140,7 @@ extern const Command kBenchCommand;
 const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--controller NAME]...",
        "per-iteration and per-level solve times over R closed-loop runs",
        "Runs every controller of CONFIG R times on the same disturbance and prints per-iteration and\n"
-       "per-level solve times (median, p95, mean) and solver iterations, the ratio of every stack to\n"
+       "per-level solve times (median, p95, p99, mean, max) and solver iterations, the ratio of every stack to\n"
        "every one-level controller, and every two controllers that are the same but for their solvers.\n"
        "\n"
        "arguments:\n"

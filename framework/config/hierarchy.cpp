@@ -123,6 +123,29 @@ const Json& levelSchema() {
   return s;
 }
 
+// A level of a stack: a level's keys without the controller's (type, levels, secondary,
+// resolve_trigger), so that one put on a level is an error, not ignored.
+const Json& stackLevelSchema() {
+  static const Json s = [] {
+    Json j = levelSchema();
+    for (const char* k : {"type", "levels", "secondary", "resolve_trigger"}) j["properties"].erase(k);
+    return j;
+  }();
+  return s;
+}
+// A stack controller: only its own keys (a level's, e.g. horizon, belong to its levels).
+const Json& stackSchema() {
+  static const Json s = [] {
+    Json j = Json::object();
+    j["type"] = "object";
+    j["additionalProperties"] = false;
+    j["properties"] = Json::object();
+    for (const char* k : {"type", "description", "levels", "secondary", "resolve_trigger"}) j["properties"][k] = levelSchema()["properties"][k];
+    return j;
+  }();
+  return s;
+}
+
 // A box {lower <= x <= upper}; `unbounded`: entries may be "inf"/"-inf".
 Polytope readBox(const Json& j, const std::string& p, Index n, bool unbounded) {
   const VectorXd lo = unbounded ? readBoundVector(j.at("lower"), ptr(p, "lower"), n) : readVector(j.at("lower"), ptr(p, "lower"), n);
@@ -336,17 +359,21 @@ class Builder {
     d.pointer = p;
     d.type = c.value("type", "tmpc") == "tmpc" ? design::ControllerType::Tmpc : design::ControllerType::Stack;
     if (d.type == design::ControllerType::Tmpc) {
-      if (c.contains("levels") || c.contains("secondary")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
+      if (c.contains("levels")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
+      if (c.contains("secondary")) throw ConfigError(ptr(p, "secondary"), "a tmpc controller has no secondary (use \"type\": \"stack\")");
+      if (c.contains("resolve_trigger"))
+        throw ConfigError(ptr(p, "resolve_trigger"), "a tmpc controller has no Parent to re-solve: resolve_trigger belongs to a stack");
       d.levels.push_back(readLevel(c, p, name, true, true));
       design::checkStack(d);
       return d;
     }
+    validate(c, stackSchema(), p);  // (a level's key on the stack itself is an unknown key)
     if (!c.contains("levels")) throw ConfigError(ptr(p, "levels"), "required key is missing");
     const Json& L = c["levels"];
     const std::string lp = ptr(p, "levels");
     const size_t nl = L.size();
     for (size_t i = 0; i < nl; ++i) {
-      validate(L[i], levelSchema(), ptr(lp, i));  // "role" must be a string before it is compared
+      validate(L[i], stackLevelSchema(), ptr(lp, i));  // "role" must be a string before it is compared
       const std::string want = i + 1 == nl ? "child" : "parent";
       if (L[i].value("role", want) != want)
         throw ConfigError(ptr(ptr(lp, i), "role"), "levels are listed from the top Parent down to the Child: expected \"" + want + "\"");
@@ -405,12 +432,45 @@ class Builder {
   Setup& s_;
 };
 
+// The names in "reference" are this file's controllers (ms_per_iteration) and levels (ms_per_solve,
+// named as in the summaries): a misspelt one would be compared with nothing, so it is a warning
+// (an error under `validate --strict`; a file derived from an example may drop a named controller).
+void checkReferenceNames(const Json& cfg, std::vector<std::string>& warnings) {
+  if (!cfg.contains("reference") || !cfg.contains("controllers") || !cfg["controllers"].is_object()) return;
+  std::vector<std::string> controllers, levels;
+  for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
+    controllers.push_back(it.key());
+    const Json& c = it.value();
+    if (c.is_object() && c.value("type", "tmpc") == "stack" && c.contains("levels") && c["levels"].is_array()) {
+      levels.push_back(it.key() + "/child");
+      for (size_t l = 1; l < c["levels"].size(); ++l) levels.push_back(it.key() + "/parent " + std::to_string(l));
+      levels.push_back(it.key() + "/secondary");
+    } else {
+      levels.push_back(it.key());
+    }
+  }
+  auto check = [&](const char* key, const std::vector<std::string>& names, const char* what) {
+    const Json& r = cfg["reference"];
+    if (!r.contains(key)) return;
+    for (auto it = r[key].begin(); it != r[key].end(); ++it)
+      if (std::find(names.begin(), names.end(), it.key()) == names.end()) {
+        std::string have;
+        for (const auto& n : names) have += (have.empty() ? "" : ", ") + n;
+        warnings.push_back(ptr(ptr("/reference", key), it.key()) + ": no " + what + " named '" + it.key() +
+                           "' (compared with nothing); this file has: " + have);
+      }
+  };
+  check("ms_per_iteration", controllers, "controller");
+  check("ms_per_solve", levels, "level");
+}
+
 // The plugins' registry, the system, the cost, the simulation settings and the output folder
 // (phase 1 of both loadSetup and checkHierarchy).
 void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
   validate(cfg, hierarchySchema(), "");
   s.baseDirectory = baseDirectory;
   s.reference = cfg.value("reference", Json::object());
+  checkReferenceNames(cfg, s.warnings);
   std::vector<std::string> paths;
   for (const auto& pth : cfg.value("plugin_paths", Json::array())) {
     std::string q = pth.get<std::string>();

@@ -161,9 +161,10 @@ namespace {
 // the block's stage column of z (n apart) or input block of w (m apart); blocks on an absent
 // source (nullptr) are skipped. Consecutive blocks of one matrix on consecutive stages (or input
 // blocks) are one run product.
-template <Into Op>
-void blocksProduct(const Level::Structure& st, const double* z, const double* w, double* out) {
-  const auto& rows = st.rows;
+// f(block, count) for each run of blocks rows[j .. j+count-1]: one matrix on consecutive stages
+// (or input blocks) at contiguous rows
+template <class F>
+void forEachRun(const std::vector<Level::Structure::Rows>& rows, F&& f) {
   for (size_t j = 0; j < rows.size();) {
     const auto& r = rows[j];
     const bool onState = r.zi >= 0;
@@ -175,10 +176,17 @@ void blocksProduct(const Level::Structure& st, const double* z, const double* w,
       if (q.Ap != r.Ap || (q.zi >= 0) != onState || (onState ? q.zi : q.wb) != at + count || q.off != r.off + count * k) break;
       ++count;
     }
-    const double* src = onState ? z : w;
-    if (src) runProduct<Op>(r.A(), src + (onState ? st.n : st.m) * at, count, out + r.off);
+    f(r, count);
     j += static_cast<size_t>(count);
   }
+}
+template <Into Op>
+void blocksProduct(const Level::Structure& st, const double* z, const double* w, double* out) {
+  forEachRun(st.rows, [&](const Level::Structure::Rows& r, int count) {
+    const bool onState = r.zi >= 0;
+    const double* src = onState ? z : w;
+    if (src) runProduct<Op>(r.A(), src + (onState ? st.n : st.m) * (onState ? r.zi : r.wb), count, out + r.off);
+  });
 }
 }  // namespace
 
@@ -978,23 +986,13 @@ namespace {
 class StageRows final : public solver::RowProduct {
  public:
   StageRows(const MatrixXd& Ac, const MatrixXd& B, const std::vector<int>& blk, const std::vector<Level::Structure::Rows>& rows,
-            Index allRows, Index cols)
+            Index allRows)
       : n_(Ac.rows()), m_(B.cols()), Ac_(Ac), B_(B), blk_(blk), Z_(Ac.rows(), static_cast<Index>(blk.size()) + 1),
-        rows_(allRows), cols_(cols) {
-    for (const auto& r : rows) {
-      const bool onState = r.zi >= 0;
-      const int at = onState ? r.zi : r.wb;
-      if (!runs_.empty()) {
-        Run& last = runs_.back();
-        if (last.src == r.Ap && last.onState == onState && last.first + last.count == at &&
-            last.off + last.A.rows() * last.count == r.off) {
-          ++last.count;
-          continue;
-        }
-      }
-      runs_.push_back({r.Ap, r.A(), onState, at, 1, r.off});
-    }
-    for (auto& r : runs_) r.src = nullptr;  // (the matrices are copied: the design may go before this)
+        rows_(allRows) {
+    // (the matrices are copied: the design may go before this)
+    forEachRun(rows, [&](const Level::Structure::Rows& r, int count) {
+      runs_.push_back({r.A(), r.zi >= 0, r.zi >= 0 ? r.zi : r.wb, count, r.off});
+    });
   }
   void multiply(const Eigen::Ref<const VectorXd>& x, Eigen::Ref<VectorXd> out) override {
     // the states' recursion with the dimensions known to the compiler where they are small
@@ -1020,11 +1018,9 @@ class StageRows final : public solver::RowProduct {
       runProduct<Into::Set>(r.A, r.onState ? Z_.data() + n_ * r.first : x.data() + n_ + m_ * r.first, r.count, out.data() + r.off);
     if (out.size() > rows_) out.tail(out.size() - rows_).setZero();  // the padding rows 0 x <= 1
   }
-  Index cols() const { return cols_; }
 
  private:
   struct Run {
-    const MatrixXd* src;  ///< the design's matrix while the runs are merged
     MatrixXd A;
     bool onState;
     int first, count;
@@ -1057,7 +1053,7 @@ class StageRows final : public solver::RowProduct {
   std::vector<int> blk_;
   MatrixXd Z_;  ///< the predicted states, one column per stage
   std::vector<Run> runs_;
-  Index rows_, cols_;
+  Index rows_;
 };
 }  // namespace
 
@@ -1166,7 +1162,7 @@ Level::Work::AllRows& Level::Work::allRowsFor(const Condensed& c, const Structur
       e.rowOf[static_cast<size_t>(blk.off + r)] = static_cast<int>(r);
     }
   }
-  e.product = std::make_unique<StageRows>(c.Ac, B, st.blk, st.rows, st.numRows(), nc);
+  e.product = std::make_unique<StageRows>(c.Ac, B, st.blk, st.rows, st.numRows());
   e.qp.rowProduct = e.product.get();
   return e;
 }

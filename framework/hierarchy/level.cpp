@@ -1216,6 +1216,8 @@ void Level::prepare(const LevelSpec* parentSpec, bool fixInitialState) {
 }
 
 void Level::reset() {
+  if (spec_.qp) spec_.qp->reset();  // (its answers from now on those of a solver just made)
+  if (spec_.qpLarge) spec_.qpLarge->reset();
   lastActiveRows_.clear();
   lastNlp_ = {};
   lastNlpOk_ = false;

@@ -22,7 +22,7 @@
 namespace pcmpc::plugin {
 
 /// Bumped whenever an interface class or PluginInfo changes layout.
-inline constexpr int kAbiVersion = 9;
+inline constexpr int kAbiVersion = 10;
 
 struct PluginInfo {
   int abiVersion;

@@ -84,6 +84,11 @@ class QpSolver {
   /// matricesId (a linear level then hands it, once warm, its set-up's problem with every row,
   /// whose matrices never change). Default: false (the level gives the rows that can be active).
   virtual bool keepsMatrices() const { return false; }
+  /// Forget what earlier solves leave for later ones (dense-active-set: each problem's last face,
+  /// where its next warm start begins), so that the solves that follow give, to the last bit, the
+  /// answers of a solver just made. A controller's reset calls it: a replayed Monte Carlo run then
+  /// equals the campaign's, whatever ran before it. Default: nothing (a solver that keeps no such state).
+  virtual void reset() {}
   /// Deadline mode: a wall-clock budget in seconds for the solves that follow (0: none), on top
   /// of the plugin's own time_limit option (the smaller one holds); a solve that runs out of it
   /// ends with QpStatus::TimeLimit. Returns false when the solver cannot honour a budget.

@@ -36,6 +36,7 @@ void GoldfarbIdnani::resize(Index n, Index m) {
     d2_.resize(m);
   }
   if (u_.size() < std::max(n, m)) u_.resize(std::max(n, m));
+  if (mark_.size() < static_cast<size_t>(m)) mark_.resize(static_cast<size_t>(m), 0);  // (all 0 between solves)
   x_.resize(n);
   z_.resize(n);
   d_.resize(n);
@@ -125,6 +126,7 @@ void GoldfarbIdnani::facePoint() {
 GoldfarbIdnani::Factorization* GoldfarbIdnani::factorize(const MatrixXd& H, std::uint64_t matricesId) {
   auto compute = [this, &H](Factorization& f) {
     ++factorizations_count_;
+    f.serial = ++factorizationSerial_;
     f.llt.compute(H);
     if (f.llt.info() != Eigen::Success) return false;
     f.J0.setIdentity(H.rows(), H.rows());
@@ -185,8 +187,63 @@ void GoldfarbIdnani::keepRows(const QpProblem& p, const Eigen::Ref<const VectorX
   rowNorms_.push_back(std::move(e));
 }
 
+GoldfarbIdnani::Face* GoldfarbIdnani::faceOf(std::uint64_t id, Index n) {
+  for (size_t i = faces_.size(); i-- > 0;)
+    if (faces_[i].id == id) {
+      if (i + 1 != faces_.size())
+        std::rotate(faces_.begin() + static_cast<long>(i), faces_.begin() + static_cast<long>(i) + 1, faces_.end());
+      return &faces_.back();
+    }
+  // a new id: a new entry while fewer than keptFactorizations are kept, else the oldest one's
+  // buffers (no allocation when its size is the same)
+  if (faces_.size() < opt_.keptFactorizations) {
+    faces_.reserve(opt_.keptFactorizations);
+    faces_.emplace_back();
+  } else {
+    std::rotate(faces_.begin(), faces_.begin() + 1, faces_.end());
+  }
+  Face& f = faces_.back();
+  f.id = id;
+  f.serial = -1;
+  f.q = 0;
+  f.reuses = 0;
+  if (f.J.rows() != n || f.J.cols() != n) f.J.resize(n, n);
+  if (f.R.rows() != n || f.R.cols() != n) f.R.resize(n, n);
+  f.active.reserve(static_cast<size_t>(n));
+  return &f;
+}
+
+void GoldfarbIdnani::hotStart(const QpProblem& p, const solver::QpWarmStart& warm) {
+  // J, R and active_ hold the last face of this problem (same Hessian factorisation, same rows):
+  // drop the rows the warm start does not name, from the last one (the cheapest drops), then add
+  // those it names that are not on the face (each removal and addition keeps J' N_A = [R; 0])
+  for (int idx : warm.activeSet) {
+    const Index c = meq_ + idx;
+    if (idx >= 0 && c < m_) mark_[static_cast<size_t>(c)] = 1;
+  }
+  for (int j = q_; j-- > 0;) {
+    const int c = active_[static_cast<size_t>(j)];
+    if (c >= m_ || mark_[static_cast<size_t>(c)] != 1) dropFromFactorization(j);  // (m_ may be smaller: fewer padding rows)
+  }
+  for (int c : active_) mark_[static_cast<size_t>(c)] = 2;  // on the face already
+  for (int idx : warm.activeSet) {
+    const Index c = meq_ + idx;
+    if (idx < 0 || c >= m_ || mark_[static_cast<size_t>(c)] != 1) continue;
+    mark_[static_cast<size_t>(c)] = 2;  // (a repeated index is added once)
+    if (q_ >= n_) continue;
+    normalOf(c, p);
+    if (addToFactorization(normal_)) active_.push_back(static_cast<int>(c));
+  }
+  for (int idx : warm.activeSet) {
+    const Index c = meq_ + idx;
+    if (idx >= 0 && c < m_) mark_[static_cast<size_t>(c)] = 0;
+  }
+}
+
 void GoldfarbIdnani::prepare(const QpProblem& p) {
   if (opt_.keptFactorizations > 0 && p.H.rows() == p.H.cols()) factorize(p.H, p.matricesId);
+  if (p.matricesId != 0 && opt_.keptFactorizations > 0 && p.H.rows() == p.H.cols() && p.beq.size() == 0)
+    faceOf(p.matricesId, p.H.rows());  // (its buffers, now rather than at the first solve)
   if (p.matricesId == 0 || opt_.keptFactorizations == 0 || p.Ain.cols() != p.H.rows() || knownRows(p)) return;
   if (p.rowProduct) checkRowProduct(p);  // (before the rows are kept: a refused product is not kept under its id)
   VectorXd rn(p.Ain.rows());
@@ -228,6 +285,18 @@ void GoldfarbIdnani::normalOf(Index c, const QpProblem& p) {
 }
 
 void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out) {
+  // a hot start that ends without an optimum (its face's row order can leave R worse conditioned
+  // than the warm start's own order would) is solved again from L^{-T}: the hot start is only
+  // ever faster, never a different verdict
+  if (solveOnce(p, warm, out, true) && (out.status == QpStatus::NumericalFailure || out.status == QpStatus::Infeasible)) {
+    ++hotRetries_;
+    const int iterations = out.iterations;
+    solveOnce(p, warm, out, false);
+    out.iterations += iterations;
+  }
+}
+
+bool GoldfarbIdnani::solveOnce(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out, bool allowHot) {
   solver::checkShapes(p);
   const auto t0 = std::chrono::steady_clock::now();
   out.status = QpStatus::NumericalFailure;
@@ -249,7 +318,7 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
   llt_ = factorize(p.H, p.matricesId);
   if (!llt_) {
     out.status = QpStatus::NumericalFailure;
-    return;
+    return false;
   }
   Index mIn = p.bin.size();
   if (mIn > 0) {
@@ -282,8 +351,23 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
     thr_.head(mIn) = opt_.tolerance * (1.0 + b0_.segment(meq_, mIn).array().abs());
   }
   m_ = meq_ + mIn;
-  J_ = llt_->J0;  // J = L^{-T}
-  q_ = 0;
+  // a problem without equalities whose matrices the caller keeps: its last face, if it was built on
+  // this factorisation, is where a warm start begins (hotStart)
+  Face* const face = (p.matricesId != 0 && opt_.keptFactorizations > 0 && meq_ == 0) ? faceOf(p.matricesId, n_) : nullptr;
+  const bool hot = allowHot && face && warm && !warm->activeSet.empty() && face->serial == llt_->serial &&
+                   face->reuses < kFaceReuses && face->J.rows() == n_;
+  const int reuses = hot ? face->reuses + 1 : 0;
+  if (hot) {
+    ++hotStarts_;
+    J_.swap(face->J);
+    R_.swap(face->R);
+    active_.assign(face->active.begin(), face->active.end());  // (within the capacity reserved)
+    q_ = face->q;
+    face->serial = -1;  // taken: given back at the end of this solve
+  } else {
+    J_ = llt_->J0;  // J = L^{-T}
+    q_ = 0;
+  }
   x_ = -p.g;  // unconstrained minimum
   llt_->llt.solveInPlace(x_);
   int iterations = 0;
@@ -347,12 +431,27 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
     if (!addConstraint(i, true)) {
       out.status = QpStatus::Infeasible;
       out.iterations = iterations;
-      return;
+      return false;
     }
   }
   // Warm start: put the previous active inequalities on the face, then drop those with
   // negative multipliers until the face optimum is dual feasible.
-  if (warm && !warm->activeSet.empty()) {
+  if (hot) {
+    hotStart(p, *warm);
+    for (;;) {
+      facePoint();
+      int worst = -1;
+      double mostNeg = -1e-12;
+      for (int j = 0; j < q_; ++j)
+        if (u_(j) < mostNeg) {
+          mostNeg = u_(j);
+          worst = j;
+        }
+      if (worst < 0) break;
+      ++iterations;
+      dropFromFactorization(worst);
+    }
+  } else if (warm && !warm->activeSet.empty()) {
     for (int idx : warm->activeSet) {
       const Index c = meq_ + idx;
       if (idx < 0 || c >= m_ || q_ >= n_) continue;
@@ -450,6 +549,15 @@ void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* wa
   }
   if (out.status == QpStatus::Optimal && kktResidual(p, out, mIn) > opt_.kktTolerance)
     out.status = QpStatus::NumericalFailure;
+  if (face) {  // this solve's last face, for the next warm start (swapped: no copy of J or R)
+    J_.swap(face->J);
+    R_.swap(face->R);
+    face->active.assign(active_.begin(), active_.end());
+    face->q = q_;
+    face->serial = llt_->serial;
+    face->reuses = reuses;
+  }
+  return hot;
 }
 
 double GoldfarbIdnani::kktResidual(const QpProblem& p, const QpSolution& out, Index mIn) {

@@ -40,6 +40,14 @@ class GoldfarbIdnani final : public solver::QpSolver {
   /// The same, and for a problem with a matricesId the rows' norms kept under it.
   void prepare(const solver::QpProblem& p) override;
   long factorizations() const override { return factorizations_count_; }
+  /// Every problem's last face forgotten (their buffers kept): the next warm starts begin from L^{-T}.
+  void reset() override {
+    for (auto& f : faces_) f.serial = -1;
+  }
+  /// Warm starts that began from the problem's last face (diagnostics and tests).
+  long hotStarts() const { return hotStarts_; }
+  /// Hot starts that ended without an optimum and were solved again from L^{-T}.
+  long hotRetries() const { return hotRetries_; }
   bool keepsMatrices() const override { return opt_.keptFactorizations > 0; }
   solver::QpSolution solve(const solver::QpProblem& p, const solver::QpWarmStart* warm) override;
   /// The same into `out` (its buffers reused: no allocation once the sizes have been seen).
@@ -48,6 +56,8 @@ class GoldfarbIdnani final : public solver::QpSolver {
  private:
   bool addToFactorization(const Eigen::Ref<const Eigen::VectorXd>& normal);  // false when linearly dependent
   void dropFromFactorization(int k);
+  /// One solve; returns whether it began hot (from the problem's last face, allowHot permitting).
+  bool solveOnce(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out, bool allowHot);
   void facePoint();  // x, u from the current active set (warm start)
   void normalOf(Eigen::Index c, const solver::QpProblem& p);  // normal_ = constraint c's unit normal
   /// solver::kktResidual's measure from the method's own data (Ain x of the last pass, the active rows)
@@ -65,6 +75,7 @@ class GoldfarbIdnani final : public solver::QpSolver {
     Eigen::MatrixXd H, J0;
     Eigen::LLT<Eigen::MatrixXd> llt;
     std::uint64_t matricesId = 0;  ///< QpProblem::matricesId of the last problem solved with this H (0: none)
+    long serial = 0;               ///< which factorisation this is (a Face names the one it was built on)
   };
   // What is derived from the rows of a problem whose matrices the caller keeps (QpProblem::
   // matricesId): the inequalities' norms (1 for a zero row), their inverses, the trailing zero rows.
@@ -77,6 +88,24 @@ class GoldfarbIdnani final : public solver::QpSolver {
   const RowNorms* knownRows(const solver::QpProblem& p);  ///< p's, if kept
   void keepRows(const solver::QpProblem& p, const Eigen::Ref<const Eigen::VectorXd>& norms, Eigen::Index zeroTail);
   static Eigen::Index rowNorms(const Eigen::MatrixXd& Ain, Eigen::Ref<Eigen::VectorXd> rn);  ///< returns the zero tail
+  // The factorisation of the last face of a problem with a matricesId (J = L^{-T} Q, R and the
+  // active rows in their order, at the end of its last solve): the next solve's warm start starts
+  // from it, drops the rows the warm start does not name and adds the ones it lacks (a hot start:
+  // updates of a QR factorisation instead of one per row). Kept for at most keptFactorizations
+  // ids, most recently used last; a face is rebuilt from J0 after kFaceReuses hot starts in a row.
+  struct Face {
+    std::uint64_t id = 0;
+    long serial = -1;  ///< Factorization::serial it belongs to (-1: none kept)
+    int q = 0, reuses = 0;
+    Eigen::MatrixXd J, R;
+    std::vector<int> active;
+  };
+  static constexpr int kFaceReuses = 100;
+  std::vector<Face> faces_;
+  Face* faceOf(std::uint64_t id, Eigen::Index n);  ///< id's entry (made, or an old one's buffers taken, when new)
+  void hotStart(const solver::QpProblem& p, const solver::QpWarmStart& warm);  ///< the face (restored) made the warm start's
+  std::vector<unsigned char> mark_;  ///< per constraint, during a hot start (all 0 between solves)
+  long factorizationSerial_ = 0, hotStarts_ = 0, hotRetries_ = 0;
   std::vector<Factorization> factorizations_;  ///< most recently used last
   Factorization scratch_;                      ///< keptFactorizations == 0
   Factorization* factorize(const Eigen::MatrixXd& H, std::uint64_t matricesId = 0);

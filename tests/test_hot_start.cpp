@@ -1,0 +1,153 @@
+// Unit: plugins/qp-dense-active-set (goldfarb_idnani) -- the hot start: a warm start that begins
+// from the last face of the problem with the same matricesId (its J, R and active rows) instead
+// of factorising every warm row again. Each answer is compared with the same solve from scratch
+// (a solver told no matricesId, which keeps no face) and checked by solver::kktResidual.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "goldfarb_idnani.hpp"
+#include "solver/qp.hpp"
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using namespace pcmpc;
+using solver::QpProblem;
+
+namespace {
+plugins::GoldfarbIdnaniOptions options() {
+  plugins::GoldfarbIdnaniOptions o;
+  o.maxIterations = 2000;
+  o.tolerance = 1e-11;
+  o.timeLimit = 0;
+  o.kktTolerance = 1e-6;
+  return o;
+}
+
+// strictly convex, feasible, with an unconstrained minimum far outside: many rows active
+QpProblem randomQp(std::mt19937& rng, int n, int m) {
+  std::normal_distribution<double> nd;
+  std::uniform_real_distribution<double> ud(0, 1);
+  QpProblem p;
+  const MatrixXd M = MatrixXd::NullaryExpr(n, n, [&] { return nd(rng); });
+  p.H = M * M.transpose() / n + 0.1 * MatrixXd::Identity(n, n);
+  p.g = 5 * VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+  const VectorXd xf = VectorXd::NullaryExpr(n, [&] { return nd(rng); });
+  p.Ain = MatrixXd::NullaryExpr(m, n, [&] { return nd(rng); });
+  p.bin = p.Ain * xf + VectorXd::NullaryExpr(m, [&] { return ud(rng) < 0.3 ? 0.0 : ud(rng); });
+  return p;
+}
+
+// a warm start as a caller makes one: the last active rows, some dropped, some added, a repeated
+// one, indices out of range, now and then none at all
+solver::QpWarmStart edited(const std::vector<int>& last, int m, std::mt19937& rng, double emptyShare, bool& empty) {
+  std::uniform_real_distribution<double> ud(0, 1);
+  std::uniform_int_distribution<int> row(0, m - 1);
+  solver::QpWarmStart w;
+  empty = ud(rng) < emptyShare;
+  if (empty) return w;
+  w.activeSet = last;
+  if (!w.activeSet.empty() && ud(rng) < 0.4) w.activeSet.erase(w.activeSet.begin() + row(rng) % w.activeSet.size());
+  if (ud(rng) < 0.4) w.activeSet.insert(w.activeSet.begin() + row(rng) % (w.activeSet.size() + 1), row(rng));
+  if (!w.activeSet.empty() && ud(rng) < 0.1) w.activeSet.push_back(w.activeSet.front());
+  if (ud(rng) < 0.05) {
+    w.activeSet.push_back(-1);
+    w.activeSet.push_back(m + 5);
+  }
+  if (w.activeSet.empty()) w.activeSet.push_back(row(rng));
+  return w;
+}
+
+struct Compared {
+  long nonEmptyWarm = 0, activeRowsSeen = 0;
+};
+
+// one step of a sequence: perturb g and bin, solve hot and from scratch, compare
+void step(QpProblem& keyed, QpProblem& plain, const QpProblem& base, plugins::GoldfarbIdnani& hot, plugins::GoldfarbIdnani& cold,
+          std::vector<int>& last, std::mt19937& rng, Compared& c, int k, double emptyShare = 0.05) {
+  std::normal_distribution<double> nd;
+  keyed.g = base.g + 0.5 * std::sin(0.1 * k) * VectorXd::NullaryExpr(base.g.size(), [&] { return nd(rng); });
+  keyed.bin = base.bin + 0.05 * VectorXd::NullaryExpr(base.bin.size(), [&] { return std::abs(nd(rng)); });
+  plain.g = keyed.g;
+  plain.bin = keyed.bin;
+  bool empty = false;
+  const solver::QpWarmStart w = edited(last, static_cast<int>(base.bin.size()), rng, emptyShare, empty);
+  c.nonEmptyWarm += empty ? 0 : 1;
+  solver::QpSolution a, b;
+  hot.solveInto(keyed, &w, a);
+  cold.solveInto(plain, &w, b);
+  ASSERT_TRUE(a.ok()) << "step " << k;
+  ASSERT_TRUE(b.ok()) << "step " << k;
+  EXPECT_LE((a.x - b.x).lpNorm<Eigen::Infinity>(), 1e-9 * (1.0 + b.x.lpNorm<Eigen::Infinity>())) << "step " << k;
+  EXPECT_NEAR(a.objective, b.objective, 1e-9 * (1.0 + std::abs(b.objective))) << "step " << k;
+  EXPECT_LT(solver::kktResidual(keyed, a), 1e-8) << "step " << k;
+  std::vector<int> sa = a.activeSet, sb = b.activeSet;
+  std::sort(sa.begin(), sa.end());
+  std::sort(sb.begin(), sb.end());
+  EXPECT_EQ(sa, sb) << "step " << k;
+  c.activeRowsSeen += static_cast<long>(a.activeSet.size());
+  last = a.activeSet;
+}
+}  // namespace
+
+TEST(HotStart, ThreeHundredFiftyHotStartsGiveTheAnswersOfSolvesFromScratch) {
+  std::mt19937 rng(3);
+  const QpProblem base = randomQp(rng, 20, 90);
+  QpProblem keyed = base, plain = base;
+  keyed.matricesId = 9;  // hot: H and Ain never change
+  plugins::GoldfarbIdnani hot(options()), cold(options());
+  hot.prepare(keyed);
+  std::vector<int> last;
+  Compared c;
+  const int steps = 350;
+  for (int k = 0; k < steps; ++k) {
+    step(keyed, plain, base, hot, cold, last, rng, c, k, 0.0);  // (always a warm start: an empty one begins from L^{-T})
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_GT(c.activeRowsSeen, 5L * steps) << "the sequence has few active rows: it tests little";
+  EXPECT_EQ(cold.hotStarts(), 0) << "a problem without a matricesId keeps no face";
+  // every warm start but the first is hot, except one in every 101: after 100 hot starts in a row
+  // the face is rebuilt from L^{-T}, so that round-off in its updates does not accumulate
+  EXPECT_EQ(hot.hotStarts(), (steps - 1) - (steps - 1) / 101);
+  std::printf("%ld hot starts of %ld warm starts, %.1f active rows on average\n", hot.hotStarts(), c.nonEmptyWarm,
+              static_cast<double>(c.activeRowsSeen) / steps);
+}
+
+TEST(HotStart, EachProblemIdKeepsItsOwnFace) {
+  // two problems of different sizes taking turns on one solver (a Parent's blocking phases do)
+  std::mt19937 rng(5);
+  const QpProblem baseA = randomQp(rng, 12, 50), baseB = randomQp(rng, 17, 70);
+  QpProblem keyedA = baseA, plainA = baseA, keyedB = baseB, plainB = baseB;
+  keyedA.matricesId = 21;
+  keyedB.matricesId = 22;
+  plugins::GoldfarbIdnani hot(options()), cold(options());
+  std::vector<int> lastA, lastB;
+  Compared c;
+  for (int k = 0; k < 120; ++k) {
+    if (k % 2 == 0)
+      step(keyedA, plainA, baseA, hot, cold, lastA, rng, c, k);
+    else
+      step(keyedB, plainB, baseB, hot, cold, lastB, rng, c, k);
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_GE(hot.hotStarts(), c.nonEmptyWarm - 20) << "a problem's face is lost when another problem is solved";
+}
+
+TEST(HotStart, ASolverThatKeepsNoFactorisationKeepsNoFace) {
+  // keptFactorizations = 0 (the SQP's solver: its Hessian changes every iteration)
+  std::mt19937 rng(8);
+  const QpProblem base = randomQp(rng, 10, 40);
+  QpProblem keyed = base, plain = base;
+  keyed.matricesId = 31;
+  plugins::GoldfarbIdnaniOptions o = options();
+  o.keptFactorizations = 0;
+  plugins::GoldfarbIdnani hot(o), cold(options());
+  std::vector<int> last;
+  Compared c;
+  for (int k = 0; k < 30; ++k) {
+    step(keyed, plain, base, hot, cold, last, rng, c, k);
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_EQ(hot.hotStarts(), 0);
+}

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cstdio>
 #include <random>
 
 #include "goldfarb_idnani.hpp"
@@ -110,6 +112,7 @@ TEST(HotStart, ThreeHundredFiftyHotStartsGiveTheAnswersOfSolvesFromScratch) {
   // every warm start but the first is hot, except one in every 101: after 100 hot starts in a row
   // the face is rebuilt from L^{-T}, so that round-off in its updates does not accumulate
   EXPECT_EQ(hot.hotStarts(), (steps - 1) - (steps - 1) / 101);
+  EXPECT_EQ(hot.hotRetries(), 0) << "a hot start needed the solve from scratch (its answer was not the optimum)";
   std::printf("%ld hot starts of %ld warm starts, %.1f active rows on average\n", hot.hotStarts(), c.nonEmptyWarm,
               static_cast<double>(c.activeRowsSeen) / steps);
 }
@@ -146,6 +149,85 @@ TEST(HotStart, ASolverThatKeepsNoFactorisationKeepsNoFace) {
   std::vector<int> last;
   Compared c;
   for (int k = 0; k < 30; ++k) {
+    step(keyed, plain, base, hot, cold, last, rng, c, k);
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_EQ(hot.hotStarts(), 0);
+}
+
+TEST(HotStart, MoreProblemsThanKeptFacesTakeTurnsAndStayRight) {
+  // ten ids on a solver that keeps eight: the oldest face's buffers go to the newest id
+  std::mt19937 rng(13);
+  std::vector<QpProblem> base, keyed, plain;
+  for (int i = 0; i < 10; ++i) {
+    base.push_back(randomQp(rng, 8 + i, 30 + 3 * i));
+    keyed.push_back(base.back());
+    keyed.back().matricesId = 100 + static_cast<std::uint64_t>(i);
+    plain.push_back(base.back());
+  }
+  plugins::GoldfarbIdnani hot(options()), cold(options());
+  std::vector<std::vector<int>> last(10);
+  Compared c;
+  for (int k = 0; k < 200; ++k) {
+    const size_t i = static_cast<size_t>(k < 100 ? k % 10 : k % 3);  // all ten in turn, then three
+    step(keyed[i], plain[i], base[i], hot, cold, last[i], rng, c, k);
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_GE(hot.hotStarts(), 90) << "the three problems of the second half keep their faces";
+}
+
+TEST(HotStart, AfterResetTheAnswersAreANewSolversToTheLastBit) {
+  // a controller's reset: what ran before it leaves no trace in the answers (a Monte Carlo replay
+  // equals the campaign's run)
+  std::mt19937 rng(17);
+  const QpProblem base = randomQp(rng, 16, 70);
+  QpProblem keyed = base, plain = base;
+  keyed.matricesId = 41;
+  plugins::GoldfarbIdnani used(options()), reference(options()), cold(options());
+  std::vector<int> last;
+  Compared c;
+  for (int k = 0; k < 40; ++k) step(keyed, plain, base, used, cold, last, rng, c, k);  // some history
+  used.reset();
+  // the same sequence of problems and warm starts for both
+  std::mt19937 seq(23);
+  std::normal_distribution<double> nd;
+  std::vector<int> lastUsed = last, lastRef = last;  // a first warm start that names rows (a face from before the reset would apply)
+  for (int k = 0; k < 40; ++k) {
+    keyed.g = base.g + 0.5 * VectorXd::NullaryExpr(base.g.size(), [&] { return nd(seq); });
+    keyed.bin = base.bin + 0.05 * VectorXd::NullaryExpr(base.bin.size(), [&] { return std::abs(nd(seq)); });
+    solver::QpWarmStart wu, wr;
+    wu.activeSet = lastUsed;
+    wr.activeSet = lastRef;
+    solver::QpSolution a, b;
+    used.solveInto(keyed, &wu, a);
+    reference.solveInto(keyed, &wr, b);
+    ASSERT_TRUE(a.ok() && b.ok()) << "step " << k;
+    ASSERT_EQ(a.activeSet, b.activeSet) << "step " << k;
+    for (Eigen::Index i = 0; i < a.x.size(); ++i) ASSERT_EQ(a.x(i), b.x(i)) << "step " << k << ", entry " << i;
+    lastUsed = a.activeSet;
+    lastRef = b.activeSet;
+  }
+  EXPECT_GT(used.hotStarts(), 70) << "the sequence after the reset is hot too";
+}
+
+TEST(HotStart, AProblemWithEqualitiesIsWarmStartedAsBefore) {
+  // equality rows are added first, by primal steps: such a problem keeps no face
+  std::mt19937 rng(19);
+  QpProblem base = randomQp(rng, 14, 50);
+  std::normal_distribution<double> nd;
+  plugins::GoldfarbIdnani ref0(options());
+  const auto free = ref0.solve(base, nullptr);
+  ASSERT_TRUE(free.ok());
+  base.Aeq = MatrixXd::NullaryExpr(3, 14, [&] { return nd(rng); });
+  base.beq = base.Aeq * free.x;  // (feasible together with the rows: free.x satisfies them)
+  QpProblem keyed = base, plain = base;
+  keyed.matricesId = 51;
+  plugins::GoldfarbIdnani hot(options()), cold(options());
+  std::vector<int> last;
+  Compared c;
+  for (int k = 0; k < 30; ++k) {
+    keyed.beq = base.beq;
+    plain.beq = base.beq;
     step(keyed, plain, base, hot, cold, last, rng, c, k);
     if (::testing::Test::HasFatalFailure()) return;
   }

@@ -285,20 +285,20 @@ void GoldfarbIdnani::normalOf(Index c, const QpProblem& p) {
 }
 
 void GoldfarbIdnani::solveInto(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out) {
-  // a hot start that ends without an optimum (its face's row order can leave R worse conditioned
-  // than the warm start's own order would) is solved again from L^{-T}: the hot start is only
-  // ever faster, never a different verdict
-  if (solveOnce(p, warm, out, true) && (out.status == QpStatus::NumericalFailure || out.status == QpStatus::Infeasible)) {
+  // A hot start that ends without an optimum (its face's row order can leave R worse conditioned
+  // than the warm start's own order would, and a degenerate problem can take another path) is
+  // solved again from L^{-T}, within what is left of the same iteration and time budgets: the hot
+  // start never gives a worse verdict than the warm start alone, only a faster one.
+  const auto t0 = std::chrono::steady_clock::now();
+  if (solveOnce(p, warm, out, true, t0, 0) && out.status != QpStatus::Optimal && out.status != QpStatus::TimeLimit) {
     ++hotRetries_;
-    const int iterations = out.iterations;
-    solveOnce(p, warm, out, false);
-    out.iterations += iterations;
+    solveOnce(p, warm, out, false, t0, out.iterations);  // (its iterations counted on top of the first attempt's)
   }
 }
 
-bool GoldfarbIdnani::solveOnce(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out, bool allowHot) {
+bool GoldfarbIdnani::solveOnce(const QpProblem& p, const solver::QpWarmStart* warm, QpSolution& out, bool allowHot,
+                               std::chrono::steady_clock::time_point t0, int iterationsBefore) {
   solver::checkShapes(p);
-  const auto t0 = std::chrono::steady_clock::now();
   out.status = QpStatus::NumericalFailure;
   out.objective = 0.0;
   out.iterations = 0;
@@ -370,7 +370,7 @@ bool GoldfarbIdnani::solveOnce(const QpProblem& p, const solver::QpWarmStart* wa
   }
   x_ = -p.g;  // unconstrained minimum
   llt_->llt.solveInPlace(x_);
-  int iterations = 0;
+  int iterations = iterationsBefore;
   auto timeUp = [&] {
     return opt_.timeLimit > 0 &&
            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > opt_.timeLimit;
@@ -554,7 +554,7 @@ bool GoldfarbIdnani::solveOnce(const QpProblem& p, const solver::QpWarmStart* wa
     R_.swap(face->R);
     face->active.assign(active_.begin(), active_.end());
     face->q = q_;
-    face->serial = llt_->serial;
+    face->serial = out.status == QpStatus::NumericalFailure ? -1 : llt_->serial;  // (a face that just failed is not reused)
     face->reuses = reuses;
   }
   return hot;

@@ -57,7 +57,9 @@ class GoldfarbIdnani final : public solver::QpSolver {
   bool addToFactorization(const Eigen::Ref<const Eigen::VectorXd>& normal);  // false when linearly dependent
   void dropFromFactorization(int k);
   /// One solve; returns whether it began hot (from the problem's last face, allowHot permitting).
-  bool solveOnce(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out, bool allowHot);
+  /// Its time budget runs from t0 and its iteration count from iterationsBefore (a retry's).
+  bool solveOnce(const solver::QpProblem& p, const solver::QpWarmStart* warm, solver::QpSolution& out, bool allowHot,
+                 std::chrono::steady_clock::time_point t0, int iterationsBefore);
   void facePoint();  // x, u from the current active set (warm start)
   void normalOf(Eigen::Index c, const solver::QpProblem& p);  // normal_ = constraint c's unit normal
   /// solver::kktResidual's measure from the method's own data (Ain x of the last pass, the active rows)

@@ -32,8 +32,12 @@ with tempfile.TemporaryDirectory() as tmp:
             out = subprocess.run([a.pcmpc, "bench", path, "--repeat", "1", "--no-progress"], capture_output=True, text=True)
             if out.returncode != 0:
                 sys.exit(f"pcmpc bench failed for N={n} {solver}:\n{out.stderr}")
-            m = re.search(r"parent-child/parent 1\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+(\d+)\s+(\d+)", out.stdout)
-            row[solver] = {"median_ms": float(m.group(1)), "p99_ms": float(m.group(3)), "iterations_median": int(m.group(6))}
+            # the level's row of `pcmpc bench`: median p95 p99 mean max (ms), solves, iterations median, p95
+            m = re.search(r"parent-child/parent 1\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+(\d+)\s+(\d+)", out.stdout)
+            if not m:
+                sys.exit(f"pcmpc bench printed no row for the Parent (N={n} {solver}):\n{out.stdout}")
+            row[solver] = {"median_ms": float(m.group(1)), "p99_ms": float(m.group(3)), "mean_ms": float(m.group(4)),
+                           "max_ms": float(m.group(5)), "iterations_median": int(m.group(7))}
         rows.append(row)
         print(f"N^P = {n:4d}  " + "  ".join(f"{s}: median {row[s]['median_ms']:8.3f} ms p99 {row[s]['p99_ms']:8.3f} ms it {row[s]['iterations_median']:4d}"
                                             for s in a.solvers.split(",")), flush=True)

@@ -146,8 +146,9 @@ struct LevelResult {
 
 /// Solver "auto" takes the stage-structured solver when the condensed QP would have more than
 /// kSparseAboveVariables variables, or more than kSparseAboveRows rows while the level does not
-/// screen its rows (measured: docs/results.md, "QP solvers").
-inline constexpr long kSparseAboveVariables = 48;
+/// screen its rows (measured: docs/results.md, "QP solvers"; 48 variables before the dense
+/// solver's hot start and its product through the stages).
+inline constexpr long kSparseAboveVariables = 250;
 inline constexpr long kSparseAboveRows = 4000;
 inline bool useLargeSolver(long condensedVariables, long rows, bool rowScreening) {
   return condensedVariables > kSparseAboveVariables || (!rowScreening && rows > kSparseAboveRows);

@@ -368,6 +368,28 @@ TEST(ExamplesE2E, SparseAndDenseQpSolversGiveTheSameClosedLoops) {
   }
 }
 
+TEST(ExamplesE2E, AutoTakesTheDenseSolverUpTo250CondensedVariablesAndTheStageSolverAbove) {
+  // the point mass's TMPC (4 states, 2 inputs): 4 + 2 N condensed variables; N = 123 gives 250,
+  // N = 124 gives 252 (hierarchy::kSparseAboveVariables, measured in docs/results.md)
+  for (const int horizon : {123, 124}) {
+    Json j = json::readFile(example("point-mass-2d.json"));
+    Json t = j["controllers"]["tmpc"];
+    t["horizon"] = horizon;
+    j["controllers"] = Json{{"tmpc", t}};
+    j["simulation"]["steps"] = 3;
+    const fs::path dir = tmp("auto-" + std::to_string(horizon));
+    fs::create_directories(dir);
+    const fs::path file = dir / "point-mass.json";
+    std::ofstream(file) << j.dump(1);
+    const Cli r = runCli("run " + file.string() + " -v -o " + (dir / "out").string());
+    ASSERT_EQ(r.rc, 0) << r.out;
+    if (horizon == 123)
+      EXPECT_TRUE(e2e::contains(r.out, "tmpc: k=1 QP 250 variables")) << r.out;
+    else
+      EXPECT_TRUE(e2e::contains(r.out, "tmpc: k=1 stage QP, 125 stages")) << r.out;
+  }
+}
+
 TEST(ExamplesE2E, TheEmbeddingExampleRunsCaseStudy1InItsOwnLoop) {
   // examples/embed/embed_stack.cpp: the C++ API of one step (measure, step, apply) in a user's loop
   const e2e::Cli r = e2e::runCommand(std::string(PCMPC_EMBED_EXAMPLE) + " " + e2e::example("cs1-linear.json") + " parent-child 2>&1");

@@ -58,6 +58,8 @@ struct QpWarmStart {
 
 class StagedQpSolver;  // solver/ocp_qp.hpp
 
+/// One instance serves one thread: a solver keeps per-solve memory (factorisations, faces,
+/// buffers), and each level of each Monte Carlo replica makes its own (LevelSpec::makeQp).
 class QpSolver {
  public:
   static constexpr plugin::Family kPluginFamily = plugin::Family::QpSolver;

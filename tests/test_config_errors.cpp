@@ -211,6 +211,19 @@ TEST(ConfigErrors, KeysOfAnotherKindOfObjectAreRefusedWhereTheyAre) {
   c = base();
   c["controllers"]["tmpc"]["resolve_trigger"] = "paper";
   expectError(c, "/controllers/tmpc/resolve_trigger", "belongs to a stack");
+  c = base();
+  c["controllers"]["tmpc"]["update_every"] = 5;  // (was accepted and ignored)
+  expectError(c, "/controllers/tmpc/update_every", "solves at every step");
+  c = base();
+  c["controllers"]["tmpc"]["role"] = "child";
+  expectError(c, "/controllers/tmpc/role", "one level");
+  c = base();
+  c["controllers"]["tmpc"]["horizn"] = 5;  // a tmpc's known keys are a tmpc's
+  expectError(c, "/controllers/tmpc/horizn", "unknown key");
+  const std::string m = errorOf(c);
+  EXPECT_NE(m.find("horizon"), std::string::npos) << m;
+  EXPECT_EQ(m.find("update_every"), std::string::npos) << m;
+  EXPECT_EQ(m.find("levels"), std::string::npos) << m;
 }
 
 TEST(ConfigErrors, AReferenceToANameNotInTheFileIsAWarning) {

@@ -384,9 +384,9 @@ TEST(ExamplesE2E, AutoTakesTheDenseSolverUpTo250CondensedVariablesAndTheStageSol
     const Cli r = runCli("run " + file.string() + " -v -o " + (dir / "out").string());
     ASSERT_EQ(r.rc, 0) << r.out;
     if (horizon == 123)
-      EXPECT_TRUE(e2e::contains(r.out, "tmpc: k=1 QP 250 variables")) << r.out;
+      EXPECT_TRUE(e2e::contains(r.out, "tmpc: k=1 QP 250 variables (dense-active-set)")) << r.out;
     else
-      EXPECT_TRUE(e2e::contains(r.out, "tmpc: k=1 stage QP, 125 stages")) << r.out;
+      EXPECT_TRUE(e2e::contains(r.out, "tmpc: k=1 stage QP, 125 stages (sparse-ipm)")) << r.out;
   }
 }
 

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "goldfarb_idnani.hpp"
+#include "random_qp.hpp"
 #include "solver/qp.hpp"
 
 using Eigen::MatrixXd;
@@ -27,19 +28,7 @@ plugins::GoldfarbIdnaniOptions options() {
   return o;
 }
 
-// strictly convex, feasible, with an unconstrained minimum far outside: many rows active
-QpProblem randomQp(std::mt19937& rng, int n, int m) {
-  std::normal_distribution<double> nd;
-  std::uniform_real_distribution<double> ud(0, 1);
-  QpProblem p;
-  const MatrixXd M = MatrixXd::NullaryExpr(n, n, [&] { return nd(rng); });
-  p.H = M * M.transpose() / n + 0.1 * MatrixXd::Identity(n, n);
-  p.g = 5 * VectorXd::NullaryExpr(n, [&] { return nd(rng); });
-  const VectorXd xf = VectorXd::NullaryExpr(n, [&] { return nd(rng); });
-  p.Ain = MatrixXd::NullaryExpr(m, n, [&] { return nd(rng); });
-  p.bin = p.Ain * xf + VectorXd::NullaryExpr(m, [&] { return ud(rng) < 0.3 ? 0.0 : ud(rng); });
-  return p;
-}
+using pcmpc::testing::randomQp;
 
 // a warm start as a caller makes one: the last active rows, some dropped, some added, a repeated
 // one, indices out of range, now and then none at all

@@ -129,6 +129,9 @@ TEST(MonteCarlo, ReplayReproducesOneRunWithItsTrajectories) {
     const Json s = json::readFile((dir / "c" / "run-3" / rec["controller"].get<std::string>() / "summary.json").string());
     EXPECT_EQ(s["total_cost"], rec["total_cost"]) << rec["controller"];
   }
+  // a run folder like `run`'s, which `pcmpc plot` reads (sets.json was missing, and plot failed)
+  EXPECT_TRUE(fs::exists(dir / "c" / "run-3" / "sets.json"));
+  EXPECT_TRUE(fs::exists(dir / "c" / "run-3" / "disturbance.csv"));
 }
 
 TEST(MonteCarlo, RunsThatFailAreRecordedWithTheirErrorAndTheCampaignGoesOn) {

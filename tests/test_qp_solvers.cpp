@@ -8,6 +8,7 @@
 
 #include "control/condensing.hpp"
 #include "plugin/registry.hpp"
+#include "random_qp.hpp"
 #include "solver/qp.hpp"
 #include "util/error.hpp"
 
@@ -22,25 +23,7 @@ std::shared_ptr<solver::QpSolver> load(const std::string& name, nlohmann::json o
   return plugin::Registry().create<solver::QpSolver>(name, opts);
 }
 
-// Strictly convex QP with a known feasible point; `infeasible` adds a contradictory pair of rows.
-QpProblem randomQp(std::mt19937& rng, int n, int m, int meq, bool infeasible) {
-  std::normal_distribution<double> nd;
-  std::uniform_real_distribution<double> ud(0, 1);
-  QpProblem p;
-  const MatrixXd M = MatrixXd::NullaryExpr(n, n, [&] { return nd(rng); });
-  p.H = M * M.transpose() / n + 0.1 * MatrixXd::Identity(n, n);
-  p.g = 5 * VectorXd::NullaryExpr(n, [&] { return nd(rng); });
-  const VectorXd xf = VectorXd::NullaryExpr(n, [&] { return nd(rng); });
-  p.Aeq = MatrixXd::NullaryExpr(meq, n, [&] { return nd(rng); });
-  p.beq = p.Aeq * xf;
-  p.Ain = MatrixXd::NullaryExpr(m, n, [&] { return nd(rng); });
-  p.bin = p.Ain * xf + VectorXd::NullaryExpr(m, [&] { return ud(rng) < 0.3 ? 0.0 : ud(rng); });
-  if (infeasible && m >= 2) {
-    p.Ain.row(1) = -p.Ain.row(0);
-    p.bin(1) = -p.bin(0) - 1.0;  // a'x <= b and a'x >= b + 1
-  }
-  return p;
-}
+using pcmpc::testing::randomQp;
 }  // namespace
 
 TEST(QpSolvers, FiveHundredRandomQpsAgreeWithIpopt) {

@@ -75,6 +75,9 @@ auto inFile(const std::string& file, F&& f) {
 
 config::Setup load(const Args& a);
 std::string outDir(const Args& a, const config::Setup& s);
+/// A run folder's inputs, as `run` and `montecarlo --replay` write them: DIR/sets.json (the
+/// controllers' sets report) and DIR/disturbance.csv (one row per step), which `plot` reads.
+void writeRunInputs(const std::string& dir, const config::Setup& s, const Eigen::MatrixXd& w);
 /// Does a hierarchy (or any JSON below it) name plugin `name`?
 bool usesPlugin(const json::Json& j, const std::string& name);
 /// The table of a campaign report (montecarlo, merge).

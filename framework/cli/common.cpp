@@ -4,6 +4,7 @@
 
 #include "cli/command.hpp"
 #include "cli/table.hpp"
+#include "io/files.hpp"
 #include "json/json.hpp"
 
 namespace pcmpc::cli {
@@ -24,6 +25,16 @@ std::string outDir(const Args& a, const config::Setup& s) {
   if (!a.out.empty()) return a.out;
   if (!s.outputDirectory.empty()) return s.outputDirectory;
   return "out/" + fs::path(a.config).stem().string();
+}
+
+void writeRunInputs(const std::string& dir, const config::Setup& s, const Eigen::MatrixXd& w) {
+  io::writeFileAtomic((fs::path(dir) / "sets.json").string(), config::setsReport(s).dump(2) + "\n");
+  std::string csv;
+  for (int k = 0; k < w.cols(); ++k) {
+    for (int i = 0; i < w.rows(); ++i) csv += (i ? "," : "") + std::to_string(w(i, k));
+    csv += "\n";
+  }
+  io::writeFileAtomic((fs::path(dir) / "disturbance.csv").string(), csv);
 }
 
 // Whether any "plugin" key of a configuration names `name`.

@@ -49,6 +49,7 @@ int cmdMonteCarlo(const Args& a) {
     io::ensureOutputDirectory(dir);
     const sim::DisturbanceSpec dist = campaign::runDisturbance(a.seed, a.replay);
     const Eigen::MatrixXd w = sim::makeDisturbance(dist, first.system.W, first.simulation.steps, first.baseDirectory);
+    writeRunInputs(dir, first, w);  // (what `pcmpc plot DIR/run-I` reads, as for a run)
     std::printf("run %d of seed %llu: %s disturbance, seed %s\n", a.replay, static_cast<unsigned long long>(a.seed),
                 sim::toString(dist.kind), std::to_string(dist.seed).c_str());
     const Eigen::VectorXd x0 = campaign::runStart(first.simulation, a.seed, a.replay);

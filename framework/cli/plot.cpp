@@ -38,6 +38,10 @@ int cmdPlot(const Args& a) {
   if (!fs::exists(script)) script = PCMPC_INSTALLED_PLOT_SCRIPT;
   if (const char* e = std::getenv("PCMPC_PLOT_SCRIPT")) script = e;
   if (script.empty() || !fs::exists(script)) throw Error("plot: cannot find the plotting script (set PCMPC_PLOT_SCRIPT)");
+  // a folder that is not a run's gets its own message (not a hint about matplotlib)
+  if (!fs::is_directory(a.config)) throw Error("plot: '" + a.config + "' is not a folder (a run folder: `pcmpc run -o DIR` or `pcmpc montecarlo --replay I -o DIR`)");
+  if (!fs::exists(fs::path(a.config) / "sets.json"))
+    throw Error("plot: '" + a.config + "' has no sets.json: it is not a run folder (`pcmpc run -o DIR`, or `pcmpc montecarlo --replay I` for DIR/run-I)");
   const std::string cmd = "/usr/bin/python3 '" + script + "' '" + a.config + "'";
   const int rc = std::system(cmd.c_str());
   if (rc != 0) throw Error("plot: '" + cmd + "' failed (is python3-matplotlib installed?)");

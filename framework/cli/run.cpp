@@ -37,16 +37,8 @@ int cmdRun(const Args& a) {
   for (const auto& w : config::checkInitialState(s)) spdlog::warn("{}", w);
   const std::string dir = outDir(a, s);
   io::ensureOutputDirectory(dir);
-  io::writeFileAtomic((fs::path(dir) / "sets.json").string(), config::setsReport(s).dump(2) + "\n");
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);
-  {
-    std::string csv;
-    for (int k = 0; k < w.cols(); ++k) {
-      for (int i = 0; i < w.rows(); ++i) csv += (i ? "," : "") + std::to_string(w(i, k));
-      csv += "\n";
-    }
-    io::writeFileAtomic((fs::path(dir) / "disturbance.csv").string(), csv);
-  }
+  writeRunInputs(dir, s, w);
   // the sets each controller was built with (the full report is DIR/sets.json); the columns as
   // wide as their widest cell (a system with more states or inputs has longer lists)
   std::vector<Column> setColumns{{"controller", 16, true}, {"level", 24, true}, {"tube max|e|, max|Ke|", 26, true},

@@ -133,6 +133,16 @@ const Json& stackLevelSchema() {
   }();
   return s;
 }
+// A tmpc controller: one level, with the controller's type and description and without a stack's
+// keys (levels, secondary, resolve_trigger) or a stack level's (role, update_every).
+const Json& tmpcSchema() {
+  static const Json s = [] {
+    Json j = levelSchema();
+    for (const char* k : {"levels", "secondary", "resolve_trigger", "role", "update_every"}) j["properties"].erase(k);
+    return j;
+  }();
+  return s;
+}
 // A stack controller: only its own keys (a level's, e.g. horizon, belong to its levels).
 const Json& stackSchema() {
   static const Json s = [] {
@@ -353,16 +363,20 @@ class Builder {
 
   // Phase 1 of a controller: its levels (Child first), the secondary and the stack's start-up rules.
   design::ControllerChoice readController(const std::string& name, const Json& c, const std::string& p) {
-    validate(c, levelSchema(), p);
     design::ControllerChoice d;
     d.name = name;
     d.pointer = p;
-    d.type = c.value("type", "tmpc") == "tmpc" ? design::ControllerType::Tmpc : design::ControllerType::Stack;
+    // validated against its own kind's keys only (a tmpc unless "type" is "stack")
+    d.type = c.is_object() && c.contains("type") && c["type"] == "stack" ? design::ControllerType::Stack : design::ControllerType::Tmpc;
     if (d.type == design::ControllerType::Tmpc) {
       if (c.contains("levels")) throw ConfigError(ptr(p, "levels"), "a tmpc controller has no levels (use \"type\": \"stack\")");
       if (c.contains("secondary")) throw ConfigError(ptr(p, "secondary"), "a tmpc controller has no secondary (use \"type\": \"stack\")");
       if (c.contains("resolve_trigger"))
         throw ConfigError(ptr(p, "resolve_trigger"), "a tmpc controller has no Parent to re-solve: resolve_trigger belongs to a stack");
+      if (c.contains("update_every"))
+        throw ConfigError(ptr(p, "update_every"), "a tmpc controller solves at every step: update_every belongs to a stack's Parent level");
+      if (c.contains("role")) throw ConfigError(ptr(p, "role"), "a tmpc controller is one level: role belongs to the levels of a stack");
+      validate(c, tmpcSchema(), p);  // (the known keys it lists are a tmpc's)
       d.levels.push_back(readLevel(c, p, name, true, true));
       design::checkStack(d);
       return d;
@@ -394,7 +408,7 @@ class Builder {
     const Json& props = levelSchema()["properties"];
     for (auto it = sec.begin(); it != sec.end(); ++it) {
       if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set" && it.key() != "deadline_ms")
-        throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set)");
+        throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set, deadline_ms)");
       validate(it.value(), props[it.key()], ptr(secp, it.key()));  // before "terminal" is looked into
       secLevel[it.key()] = it.value();
     }

@@ -973,7 +973,8 @@ const Level::Condensed& Level::condensed(const Structure& st, const LevelRequest
     return *uncached_;
   }
   condensed_.push_back(std::move(c));
-  spdlog::debug("{}: condensed QP set up for blocking phase {} ({} set-ups kept)", spec_.name, phase, condensed_.size());
+  spdlog::debug("{}: condensed QP set up for blocking phase {} {} ({} set-ups kept: one per phase and role)", spec_.name, phase,
+                req.parentSpec ? "under its parent" : "as the top level", condensed_.size());
   return *condensed_.back();
 }
 
@@ -1309,8 +1310,9 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         }
       }
     }
-    spdlog::debug("{}: k={} stage QP, {} stages, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name, req.k,
-                  st.N + 1, sol.iterations, msSince(tq), std::chrono::duration<double, std::milli>(tq - t0).count(),
+    if (spdlog::should_log(spdlog::level::debug))  // (the solver's name is a string made per call: not when quiet)
+      spdlog::debug("{}: k={} stage QP, {} stages ({}), {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name, req.k,
+                  st.N + 1, qpSolver->name(), sol.iterations, msSince(tq), std::chrono::duration<double, std::milli>(tq - t0).count(),
                   solver::toString(sol.status));
     res.status = levelStatus(sol.status);
     res.iterations = sol.iterations;
@@ -1557,8 +1559,9 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
         wk.lastNb = st.nb;
       }
     }
-    spdlog::debug("{}: k={} QP {} variables, {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
-                  req.k, nc, kept, st.numRows(), screen ? "in the working set" : useAll ? "(every row)" : "kept", sol.iterations, msSince(tq),
+    if (spdlog::should_log(spdlog::level::debug))  // (the solver's name is a string made per call: not when quiet)
+      spdlog::debug("{}: k={} QP {} variables ({}), {} of {} rows {}, {} iterations, {:.3f} ms (build {:.3f} ms): {}", spec_.name,
+                  req.k, nc, spec_.qp->name(), kept, st.numRows(), screen ? "in the working set" : useAll ? "(every row)" : "kept", sol.iterations, msSince(tq),
                   std::chrono::duration<double, std::milli>(tq - t0).count(), solver::toString(sol.status));
     res.status = levelStatus(sol.status);
     res.iterations = sol.iterations;

@@ -168,6 +168,19 @@ TEST_F(RegistryTest, UnknownPluginListsEveryPathTried) {
   EXPECT_NE(msg.find(tempDir().string() + "/pcmpc-model-nosuch.so: not found"), std::string::npos) << msg;
 }
 
+TEST_F(RegistryTest, AnUnknownSolverNameIsAnsweredWithTheFamilysPluginsAndTheFamilyItBelongsTo) {
+  // the build tree's plugins are on the default search path: "sqp" is an NLP solver
+  const std::string msg = errorOf([] { plugin::Registry().create<solver::QpSolver>("sqp", {}); });
+  EXPECT_NE(msg.find("qp_solver plugin 'sqp' not found"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'sqp' is a plugin of family nlp_solver, not qp_solver"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("qp_solver plugins on the search path:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(" dense-active-set"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(" sparse-ipm"), std::string::npos) << msg;
+  const std::string typo = errorOf([] { plugin::Registry().create<solver::QpSolver>("dense-activeset", {}); });
+  EXPECT_EQ(typo.find("is a plugin of family"), std::string::npos) << typo;
+  EXPECT_NE(typo.find(" dense-active-set"), std::string::npos) << typo;
+}
+
 TEST_F(RegistryTest, WrongAbiVersionIsNamed) {
   const std::string msg = errorOf([] { plugin::Registry().create<model::Model>("oldabi", {}); });
   EXPECT_NE(msg.find("plugin ABI version 999 does not match pcmpc's ABI version"), std::string::npos) << msg;

@@ -191,6 +191,31 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
       if (key.first == f) own += (own.empty() ? "" : ", ") + key.second, (void)factory;
   }
   if (!own.empty()) os << "\n  registered in this process: " << own;
+  // what the search path has instead, by file name (nothing is loaded): the family's plugins, and
+  // the same name in another family (e.g. an nlp_solver named where a qp_solver belongs)
+  std::vector<std::string> available;
+  std::string elsewhere;
+  const std::string prefix = std::string("pcmpc-") + filePrefix(f) + "-";
+  for (const auto& dir : path_) {
+    boost::system::error_code ec;
+    if (!fs::is_directory(dir, ec)) continue;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string fn = it->path().filename().string();
+      if (fn.size() > prefix.size() + 3 && fn.compare(0, prefix.size(), prefix) == 0 && fn.compare(fn.size() - 3, 3, ".so") == 0) {
+        const std::string other = fn.substr(prefix.size(), fn.size() - prefix.size() - 3);
+        if (std::find(available.begin(), available.end(), other) == available.end()) available.push_back(other);
+      }
+      for (const Family g : {Family::Model, Family::QpSolver, Family::NlpSolver, Family::TubeDesigner})
+        if (g != f && elsewhere.empty() && fn == fileName(g, name)) elsewhere = toString(g);
+    }
+  }
+  if (!elsewhere.empty())
+    os << "\n  '" << name << "' is a plugin of family " << elsewhere << ", not " << toString(f);
+  if (!available.empty()) {
+    std::sort(available.begin(), available.end());
+    os << "\n  " << toString(f) << " plugins on the search path:";
+    for (const auto& a : available) os << " " << a;
+  }
   throw PluginNotFound(os.str());
 }
 

@@ -45,24 +45,21 @@ int cmdRun(const Args& a) {
                                  {"tightened state box", 34, true}, {"input box", 0, true}};
   auto vec = [](const Eigen::VectorXd& v) { return cellList("%.4g", std::vector<double>(v.data(), v.data() + v.size())); };
   auto box = [&](const design::Box& b) { return b.empty ? std::string("empty") : "[" + vec(b.lower) + "] .. [" + vec(b.upper) + "]"; };
-  std::vector<std::vector<std::string>> setRows;
-  std::vector<bool> isRay;
+  std::vector<std::vector<std::string>> setRows;  // (a ray row has three cells)
   for (const auto& c : s.controllers) {
     for (const auto& lv : c.report.levels) {
       std::string ln = lv.name;
       if (ln.rfind(c.name + "/", 0) == 0) ln = ln.substr(c.name.size() + 1);
       setRows.push_back({c.name, ln, "[" + vec(lv.maxAbsE) + "], [" + vec(lv.maxAbsKe) + "]", box(lv.tightenedState), box(lv.tightenedInput)});
-      isRay.push_back(false);
     }
     if (c.report.ray) {
       setRows.push_back({c.name, "", "largest start along x0's direction: " + cell("%.4g", c.report.ray->distance) + " (x0 at " +
                                          cell("%.4g", c.report.ray->x0Distance) + ")"});
-      isRay.push_back(true);
     }
   }
   for (size_t r = 0; r < setRows.size(); ++r)
     for (size_t j = 0; j + 1 < setColumns.size() && j < setRows[r].size(); ++j)  // (the last column is not padded)
-      if (!isRay[r] || j < 2) setColumns[j].width = std::max(setColumns[j].width, static_cast<int>(setRows[r][j].size()));
+      if (setRows[r].size() == setColumns.size() || j < 2) setColumns[j].width = std::max(setColumns[j].width, static_cast<int>(setRows[r][j].size()));
   const Table sets(setColumns);
   sets.header();
   for (const auto& row : setRows) sets.row(row);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <initializer_list>
 #include <map>
 #include <limits>
 #include <random>
@@ -123,24 +124,21 @@ const Json& levelSchema() {
   return s;
 }
 
-// A level of a stack: a level's keys without the controller's (type, levels, secondary,
-// resolve_trigger), so that one put on a level is an error, not ignored.
+// A level's schema without some of its keys: one put where it does not belong is an error, not ignored.
+Json levelSchemaWithout(std::initializer_list<const char*> keys) {
+  Json j = levelSchema();
+  for (const char* k : keys) j["properties"].erase(k);
+  return j;
+}
+// A level of a stack: without the controller's keys.
 const Json& stackLevelSchema() {
-  static const Json s = [] {
-    Json j = levelSchema();
-    for (const char* k : {"type", "levels", "secondary", "resolve_trigger"}) j["properties"].erase(k);
-    return j;
-  }();
+  static const Json s = levelSchemaWithout({"type", "levels", "secondary", "resolve_trigger"});
   return s;
 }
 // A tmpc controller: one level, with the controller's type and description and without a stack's
 // keys (levels, secondary, resolve_trigger) or a stack level's (role, update_every).
 const Json& tmpcSchema() {
-  static const Json s = [] {
-    Json j = levelSchema();
-    for (const char* k : {"levels", "secondary", "resolve_trigger", "role", "update_every"}) j["properties"].erase(k);
-    return j;
-  }();
+  static const Json s = levelSchemaWithout({"levels", "secondary", "resolve_trigger", "role", "update_every"});
   return s;
 }
 // A stack controller: only its own keys (a level's, e.g. horizon, belong to its levels).

@@ -434,31 +434,19 @@ bool GoldfarbIdnani::solveOnce(const QpProblem& p, const solver::QpWarmStart* wa
       return false;
     }
   }
-  // Warm start: put the previous active inequalities on the face, then drop those with
-  // negative multipliers until the face optimum is dual feasible.
-  if (hot) {
-    hotStart(p, *warm);
-    for (;;) {
-      facePoint();
-      int worst = -1;
-      double mostNeg = -1e-12;
-      for (int j = 0; j < q_; ++j)
-        if (u_(j) < mostNeg) {
-          mostNeg = u_(j);
-          worst = j;
-        }
-      if (worst < 0) break;
-      ++iterations;
-      dropFromFactorization(worst);
-    }
-  } else if (warm && !warm->activeSet.empty()) {
-    for (int idx : warm->activeSet) {
-      const Index c = meq_ + idx;
-      if (idx < 0 || c >= m_ || q_ >= n_) continue;
-      if (std::find(active_.begin(), active_.end(), static_cast<int>(c)) != active_.end()) continue;
-      normalOf(c, p);
-      if (addToFactorization(normal_)) active_.push_back(static_cast<int>(c));
-    }
+  // Warm start: put the previous active inequalities on the face (from the problem's last face
+  // when hot), then drop those with negative multipliers until the face optimum is dual feasible.
+  if (warm && !warm->activeSet.empty()) {
+    if (hot)
+      hotStart(p, *warm);
+    else
+      for (int idx : warm->activeSet) {
+        const Index c = meq_ + idx;
+        if (idx < 0 || c >= m_ || q_ >= n_) continue;
+        if (std::find(active_.begin(), active_.end(), static_cast<int>(c)) != active_.end()) continue;
+        normalOf(c, p);
+        if (addToFactorization(normal_)) active_.push_back(static_cast<int>(c));
+      }
     for (;;) {
       facePoint();
       int worst = -1;

@@ -3,6 +3,8 @@
 // by the JSON loader from examples/cs1-linear.json (the same numbers, and the same closed loop).
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "config/hierarchy.hpp"
 #include "design/designer.hpp"
 #include "plugin/registry.hpp"
@@ -223,4 +225,28 @@ TEST(Design, AChildTargetOutsideTheParentTubeAtItsTargetIsWarnedAbout) {
   c2.secondary->spec.horizon = 11;
   ok.design(c2);
   EXPECT_TRUE(ok.warnings().empty());
+}
+
+// A nonlinear model's steady input at a target is that of the model, not of its linear part:
+// case study 2's x1+ = x2, x2+ = sin x1 + u keeps r = (c, c) with u = c - sin c, whereas its linear
+// part (A = [0 1; 0.46 0]) would give 0.54 c. A point that is no steady state is refused, with the
+// best input found and what it leaves.
+TEST(Design, ANonlinearTargetGetsTheModelsSteadyInputNotItsLinearParts) {
+  plugin::Registry reg;
+  const auto m = reg.create<model::Model>("cs2-sine", {});
+  for (const double c : {0.5, -1.2, 2.0}) {
+    const VectorXd r = (VectorXd(2) << c, c).finished();
+    const VectorXd v = design::steadyInput(*m, r, "/target");
+    ASSERT_EQ(v.size(), 1);
+    EXPECT_NEAR(v(0), c - std::sin(c), 1e-9) << c;
+    EXPECT_LE((m->step(r, v) - r).lpNorm<Eigen::Infinity>(), 1e-9);
+  }
+  try {
+    design::steadyInput(*m, (VectorXd(2) << 0.5, 0.4).finished(), "/controllers/tmpc/target");  // x1+ = x2 needs r1 = r2
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.pointer(), "/controllers/tmpc/target");
+    EXPECT_NE(std::string(e.what()).find("not a steady state of model 'cs2-sine'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("leaves |f(r, v) - r| = 0.1"), std::string::npos) << e.what();
+  }
 }

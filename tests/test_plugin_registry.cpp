@@ -113,6 +113,21 @@ std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json&) { return std:
 PCMPC_PLUGIN(pcmpc::model::Model, "badjac", "0.1.0", "wrong Jacobian", "{}", create)
 )";
 
+// calls a function that no library defines: a shared library may be linked so (the linker does not
+// check), and a lazy load would end the process at the first call
+const char* kUndefinedSymbol = R"(
+#include "model/model.hpp"
+#include "plugin/plugin_api.hpp"
+double pcmpc_test_function_no_library_defines(double);
+namespace {
+std::unique_ptr<pcmpc::model::Model> create(const nlohmann::json&) {
+  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(1, 1) * pcmpc_test_function_no_library_defines(0.5);
+  return std::make_unique<pcmpc::model::LinearModel>(A, Eigen::MatrixXd::Ones(1, 1), "undefsym");
+}
+}
+PCMPC_PLUGIN(pcmpc::model::Model, "undefsym", "0.1.0", "needs a symbol nobody defines", "{}", create)
+)";
+
 std::string runCli(const std::string& args, int& rc) {
   FILE* p = popen((std::string(PCMPC_CLI) + " " + args + " 2>&1").c_str(), "r");
   std::string out;
@@ -129,6 +144,7 @@ class RegistryTest : public ::testing::Test {
     ASSERT_TRUE(compilePlugin("pcmpc-model-oldabi.so", kWrongAbi));
     ASSERT_TRUE(compilePlugin("pcmpc-model-nofactory.so", kNoFactory));
     ASSERT_TRUE(compilePlugin("pcmpc-model-badjac.so", kBadJacobian));
+    ASSERT_TRUE(compilePlugin("pcmpc-model-undefsym.so", kUndefinedSymbol));
     setenv("PCMPC_PLUGIN_PATH", tempDir().c_str(), 1);
   }
   template <class F>
@@ -173,7 +189,7 @@ TEST_F(RegistryTest, AnUnknownSolverNameIsAnsweredWithTheFamilysPluginsAndTheFam
   const std::string msg = errorOf([] { plugin::Registry().create<solver::QpSolver>("sqp", {}); });
   EXPECT_NE(msg.find("qp_solver plugin 'sqp' not found"), std::string::npos) << msg;
   EXPECT_NE(msg.find("'sqp' is a plugin of family nlp_solver, not qp_solver"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("qp_solver plugins on the search path:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("qp_solver plugins on the search path, by file name"), std::string::npos) << msg;
   EXPECT_NE(msg.find(" dense-active-set"), std::string::npos) << msg;
   EXPECT_NE(msg.find(" sparse-ipm"), std::string::npos) << msg;
   const std::string typo = errorOf([] { plugin::Registry().create<solver::QpSolver>("dense-activeset", {}); });
@@ -189,6 +205,20 @@ TEST_F(RegistryTest, WrongAbiVersionIsNamed) {
 TEST_F(RegistryTest, MissingFactorySymbolIsNamed) {
   const std::string msg = errorOf([] { plugin::Registry().create<model::Model>("nofactory", {}); });
   EXPECT_NE(msg.find("factory symbol 'pcmpc_plugin_create' is missing"), std::string::npos) << msg;
+}
+
+TEST_F(RegistryTest, AnUndefinedSymbolIsALoadErrorNotTheEndOfTheProcess) {
+  const std::string msg = errorOf([] { plugin::Registry().create<model::Model>("undefsym", {}, "/system/model"); });
+  EXPECT_NE(msg.find("pcmpc-model-undefsym.so: cannot load"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("undefined symbol"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("pcmpc_test_function_no_library_defines"), std::string::npos) << msg;
+  int rc = 0;  // the command: an error in the input (exit 1) that names the library, not a dead process (127)
+  const std::string out = runCli("check-model undefsym", rc);
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("undefined symbol"), std::string::npos) << out;
+  const std::string listing = runCli("plugins", rc);
+  EXPECT_EQ(rc, 0) << listing;
+  EXPECT_NE(listing.find("pcmpc-model-undefsym.so"), std::string::npos) << listing;  // reported as a problem
 }
 
 TEST_F(RegistryTest, OptionsViolatingTheSchemaNameTheJsonPointer) {
@@ -239,7 +269,8 @@ TEST_F(RegistryTest, ListingFindsBuiltInAndTestPlugins) {
   EXPECT_TRUE(has("linear", plugin::Family::Model));
   EXPECT_TRUE(has("dense-active-set", plugin::Family::QpSolver));
   EXPECT_TRUE(has("ipopt", plugin::Family::NlpSolver));
-  EXPECT_EQ(problems.size(), 2u);  // oldabi and nofactory are reported, not listed
+  EXPECT_FALSE(has("undefsym", plugin::Family::Model));
+  EXPECT_EQ(problems.size(), 3u);  // oldabi, nofactory and undefsym are reported, not listed
 }
 
 TEST(PluginRegistry, ANameTooLongForAPathIsNotFoundNotACrash) {

@@ -58,6 +58,12 @@ int cmdValidate(const Args& a) {
   for (const auto& c : s.controllers) std::printf(" %s", c.name.c_str());
   std::printf("\n");
   for (const auto& w : s.warnings) std::printf("warning: %s\n", w.c_str());
+  // x0 is checked by ray shooting, an LP: a controller whose top problem is nonlinear is not (not a
+  // warning, so --strict can pass; said so that "valid" is not read as "x0 can start")
+  for (const auto& c : s.controllers)
+    if (!c.report.ray)
+      std::printf("note: %s: whether x0 can start is not checked (its top level is nonlinear; the check is an LP); "
+                  "try `pcmpc horizon %s --controller %s`\n", c.name.c_str(), a.config.c_str(), c.name.c_str());
   return 0;
 }
 

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "control/lqr.hpp"
+#include "model/checked_model.hpp"
 #include "sets/controllable.hpp"
 #include "sets/invariant.hpp"
 #include "tube/certificate.hpp"
@@ -718,10 +719,50 @@ std::pair<MatrixXd, MatrixXd> predictionModel(const model::Model& m, const Vecto
 VectorXd steadyInput(const model::Model& m, const VectorXd& target, const std::string& pointer) {
   // steady input at the target: (A - I) r + B v = 0 (least squares), checked on the real model
   const auto [A0, B0] = predictionModel(m, target, VectorXd::Zero(m.nu()));
-  const VectorXd vss = B0.completeOrthogonalDecomposition().solve(VectorXd(target - A0 * target));
-  const VectorXd res = m.step(target, vss) - target;
-  if (!(res.lpNorm<Eigen::Infinity>() <= 1e-8 * (1 + target.lpNorm<Eigen::Infinity>())))
-    throw ConfigError(pointer, "the target is not a steady state of model '" + m.name() + "' (no input keeps it there)");
+  VectorXd vss = B0.completeOrthogonalDecomposition().solve(VectorXd(target - A0 * target));
+  const double tol = 1e-8 * (1 + target.lpNorm<Eigen::Infinity>());
+  auto residual = [&](const VectorXd& v, VectorXd& res) {  // f(r, v) - r, or false where the model cannot evaluate
+    try {
+      res = m.step(target, v) - target;
+    } catch (const model::ModelFault&) {
+      return false;
+    }
+    return res.allFinite();
+  };
+  VectorXd res;
+  bool finite = residual(vss, res);
+  // A nonlinear model: the linear part's steady input is a first guess; Gauss-Newton on f(r, v) = r
+  // with the model's own input Jacobian, halving a step that does not reduce the residual.
+  const auto st = m.structure();
+  for (int it = 0; it < 50 && !(st && st->linear) && !(finite && res.lpNorm<Eigen::Infinity>() <= tol); ++it) {
+    if (!finite) break;
+    MatrixXd Fu;
+    try {
+      Fu = m.linearize(target, vss).second;
+    } catch (const model::ModelFault&) {
+      break;
+    }
+    const VectorXd dv = Fu.completeOrthogonalDecomposition().solve(VectorXd(-res));
+    if (!dv.allFinite()) break;
+    double step = 1.0;
+    bool better = false;
+    VectorXd trial, tres;
+    for (int h = 0; h < 30 && !better; ++h, step *= 0.5) {
+      trial = vss + step * dv;
+      better = residual(trial, tres) && tres.norm() < res.norm();
+    }
+    if (!better) break;
+    vss = trial;
+    res = tres;
+  }
+  if (!(finite && res.lpNorm<Eigen::Infinity>() <= tol)) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "the target is not a steady state of model '" << m.name() << "' (no input keeps it there: the best input found, v = "
+       << vectorString(vss) << ", leaves |f(r, v) - r| = " << (finite ? res.lpNorm<Eigen::Infinity>() : std::numeric_limits<double>::infinity())
+       << ", above " << tol << ")";
+    throw ConfigError(pointer, os.str());
+  }
   return vss;
 }
 

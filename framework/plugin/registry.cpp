@@ -1,6 +1,7 @@
 #include "plugin/registry.hpp"
 
 #include <boost/dll/runtime_symbol_info.hpp>
+#include <boost/core/demangle.hpp>
 #include <boost/dll/shared_library.hpp>
 #include <algorithm>
 #include <cmath>
@@ -92,13 +93,32 @@ struct Loaded {
   const PluginInfo* info = nullptr;
 };
 
+// Boost.DLL's "shared_library::load() failed (dlerror system message: M): <errno text>" as M, with
+// an undefined symbol's name demangled (a plugin linked without a library it needs)
+std::string loadErrorText(const std::string& what) {
+  const std::string open = "dlerror system message: ";
+  std::string m = what;
+  const size_t a = what.find(open), b = what.rfind("): ");
+  if (a != std::string::npos && b != std::string::npos && b > a) m = what.substr(a + open.size(), b - a - open.size());
+  const std::string undef = "undefined symbol: ";
+  const size_t u = m.find(undef);
+  if (u != std::string::npos) {
+    const size_t s0 = u + undef.size(), s1 = m.find_first_of(" \t,)", s0);
+    const std::string sym = m.substr(s0, s1 == std::string::npos ? std::string::npos : s1 - s0);
+    const std::string readable = boost::core::demangle(sym.c_str());
+    if (readable != sym) m += " (" + readable + "; link the plugin with the library that defines it)";
+    else m += " (link the plugin with the library that defines it)";
+  }
+  return m;
+}
+
 // Loads one library and checks its exports; throws PluginError with the reason.
 Loaded loadLibrary(const fs::path& file) {
   Loaded l;
   try {
-    l.lib = std::make_shared<boost::dll::shared_library>(file, boost::dll::load_mode::rtld_lazy | boost::dll::load_mode::rtld_local);
+    l.lib = std::make_shared<boost::dll::shared_library>(file, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
   } catch (const std::exception& e) {
-    throw PluginError("cannot load: " + std::string(e.what()));
+    throw PluginError("cannot load: " + loadErrorText(e.what()));
   }
   if (!l.lib->has("pcmpc_plugin_info"))
     throw PluginError("not a pcmpc plugin: symbol 'pcmpc_plugin_info' is missing (export it with PCMPC_PLUGIN)");
@@ -129,6 +149,7 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
                                            const std::string& pointer, const Invoke& invoke) const {
   const std::string file = fileName(f, name);
   std::vector<std::string> tried;
+  bool unloadable = false;  // a file of that name that is no loadable plugin
   for (const auto& dir : path_) {
     const fs::path candidate = fs::path(dir) / file;
     Loaded l;
@@ -147,6 +168,7 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
         l = loadLibrary(candidate);
       } catch (const PluginError& e) {
         tried.push_back(candidate.string() + ": " + e.what());
+        unloadable = true;
         continue;
       }
     }
@@ -181,7 +203,7 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
     return std::static_pointer_cast<void>(l.lib);
   }
   std::ostringstream os;
-  os << toString(f) << " plugin '" << name << "' not found; searched:";
+  os << toString(f) << " plugin '" << name << (unloadable ? "' not found (a file of its name cannot be loaded); searched:" : "' not found; searched:");
   for (const auto& t : tried) os << "\n  " << t;
   if (tried.empty()) os << " (empty search path: set PCMPC_PLUGIN_PATH or plugin_paths)";
   std::string own;  // in-process plugins of the family (pcmpc.register_model)
@@ -213,7 +235,7 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
     os << "\n  '" << name << "' is a plugin of family " << elsewhere << ", not " << toString(f);
   if (!available.empty()) {
     std::sort(available.begin(), available.end());
-    os << "\n  " << toString(f) << " plugins on the search path:";
+    os << "\n  " << toString(f) << " plugins on the search path, by file name (`pcmpc plugins` loads and checks them):";
     for (const auto& a : available) os << " " << a;
   }
   throw PluginNotFound(os.str());

@@ -109,6 +109,8 @@ TEST(Faults, InitialStateOutsideEveryFeasibleRegionSaysHowFarOutside) {
   const Outcome o = run("x0-outside", cfg);
   EXPECT_EQ(o.cli.rc, 1) << o.cli.out;
   EXPECT_TRUE(contains(o.cli.out, "/simulation/x0: x0 = [9000, 0] lies outside the feasible region of every controller")) << o.cli.out;
+  EXPECT_TRUE(contains(o.cli.out, "x0-outside/config.json: /simulation/x0: x0 = [9000, 0]"))
+      << o.cli.out;  // the file first, as for every error in a hierarchy file
   // ray-shooting distances of docs/results.md: 8290 (Parent-Child), 2987 (TMPC)
   EXPECT_TRUE(contains(o.cli.out, "parent-child: feasible up to 8290.")) << o.cli.out;
   EXPECT_TRUE(contains(o.cli.out, "tmpc: feasible up to 2987.")) << o.cli.out;

@@ -46,6 +46,25 @@ TEST(JsonSchema, EachViolationNamesItsPointer) {
   EXPECT_EQ(pointerOf(Json::parse(R"({"levels": [{"horizon": 2}], "name": 3})"), kSchema), "/name");
 }
 
+// A missing required key next to an unknown one is usually a misspelling: the message names both.
+TEST(JsonSchema, AMissingKeyNamesTheUnknownKeysOfItsObject) {
+  try {
+    validate(Json::parse(R"({"levels": [{"horizn": 3}]})"), kSchema, "");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.pointer(), "/levels/0/horizon");
+    EXPECT_NE(std::string(e.what()).find("required key is missing (this object has the unknown key(s) 'horizn': misspelt?)"),
+              std::string::npos)
+        << e.what();
+  }
+  try {  // no unknown key: the message as before
+    validate(Json::parse(R"({"levels": [{"role": "child"}]})"), kSchema, "");
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), "/levels/0/horizon: required key is missing");
+  }
+}
+
 TEST(JsonSchema, IntegersTooLargeForTheirTypeAreErrors) {
   const Json schema = Json::parse(R"({"type": "object", "properties": {
     "n": {"type": "integer", "minimum": 1}, "seed": {"type": "integer", "minimum": 0, "maximum": 18446744073709551615}}})");

@@ -236,3 +236,37 @@ TEST(Polytope, DistanceIsTheLargestScaledExcessOverTheFacets) {
   EXPECT_NEAR(Polytope(H, (VectorXd(3) << 1, 0, 1).finished()).distance(x), -0.5, 1e-15);
   EXPECT_EQ(Polytope(H, (VectorXd(3) << 1, -1, 1).finished()).distance(x), std::numeric_limits<double>::infinity());
 }
+
+// A 4-D box of half-widths ~1e-3 plus one of 1e-8 (a disturbance box enlarged by a sampled model
+// error, the cart-pole's W (+) R): 256 points in clusters of 16 a round-off apart, with axes of
+// different scales. cddlib's floating point returned facets that did not bound the points
+// ("W must be bounded" downstream) or failed. The sum is the box of the summed bounds, and the
+// hull of the 256 points is that box too, whichever way it is computed.
+TEST(Polytope, HullAndSumOfBoxesOfVeryDifferentSizesAreTheBoxOfTheSums) {
+  const VectorXd w = (VectorXd(4) << 1e-3, 1e-3, 2e-3, 5e-4).finished();
+  const VectorXd r = (VectorXd(4) << 1.2e-8, 3e-9, 2.5e-8, 1e-8).finished();
+  const Polytope W = Polytope::symmetricBox(w), R = Polytope::symmetricBox(r);
+  const Polytope sum = W.minkowskiSum(R);
+  const auto bb = sum.boundingBox();
+  EXPECT_LE((bb.second - (w + r)).lpNorm<Eigen::Infinity>(), 1e-15);
+  EXPECT_LE((bb.first + (w + r)).lpNorm<Eigen::Infinity>(), 1e-15);
+  EXPECT_EQ(sum.numConstraints(), 8);
+  // the hull of every vertex sum, through cddlib
+  const MatrixXd VW = W.vertices(), VR = R.vertices();
+  ASSERT_EQ(VW.cols(), 16);
+  ASSERT_EQ(VR.cols(), 16);
+  MatrixXd S(4, 256);
+  for (Eigen::Index i = 0; i < 16; ++i)
+    for (Eigen::Index j = 0; j < 16; ++j) S.col(i * 16 + j) = VW.col(i) + VR.col(j);
+  const Polytope H = Polytope::hull(S);
+  ASSERT_TRUE(H.isBounded());
+  for (Eigen::Index j = 0; j < S.cols(); ++j) EXPECT_LE(H.violation(S.col(j)), 1e-12) << j;
+  const auto hb = H.boundingBox();
+  EXPECT_LE((hb.second - (w + r)).lpNorm<Eigen::Infinity>(), 1e-12);
+  EXPECT_LE((hb.first + (w + r)).lpNorm<Eigen::Infinity>(), 1e-12);
+  // a box and a non-box: by vertices, as before (a diamond plus a square is an octagon)
+  const Polytope diamond = Polytope::hull((MatrixXd(2, 4) << 1, 0, -1, 0, 0, 1, 0, -1).finished());
+  const Polytope oct = diamond.minkowskiSum(Polytope::symmetricBox(VectorXd::Constant(2, 0.25)));
+  EXPECT_EQ(oct.removeRedundant().numConstraints(), 8);
+  EXPECT_NEAR(oct.support((VectorXd(2) << 1, 1).finished()), 1.5, 1e-12);
+}

@@ -87,7 +87,8 @@ const Command kCheckModelCommand = {"check-model", "check-model NAME [--options 
        "  NAME                 model plugin name (see `pcmpc plugins`)\n"
        "options:\n"
        "  --options JSON       the plugin's options, a JSON object (default {}); errors name /options/<key>\n"
-       "  --box JSON           half-widths of the state box, one per state (default 1 each)\n"
+       "  --box JSON           half-widths of the state box, one per state (default 1 each; the\n"
+       "                       inputs are drawn from |u_j| <= 1)\n"
        "writes: stdout only.\n"
        "exit: 5 when the Jacobians disagree (DISAGREE) or g(0) is not zero.\n",
        {"--options", "--box"},

@@ -45,7 +45,10 @@ int cmdHorizon(const Args& a) {
     if (ctl.numLevels() != 1) throw Error("horizon: '" + name + "' is a stack; the search is for one-level controllers");
     ctl.step(0, s.simulation.x0);
     const auto& st = ctl.stats().front();
-    std::printf("N = %3d: %s\n", N, st.fallbacks == 0 ? "feasible" : (st.infeasible ? "infeasible" : "not solved"));
+    std::printf("N = %3d: %s\n", N,
+                st.fallbacks == 0 ? "feasible"
+                : st.infeasible   ? "infeasible"
+                                  : "not solved (the solver stopped without a verdict: an iteration or time limit, or a numerical failure)");
     if (st.fallbacks == 0) {
       std::printf("smallest feasible horizon of %s from x0: %d\n", name.c_str(), N);
       return 0;
@@ -66,6 +69,9 @@ const Command kHorizonCommand = {"horizon", "horizon CONFIG --controller NAME [-
        "options:\n"
        "  --controller NAME    the controller (required, exactly one; a tmpc controller)\n"
        "  --max N              largest horizon tried (default 60)\n"
+       "Each horizon tried prints one line: feasible (solved at x0), infeasible (the solver showed\n"
+       "that no plan meets the constraints; for a nonlinear level: it found none, a local verdict), or\n"
+       "not solved (it stopped without a verdict: an iteration or time limit, or a numerical failure).\n"
        "writes: stdout only.\n"
        "exit: 4 when no horizon up to N is feasible.\n",
        {"--controller", "--max"},

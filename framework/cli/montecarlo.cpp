@@ -39,7 +39,7 @@ int cmdMonteCarlo(const Args& a) {
   spec.shardCount = a.shardCount;
   const json::Json cfg = json::readFile(a.config);
   config::Setup first = load(a);  // validates and reports errors before any thread starts
-  for (const auto& w : config::checkInitialState(first)) spdlog::warn("{}", w);
+  for (const auto& w : inFile(a.config, [&] { return config::checkInitialState(first); })) spdlog::warn("{}", w);
   std::vector<std::string> names;
   for (const auto& c : first.controllers) names.push_back(c.name);
   if (a.replay >= 0) {  // one run of the campaign, with every trajectory

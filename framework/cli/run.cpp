@@ -34,7 +34,7 @@ int cmdRun(const Args& a) {
   std::signal(SIGINT, onSignal);  // from here on an interrupt ends the run cleanly with partial results
   std::signal(SIGTERM, onSignal);
   config::Setup s = load(a);
-  for (const auto& w : config::checkInitialState(s)) spdlog::warn("{}", w);
+  for (const auto& w : inFile(a.config, [&] { return config::checkInitialState(s); })) spdlog::warn("{}", w);
   const std::string dir = outDir(a, s);
   io::ensureOutputDirectory(dir);
   const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, s.baseDirectory);

@@ -500,7 +500,9 @@ struct Designer::Impl {
       // a smaller nominal state set than X (-) E (e.g. the domain where a Parent's model error holds)
       const Polytope given = Polytope::symmetricBox(*d.stateSet);
       if (!s.X.contains(given, 1e-9))
-        throw ConfigError(ptr(p, "state_set"), "must lie inside the tightened state set X (-) E");
+        throw ConfigError(ptr(p, "state_set"), "must lie inside the tightened state set X (-) E: state_set " + boxString(given) +
+                                                   ", X (-) E " + (s.X.isEmpty() ? std::string("empty") : boxString(s.X)) + " (tube E: box " +
+                                                   boxString(s.tube.polytope) + "); shrink state_set or the tube");
       s.X = given;
     }
     if (s.X.isEmpty())
@@ -836,10 +838,10 @@ std::vector<std::string> checkInitialState(const std::vector<const ControllerRep
     outside.push_back(os.str());
   }
   if (!anyInsideOrUnknown) {
-    std::string msg = "/simulation/x0: x0 = " + x0.str() + " lies outside the feasible region of every controller (ray shooting from the origin):";
+    std::string msg = "x0 = " + x0.str() + " lies outside the feasible region of every controller (ray shooting from the origin):";
     for (const auto& o : outside) msg += "\n  " + o;
     msg += "\nmove x0 closer to the target, lengthen a horizon, or add a Parent level";
-    throw Error(msg);
+    throw ConfigError("/simulation/x0", msg);
   }
   std::vector<std::string> warnings;
   for (const auto& o : outside) warnings.push_back("x0 = " + x0.str() + " is outside the feasible region of " + o);

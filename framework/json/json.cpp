@@ -81,12 +81,19 @@ void validate(const Json& value, const Json& schema, const std::string& pointer)
     static const Json kNoProperties = Json::object();
     const auto pit = schema.find("properties");  // by reference, not a copy per object
     const Json& props = pit != schema.end() ? *pit : kNoProperties;
-    if (schema.contains("required"))
-      for (const auto& r : schema["required"])
-        if (!value.contains(r.get<std::string>()))
-          throw ConfigError(ptr(pointer, r.get<std::string>()), "required key is missing");
     const bool closed = schema.contains("additionalProperties") && schema["additionalProperties"].is_boolean() &&
                         !schema["additionalProperties"].get<bool>();
+    if (schema.contains("required"))
+      for (const auto& r : schema["required"])
+        if (!value.contains(r.get<std::string>())) {
+          std::string unknown;  // a misspelt key is the usual reason: name the keys this object has that are unknown
+          if (closed)
+            for (auto it = value.begin(); it != value.end(); ++it)
+              if (!props.contains(it.key())) unknown += (unknown.empty() ? "" : "', '") + it.key();
+          throw ConfigError(ptr(pointer, r.get<std::string>()),
+                            unknown.empty() ? std::string("required key is missing")
+                                            : "required key is missing (this object has the unknown key(s) '" + unknown + "': misspelt?)");
+        }
     for (auto it = value.begin(); it != value.end(); ++it) {
       if (props.contains(it.key())) {
         validate(it.value(), props[it.key()], ptr(pointer, it.key()));

@@ -159,16 +159,11 @@ Polytope hull2d(const MatrixXd& U) {
 }
 }  // namespace
 
-Polytope Polytope::hull(const MatrixXd& V) {
-  const Index n = V.rows();
-  if (V.cols() == 0) throw Error("Polytope::hull: no points given");
-  if (!V.allFinite()) throw NumericalError("Polytope::hull: points have non-finite coordinates");
-  const MatrixXd U = uniqueColumns(V, 1e-12);
-  if (U.cols() == 1) return point(U.col(0));
-  if (n == 2) return hull2d(U);
-  if (n == 1) return box(VectorXd::Constant(1, U.minCoeff()), VectorXd::Constant(1, U.maxCoeff()));
-  std::lock_guard<std::mutex> lock(cddMutex());
-  cddInit();
+namespace {
+// The facets of conv(columns of U) by cddlib (floating point), or false when cddlib fails (its
+// error in err). Caller holds cddMutex and has called cddInit.
+bool cddHull(const MatrixXd& U, MatrixXd& H, VectorXd& h, dd_ErrorType& err) {
+  const Index n = U.rows();
   CddMatrix M(dd_CreateMatrix(static_cast<dd_rowrange>(U.cols()), static_cast<dd_colrange>(n + 1)));
   M.ptr->representation = dd_Generator;
   M.ptr->numbtype = dd_Real;
@@ -176,9 +171,9 @@ Polytope Polytope::hull(const MatrixXd& V) {
     dd_set_d(M.ptr->matrix[j][0], 1.0);
     for (Index i = 0; i < n; ++i) dd_set_d(M.ptr->matrix[j][i + 1], U(i, j));
   }
-  dd_ErrorType err = dd_NoError;
+  err = dd_NoError;
   CddPoly poly(dd_DDMatrix2Poly(M.ptr, &err));
-  if (err != dd_NoError || !poly.ptr) throw NumericalError("Polytope::hull: cddlib failed (error " + std::to_string(err) + ")");
+  if (err != dd_NoError || !poly.ptr) return false;
   CddMatrix I(dd_CopyInequalities(poly.ptr));
   std::vector<std::pair<VectorXd, double>> rows;
   for (dd_rowrange r = 0; r < I.ptr->rowsize; ++r) {
@@ -189,13 +184,88 @@ Polytope Polytope::hull(const MatrixXd& V) {
     rows.emplace_back(a, b);
     if (set_member(r + 1, I.ptr->linset)) rows.emplace_back(-a, -b);
   }
-  MatrixXd H(static_cast<Index>(rows.size()), n);
-  VectorXd h(static_cast<Index>(rows.size()));
+  H.resize(static_cast<Index>(rows.size()), n);
+  h.resize(static_cast<Index>(rows.size()));
   for (size_t r = 0; r < rows.size(); ++r) {
     H.row(static_cast<Index>(r)) = rows[r].first.transpose();
     h(static_cast<Index>(r)) = rows[r].second;
   }
-  return Polytope(H, h).normalized();
+  return true;
+}
+}  // namespace
+
+namespace {
+// Whether cddlib's facets describe the hull of P: every point inside (rows scaled to unit
+// normals, round-off of the points' size allowed) and the set bounded. Floating-point cddlib can
+// return wrong facets without an error on badly scaled input.
+bool hullHolds(const MatrixXd& H, const VectorXd& h, const MatrixXd& P) {
+  if (H.rows() == 0 || !H.allFinite() || !h.allFinite()) return false;
+  const VectorXd nr = H.rowwise().norm();
+  if ((nr.array() <= 0).any()) return false;
+  const double scale = 1.0 + P.cwiseAbs().maxCoeff();
+  const MatrixXd ex = (H * P).colwise() - h;  // rows x points
+  if (((ex.array().colwise() / nr.array()) > 1e-7 * scale).any()) return false;
+  return Polytope(H, h).isBounded();
+}
+}  // namespace
+
+Polytope Polytope::hull(const MatrixXd& V) {
+  const Index n = V.rows();
+  if (V.cols() == 0) throw Error("Polytope::hull: no points given");
+  if (!V.allFinite()) throw NumericalError("Polytope::hull: points have non-finite coordinates");
+  const MatrixXd U = uniqueColumns(V, 1e-12);
+  if (U.cols() == 1) return point(U.col(0));
+  if (n == 2) return hull2d(U);
+  if (n == 1) return box(VectorXd::Constant(1, U.minCoeff()), VectorXd::Constant(1, U.maxCoeff()));
+  MatrixXd H;
+  VectorXd h;
+  dd_ErrorType err = dd_NoError;
+  auto attempt = [&](const MatrixXd& P) {
+    {
+      std::lock_guard<std::mutex> lock(cddMutex());
+      cddInit();
+      if (!cddHull(P, H, h, err)) return false;
+    }
+    return hullHolds(H, h, P);  // (LPs by GLPK: outside cddlib's lock)
+  };
+  if (attempt(U)) return Polytope(H, h).normalized();
+  // cddlib's floating-point arithmetic failed (an error, or facets that leave points out or do
+  // not bound the set): coordinates of very different scales (a cart's metres next to a pole's
+  // radians), points a round-off apart (the vertices of a lifted set that project onto almost the
+  // same point, a box of half-width 1e-8 added to one of 1e-3). Again in coordinates scaled to
+  // [-1, 1] per axis, s = D^-1 (x - c), so that a' s <= b becomes (D^-1 a)' x <= b + (D^-1 a)' c,
+  // with points closer than tol (of the extent) merged, tol = 1e-9, 1e-6, 1e-4 in turn, and each
+  // facet then moved out to the farthest given point: every point stays inside (an outer
+  // approximation, at most tol of the extent larger; exact when nothing was merged).
+  const VectorXd lo = U.rowwise().minCoeff(), hi = U.rowwise().maxCoeff();
+  const VectorXd c = 0.5 * (lo + hi);
+  VectorXd d = 0.5 * (hi - lo);
+  const double dmax = d.maxCoeff();
+  for (Index i = 0; i < n; ++i)
+    if (!(d(i) > 1e-12 * dmax)) d(i) = std::max(dmax, 1.0);  // a flat axis: not scaled (cddlib keeps it as an equality)
+  const MatrixXd Sall = d.cwiseInverse().asDiagonal() * (U.colwise() - c);
+  const dd_ErrorType first = err;
+  for (const double tol : {1e-9, 1e-6, 1e-4}) {
+    const MatrixXd S = uniqueColumns(Sall, tol);
+    if (S.cols() == 1) return point(c + d.cwiseProduct(S.col(0)));
+    bool ok = false;
+    {
+      std::lock_guard<std::mutex> lock(cddMutex());
+      cddInit();
+      ok = cddHull(S, H, h, err);
+    }
+    if (!ok) continue;
+    h = h.cwiseMax((H * Sall).rowwise().maxCoeff());  // every given point inside
+    if (!hullHolds(H, h, Sall)) continue;
+    const MatrixXd Hx = H * d.cwiseInverse().asDiagonal();
+    const VectorXd hx = h + Hx * c;
+    return Polytope(Hx, hx).normalized();
+  }
+  std::ostringstream os;
+  os << "Polytope::hull: cddlib failed on " << U.cols() << " points in " << n << " dimensions (box " << lo.transpose() << " .. "
+     << hi.transpose() << "; cddlib error " << first << ", then " << err << " with scaled and merged coordinates; " << dd_NoError
+     << " = none, the facets found did not hold the points)";
+  throw NumericalError(os.str());
 }
 
 double Polytope::support(const VectorXd& d) const {
@@ -358,9 +428,36 @@ Polytope Polytope::image(const MatrixXd& A, const VectorXd& b) const {
 
 Polytope Polytope::image(const MatrixXd& A) const { return image(A, VectorXd::Zero(A.rows())); }
 
+namespace {
+// P as the box lo <= x <= hi when every row bounds one coordinate and every coordinate is bounded
+// from both sides (the tightest row of each kind), and the box is not empty
+bool asBox(const Polytope& P, VectorXd& lo, VectorXd& hi) {
+  const Index n = P.dim();
+  lo = VectorXd::Constant(n, -std::numeric_limits<double>::infinity());
+  hi = VectorXd::Constant(n, std::numeric_limits<double>::infinity());
+  for (Index r = 0; r < P.numConstraints(); ++r) {
+    Index at = -1;
+    for (Index i = 0; i < n; ++i)
+      if (P.H()(r, i) != 0.0) {
+        if (at >= 0) return false;
+        at = i;
+      }
+    if (at < 0) return false;
+    const double a = P.H()(r, at), b = P.h()(r) / a;
+    if (a > 0) hi(at) = std::min(hi(at), b);
+    else lo(at) = std::max(lo(at), b);
+  }
+  return lo.allFinite() && hi.allFinite() && (lo.array() <= hi.array()).all();
+}
+}  // namespace
+
 Polytope Polytope::minkowskiSum(const Polytope& other) const {
   if (other.dim() != dim())
     throw ShapeError("Polytope::minkowskiSum: dimension " + std::to_string(other.dim()) + " vs " + std::to_string(dim()));
+  // two boxes: the box of the summed bounds, exactly (no vertices, no hull: a box of half-width
+  // 1e-8 added to one of 1e-3 is a round-off cluster for cddlib)
+  VectorXd lo1, hi1, lo2, hi2;
+  if (asBox(*this, lo1, hi1) && asBox(other, lo2, hi2)) return box(lo1 + lo2, hi1 + hi2);
   const MatrixXd V = vertices(), W = other.vertices();
   MatrixXd S(dim(), V.cols() * W.cols());
   for (Index i = 0; i < V.cols(); ++i)
@@ -458,6 +555,14 @@ MatrixXd Polytope::vertices() const {
   if (numConstraints() == 0) throw Error("Polytope::vertices: the set is unbounded (no constraints)");
   const Polytope P = normalized();
   if (P.isEmpty()) return MatrixXd(n, 0);
+  // a box smaller than cddlib's zero tolerance (~1e-7: it would see one point): its 2^n corners
+  VectorXd lo, hi;
+  if (n <= 16 && asBox(P, lo, hi) && (hi - lo).maxCoeff() < 1e-5) {
+    MatrixXd V(n, Index(1) << n);
+    for (Index c = 0; c < V.cols(); ++c)
+      for (Index i = 0; i < n; ++i) V(i, c) = (c >> i) & 1 ? hi(i) : lo(i);
+    return uniqueColumns(V, 0.0);
+  }
   std::lock_guard<std::mutex> lock(cddMutex());
   cddInit();
   CddMatrix M(dd_CreateMatrix(static_cast<dd_rowrange>(P.numConstraints()), static_cast<dd_colrange>(n + 1)));

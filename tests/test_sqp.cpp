@@ -6,6 +6,8 @@
 
 #include "config/hierarchy.hpp"
 #include "hierarchy/level.hpp"
+#include "plugin/registry.hpp"
+#include "solver/nlp.hpp"
 #include "sim/closed_loop.hpp"
 #include "test_config.hpp"
 
@@ -88,4 +90,55 @@ TEST(Sqp, RealTimeIterationKeepsCaseStudy2Feasible) {
   EXPECT_EQ(r.summary.maxConstraintViolation(), 0.0);
   EXPECT_EQ(r.summary.inputSaturations, 0);
   EXPECT_TRUE(r.summary.converged);
+}
+
+namespace {
+// min eps ((x1 - 1)^2 + x2^2) subject to x2 = x1^2: the closest point of the parabola to (1, 0),
+// x1 with 2 (x1 - 1) + 4 x1^3 = 0 (x1 = 0.589754512...), whatever the scale eps of the cost.
+class ScaledParabola final : public solver::NlpProblem {
+ public:
+  explicit ScaledParabola(double eps) : eps_(eps) {}
+  Eigen::Index numVariables() const override { return 2; }
+  Eigen::Index numConstraints() const override { return 1; }
+  void bounds(VectorXd& xl, VectorXd& xu, VectorXd& gl, VectorXd& gu) const override {
+    xl = VectorXd::Constant(2, -1e20);
+    xu = VectorXd::Constant(2, 1e20);
+    gl = gu = VectorXd::Zero(1);
+  }
+  double objective(const VectorXd& x) const override { return eps_ * ((x(0) - 1) * (x(0) - 1) + x(1) * x(1)); }
+  void gradient(const VectorXd& x, VectorXd& g) const override { g = eps_ * (VectorXd(2) << 2 * (x(0) - 1), 2 * x(1)).finished(); }
+  void constraints(const VectorXd& x, VectorXd& c) const override { c = VectorXd::Constant(1, x(1) - x(0) * x(0)); }
+  void jacobian(const VectorXd& x, Eigen::MatrixXd& J) const override { J = (Eigen::MatrixXd(1, 2) << -2 * x(0), 1).finished(); }
+  bool hessian(const VectorXd&, double sigma, const VectorXd& lambda, Eigen::MatrixXd& H) const override {
+    H = sigma * eps_ * 2 * Eigen::MatrixXd::Identity(2, 2);
+    H(0, 0) += lambda.size() ? -2 * lambda(0) : 0.0;
+    return true;
+  }
+
+ private:
+  double eps_;
+};
+}  // namespace
+
+// The l1 merit's penalty follows the multipliers, not an absolute 1: a cost a thousand times
+// smaller (an MPC near its target, cost ~1e-8) takes the same steps. With a penalty of at least 1
+// the second-order violation of a full step (x2 - x1^2 off by d1^2) outweighed the cost's
+// decrease, the line search cut every step to ~1e-3 of it, and the solve hit its iteration cap
+// (the quadruple tank's TMPC: 76 fallbacks in 80 steps).
+TEST(Sqp, ACostScaledDownTakesTheSameStepsAndConverges) {
+  plugin::Registry reg;
+  const double x1 = 0.5897545123014; // 2 (x1 - 1) + 4 x1^3 = 0
+  std::vector<int> iterations;
+  for (const double eps : {1.0, 1e-3}) {
+    auto sqp = reg.create<solver::NlpSolver>("sqp", {{"max_iterations", 50}, {"hessian", "exact"}});
+    const ScaledParabola p(eps);
+    solver::NlpWarmStart ws;
+    ws.x = (VectorXd(2) << 0.2, 0.04).finished();  // feasible, far from the optimum
+    const solver::NlpResult r = sqp->solve(p, ws);
+    ASSERT_EQ(r.status, solver::NlpStatus::Optimal) << "eps " << eps << ": " << solver::toString(r.status) << " after " << r.iterations;
+    EXPECT_NEAR(r.x(0), x1, 1e-7) << eps;
+    EXPECT_NEAR(r.x(1), x1 * x1, 1e-7) << eps;
+    iterations.push_back(r.iterations);
+  }
+  EXPECT_LE(std::abs(iterations[0] - iterations[1]), 1) << iterations[0] << " vs " << iterations[1];
 }

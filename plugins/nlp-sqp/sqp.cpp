@@ -79,7 +79,8 @@ void Sqp::solveInto(const solver::NlpProblem& p, const solver::NlpWarmStart& war
   const Index nin = static_cast<Index>(upRows.size() + loRows.size() + xuRows.size() + xlRows.size());
   qp.Ain.resize(nin, n);
   qp.bin.resize(nin);
-  double mu = 1.0;  // l1 merit penalty
+  double mu = 0.0;  // l1 merit penalty: raised to 1.1 |lambda| + 1e-6 before each line search (an absolute 1 outweighed
+                    // small costs: near a target, the second-order violation of full steps rejected them)
   int it = 0;
   bool lastElastic = false;
   int elasticRun = 0;  // consecutive relaxed steps

@@ -217,13 +217,22 @@ void Sqp::solveInto(const solver::NlpProblem& p, const solver::NlpWarmStart& war
       // backtracking on the l1 merit phi = f + mu * violation (Armijo, sufficient decrease 1e-4)
       const double phi0 = p.objective(x) + mu * viol;
       const double D = grad.dot(d) - mu * viol;
+      bool outOfTime = false;
       for (int ls = 0; ls < 30; ++ls) {
+        if (ls > 0 && opt_.timeLimit > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > opt_.timeLimit) {
+          outOfTime = true;  // deadline mode: the step is not taken (x stays the last accepted point)
+          break;
+        }
         VectorXd& xt = xt_;
         xt = x + alpha * d;
         p.constraints(xt, cTrial);
         const double phi = p.objective(xt) + mu * violation(cTrial, xt, gl, gu, xl, xu);
         if (std::isfinite(phi) && phi <= phi0 + 1e-4 * alpha * std::min(D, 0.0)) break;
         alpha *= 0.5;
+      }
+      if (outOfTime) {
+        res.status = solver::NlpStatus::TimeLimit;
+        break;
       }
     }
     x += alpha * d;
@@ -237,6 +246,17 @@ void Sqp::solveInto(const solver::NlpProblem& p, const solver::NlpWarmStart& war
   }
   // out of iterations while only relaxed steps were possible: locally infeasible
   if (res.status == solver::NlpStatus::IterationLimit && lastElastic) res.status = solver::NlpStatus::Infeasible;
+  if (res.status == solver::NlpStatus::TimeLimit) {
+    // deadline mode: out of time, so no further evaluation (on a CVODES model the Jacobian below
+    // costs as much as an iteration); the caller checks a cut solve's iterate itself
+    res.primalResidual = res.dualResidual = std::numeric_limits<double>::quiet_NaN();
+    res.x = x;
+    res.lambda = lambda;
+    res.zl.setZero(n);
+    res.zu.setZero(n);
+    res.objective = p.objective(x);
+    return;
+  }
   // residuals at the returned point (one more evaluation: the loop may have stepped since)
   p.constraints(x, c);
   p.gradient(x, grad);

@@ -250,3 +250,24 @@ TEST(Design, ANonlinearTargetGetsTheModelsSteadyInputNotItsLinearParts) {
     EXPECT_NE(std::string(e.what()).find("leaves |f(r, v) - r| = 0.1"), std::string::npos) << e.what();
   }
 }
+
+// A tube with a model-error bound rejects W (+) R, R the sampled model error (designer.cpp's
+// designWithModelError): for case study 1's tube MPC on the plant's own linear model R = {0}, so the
+// tube must still hold the minimal RPI set of A_K and W, whose extent is DESIGN.md's reference
+// (max |e1| = 9.1172, max |e2| = 3.5371, max |K e| = 2.0932), and only a few per cent more.
+TEST(Design, AModelErrorTubeStillRejectsTheSystemsDisturbance) {
+  json::Json c = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json");
+  c["controllers"]["tmpc"]["tube"]["model_error"] = json::Json::object();
+  const config::Setup s = config::loadSetup(c, "", {"tmpc"});
+  ASSERT_EQ(s.controllers.size(), 1u);
+  const design::LevelReport& l = s.controllers[0].report.levels.at(0);
+  ASSERT_TRUE(l.tube.modelErrorBounded);
+  EXPECT_GE(l.maxAbsE(0), 9.1172 - 1e-3);
+  EXPECT_LE(l.maxAbsE(0), 9.1172 * 1.02);
+  EXPECT_GE(l.maxAbsE(1), 3.5371 - 1e-3);
+  EXPECT_LE(l.maxAbsE(1), 3.5371 * 1.02);
+  EXPECT_GE(l.maxAbsKe(0), 2.0932 - 1e-3);
+  // and the tightened sets move by that extent (paper eqs. state_TMPC, input_TMPC)
+  EXPECT_NEAR(l.tightenedState.lower(0), -50 + l.maxAbsE(0), 1e-9);
+  EXPECT_NEAR(l.tightenedInput.upper(0), 5 - l.maxAbsKe(0), 1e-9);
+}

@@ -56,6 +56,7 @@
 
 #include "config/hierarchy.hpp"
 #include "hierarchy/level.hpp"
+#include "sets/controllable.hpp"
 #include "test_config.hpp"
 
 using namespace pcmpc;
@@ -655,6 +656,40 @@ TEST(Formulation, Cs2NonlinearChildAgreesWithThePaperProblemSolvedWithIpopt) {
     }
   }
   w.print("cs2 nonlinear child");
+}
+
+// Where the terminal constraint (ter) binds: anchors at 98 % of the secondary's feasible region along
+// several rays (one ray-shooting LP each on the same sets: z_{i+1} = A z_i + B v_i, z_i in X for
+// i = 1..N, v_i in V, z_N in Z^f, x in {z_0} (+) E), beyond what N - 1 steps reach.
+TEST(Formulation, Cs1SecondaryAtTheEdgeOfItsFeasibleRegionAgreesWithThePaperProblemSolvedWithIpopt) {
+  auto s = config::loadSetup(example("cs1-linear.json"), "", {"parent-child"});
+  const hierarchy::Level* sec = s.controllers[0].controller->secondary();
+  ASSERT_NE(sec, nullptr);
+  hierarchy::Level secondary = *sec;
+  const hierarchy::LevelSpec& sp = secondary.spec();
+  ASSERT_TRUE(sp.terminal.has_value());
+  sets::LinearMpcSpec ms;
+  ms.A = sp.A;
+  ms.B = sp.B;
+  ms.horizon = sp.horizon;
+  ms.blocking = sp.blocking;
+  ms.stateSet = sp.X;
+  ms.inputSet = sp.V;
+  ms.terminalSet = sp.terminal;
+  ms.initialTube = sp.tube.polytope;
+  sets::LinearMpcSpec shorter = ms;
+  shorter.horizon = sp.horizon - 1;
+  Worst w;
+  int beyondShorter = 0;
+  for (const VectorXd& d : {vec2(1, 0), vec2(1, -0.2), vec2(-1, 0.5), vec2(0, 1), vec2(1, 0.1)}) {
+    const sets::RayResult ray = sets::rayShoot(ms, sp.target, d);
+    ASSERT_TRUE(ray.feasible && !ray.capped) << d.transpose();
+    const VectorXd x = sp.target + 0.98 * ray.t * d;
+    beyondShorter += sets::rayShoot(shorter, sp.target, d).t < 0.98 * ray.t;
+    w.take(compareWithPaper(secondary, topRequest(0, x), "cs1 secondary at the edge"));
+  }
+  EXPECT_GE(beyondShorter, 3) << "the anchors should need the whole horizon";
+  w.print("cs1 secondary at the edge");
 }
 
 // Theorem 2 with its premise: the measured state is not the prediction (a disturbance at a vertex

@@ -338,3 +338,84 @@ TEST(Level, EveryRowThroughTheStagesGivesIpoptsOptimumOfTheRowsThatCanBeActive) 
   EXPECT_LT(c1r.qpRows, c1.qpRows);
   EXPECT_TRUE(same(c1.plan, c1r.plan));
 }
+
+// ---------------------------------------------------------------------------------------------
+// The stack's checks and phases on case study 1, against numbers built here from the sets.
+namespace {
+// Case study 1's bi-level stack run undisturbed from x0 for steps 0..k-1 (x+ = A x + B u).
+VectorXd runUndisturbed(hierarchy::StackController& stack, const config::Setup& s, long steps) {
+  VectorXd x = s.simulation.x0;
+  for (long k = 0; k < steps; ++k) x = s.system.model->step(x, stack.step(k, x).u);
+  return x;
+}
+}  // namespace
+
+// Theorem 2's premise x_k in z_{k|k-1} (+) E_C is counted as a tube exit exactly when it fails:
+// a state 1e-3 outside E_C (along a facet normal through a vertex) is one exit of that distance,
+// a state just inside is none (hierarchy/stack.hpp: tolerance 1e-7 + 1e-8 |x|, 3e-5 here).
+TEST(Stack, AStateJustOutsideTheChildTubeIsOneExitAndOneJustInsideIsNone) {
+  auto s = config::loadSetup(cs1(), "", {"parent-child"});
+  auto& stack = *s.controllers[0].controller;
+  const sets::Polytope& EC = stack.level(0).spec().tube.polytope;
+  const Eigen::MatrixXd V = EC.vertices();
+  const VectorXd v = V.col(0);
+  Eigen::Index facet = 0;  // a facet through v: the smallest slack
+  (EC.h() - EC.H() * v).cwiseAbs().minCoeff(&facet);
+  const VectorXd normal = EC.H().row(facet).transpose() / EC.H().row(facet).norm();
+  ASSERT_LT(std::abs(normal.dot(v) - EC.h()(facet) / EC.H().row(facet).norm()), 1e-9);
+  stack.step(0, s.simulation.x0);
+  stack.step(1, stack.plans()[0].state(1) + 0.999 * v);
+  EXPECT_EQ(stack.stats()[0].tubeViolations, 0) << "a state inside the Child tube counted as an exit";
+  const VectorXd z2 = stack.plans()[0].state(2);
+  stack.step(2, z2 + v + 1e-3 * normal);
+  EXPECT_EQ(stack.stats()[0].tubeViolations, 1) << "a state 1e-3 outside the Child tube at |x| ~ " << z2.lpNorm<Eigen::Infinity>()
+                                                 << " not counted";
+  EXPECT_NEAR(stack.stats()[0].maxTubeViolation, 1e-3, 1e-8);
+}
+
+// Paper eq. (initi): a Parent's new plan starts where the Child's latest prediction z^C_{k|k-1}
+// lies in {z^P_k} (+) E_P -- not the measured x_k, which lies up to E_C away from it. The measured
+// state is put at each vertex of z^C_{6|5} (+) E_C at the Parent's re-solve step k = 6.
+TEST(Stack, AParentsNewPlanHoldsTheChildsPredictionNotTheMeasuredStateInItsTube) {
+  auto s = config::loadSetup(cs1(), "", {"parent-child"});
+  auto& stack = *s.controllers[0].controller;
+  const long k = stack.level(1).spec().updateEvery;
+  ASSERT_EQ(k, 6);
+  runUndisturbed(stack, s, k);
+  const sets::Polytope& EC = stack.level(0).spec().tube.polytope;
+  const sets::Polytope& EP = stack.level(1).spec().tube.polytope;
+  const VectorXd zc = stack.plans()[0].state(k);  // z^C_{k|k-1}
+  const Eigen::MatrixXd V = EC.vertices();
+  for (Eigen::Index j = 0; j < V.cols(); ++j) {
+    hierarchy::StackController c = stack;  // the same plans and step counters
+    c.step(k, zc + 0.999 * V.col(j));
+    const hierarchy::Plan& parent = c.plans()[1];
+    ASSERT_EQ(parent.k0, k) << "the Parent re-solves at k = " << k;
+    EXPECT_LE(EP.distance(zc - parent.state(k)), 1e-6 * (1 + zc.lpNorm<Eigen::Infinity>()))
+        << "vertex " << j << ": z^C_{k|k-1} outside {z^P_k} (+) E_P";
+    EXPECT_LE(c.stats()[0].maxWarmStartViolation, 1e-6 * (1 + zc.lpNorm<Eigen::Infinity>()))
+        << "vertex " << j << ": Theorem 2's warm start of the Child is infeasible";
+  }
+}
+
+// The top is dropped once the nominal of the level below enters r (+) E_top, the tube around the
+// top's target r (DESIGN.md section 3; paper section "Generalization"): a Child nominal z with
+// z - r in E_P but z outside E_P starts the hand-over to the secondary at the next step.
+TEST(Stack, TheHandOverStartsWhenTheChildNominalEntersTheParentTubeAroundItsTarget) {
+  auto s = config::loadSetup(cs1(), "", {"parent-child"});
+  auto& stack = *s.controllers[0].controller;
+  const hierarchy::LevelSpec& ps = stack.level(1).spec();
+  const sets::Polytope& EP = ps.tube.polytope;
+  ASSERT_GT(ps.target.norm(), 0.0);
+  // x - r well inside E_P along +e1 (the target is [40, 0]), x itself beyond E_P's extent in e1
+  const double reach = EP.support(VectorXd::Unit(2, 0));
+  const VectorXd x = ps.target + (VectorXd(2) << 0.75 * reach, 0).finished();
+  ASSERT_GT(x(0), reach + 12) << "x must lie outside E_P by more than the Child tube's width";
+  const hierarchy::StepRecord r0 = stack.step(0, x);
+  const VectorXd z = stack.plans()[0].state(0);
+  ASSERT_TRUE(EP.contains(z - ps.target, 1e-9)) << "precondition: z^C_0 - r in E_P, z^C_0 = " << z.transpose();
+  ASSERT_FALSE(EP.contains(z, 1e-9)) << "precondition: z^C_0 outside the untranslated E_P";
+  ASSERT_EQ(stack.stats().back().solves, 0);
+  stack.step(1, s.system.model->step(x, r0.u));
+  EXPECT_GE(stack.stats().back().solves, 1) << "the secondary was not tried after the Child nominal entered r (+) E_P";
+}

@@ -3,6 +3,7 @@
 
 #include <Eigen/Dense>
 #include <random>
+#include <vector>
 
 #include "sets/mrpi.hpp"
 #include "util/error.hpp"
@@ -101,5 +102,34 @@ TEST(Mrpi, RejectsUnstableAndNearlyUnstableClosedLoops) {
     FAIL();
   } catch (const pcmpc::NumericalError& e) {
     EXPECT_NE(std::string(e.what()).find("too close to the unit circle"), std::string::npos) << e.what();
+  }
+}
+
+// Rakovic et al. 2005: the epsilon-outer approximation F = F_s / (1 - alpha) satisfies
+// F_inf subset F subset F_inf (+) epsilon B_inf, so for every direction d
+//   sigma_Finf(d) <= sigma_F(d) <= sigma_Finf(d) + epsilon |d|_1,
+// with sigma_Finf(d) = sum_{i >= 0} sigma_W((A_K^i)' d) summed here by brute force (W the unit box:
+// sigma_W(c) = |c|_1; A_K's spectral radius is 0.65, so 400 terms leave < 1e-70).
+TEST(Mrpi, EpsilonOuterApproximationLiesBetweenTheMinimalRpiSetAndItsEpsilonEnlargement) {
+  const MatrixXd AK = A1 + B1 * K1;
+  auto sigmaInf = [&](const VectorXd& d) {
+    double s = 0.0;
+    VectorXd c = d;  // (A_K^i)' d
+    for (int i = 0; i < 400; ++i) {
+      s += c.lpNorm<1>();
+      c = AK.transpose() * c;
+    }
+    return s;
+  };
+  const std::vector<VectorXd> dirs = {VectorXd::Unit(2, 0), -VectorXd::Unit(2, 0), VectorXd::Unit(2, 1), -VectorXd::Unit(2, 1),
+                                      K1.row(0).transpose(), (VectorXd(2) << 1, -2).finished(), (VectorXd(2) << 3, 1).finished()};
+  for (double eps : {0.3, 0.1, 1e-2, 1e-3}) {
+    const MrpiOuter E(AK, Polytope::symmetricBox(VectorXd::Ones(2)), {eps, 5000});
+    for (const VectorXd& d : dirs) {
+      const double exact = sigmaInf(d), approx = E.support(d);
+      EXPECT_GE(approx, exact - 1e-9) << "epsilon " << eps << ", d = " << d.transpose() << ": not an outer approximation";
+      EXPECT_LE(approx, exact + eps * d.lpNorm<1>() + 1e-9)
+          << "epsilon " << eps << ", d = " << d.transpose() << ": " << approx - exact << " above the minimal RPI set";
+    }
   }
 }

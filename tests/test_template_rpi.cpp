@@ -115,3 +115,34 @@ TEST(Mrpi, TripleIntegratorExplicitTubeIsBoundedAndCertified) {
   // the explicit set and the support function agree along the axes
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(E.support(VectorXd::Unit(3, i)), F.support(VectorXd::Unit(3, i)), 1e-6);
 }
+
+// The certificate is of robust invariance, A_K E (+) W subset E: a set that is invariant for
+// e+ = A_K e alone but too small for W is refused. 0.9 F (F the mRPI outer approximation) maps
+// into itself under A_K (checked at its vertices), yet a worst-case disturbance sequence from the
+// origin, w_i = sign((A_K^(s-1-i))' e1) for i < s, leaves it along e1 (its e1-extent is the minimal RPI
+// set's, 9.1172, against 0.9 * 9.21).
+TEST(TubeCertificate, RefusesASetThatIsInvariantWithoutTheDisturbanceOnly) {
+  const MatrixXd A = (MatrixXd(2, 2) << 1, 1, 0, 1).finished();
+  const MatrixXd B = (MatrixXd(2, 1) << 0, 1).finished();
+  const MatrixXd K = (MatrixXd(1, 2) << -0.2054, -0.7835).finished();
+  const MatrixXd AK = A + B * K;
+  const Polytope W = Polytope::symmetricBox(VectorXd::Ones(2));
+  const MrpiOuter F(AK, W, {1e-2, 5000});
+  const Polytope E = F.polytope().scale(0.9);
+  const MatrixXd V = E.vertices();
+  for (Eigen::Index j = 0; j < V.cols(); ++j) ASSERT_TRUE(E.contains(AK * V.col(j), 1e-9)) << "0.9 F is A_K-invariant";
+  const int s = 60;
+  VectorXd e = VectorXd::Zero(2);
+  for (int i = 0; i < s; ++i) {
+    VectorXd c = VectorXd::Unit(2, 0);
+    for (int p = 0; p < s - 1 - i; ++p) c = AK.transpose() * c;
+    e = AK * e + c.unaryExpr([](double x) { return x >= 0 ? 1.0 : -1.0; });
+  }
+  ASSERT_FALSE(E.contains(e, 1e-6)) << "the disturbed error " << e.transpose() << " should leave 0.9 F";
+  const auto robust = pcmpc::tube::certify(E, AK, W);
+  EXPECT_FALSE(robust.robustlyInvariant);
+  EXPECT_GT(robust.failingFacets, 0);
+  EXPECT_GT(robust.worstExcess, 0.0);
+  const auto nominal = pcmpc::tube::certify(E, AK, Polytope::point(VectorXd::Zero(2)));
+  EXPECT_TRUE(nominal.robustlyInvariant) << nominal.worstExcess;
+}

@@ -142,3 +142,41 @@ TEST(Sqp, ACostScaledDownTakesTheSameStepsAndConverges) {
   }
   EXPECT_LE(std::abs(iterations[0] - iterations[1]), 1) << iterations[0] << " vs " << iterations[1];
 }
+
+namespace {
+// min (x - 2)^2 with the variable bound x <= 1 and no other constraint, started outside the bound
+// (x = 1.5): the optimum is the bound, whose multiplier is 2 (d/dx at 1).
+class BoundOnly final : public solver::NlpProblem {
+ public:
+  Eigen::Index numVariables() const override { return 1; }
+  Eigen::Index numConstraints() const override { return 0; }
+  void bounds(VectorXd& xl, VectorXd& xu, VectorXd& gl, VectorXd& gu) const override {
+    xl = VectorXd::Constant(1, -1e20);
+    xu = VectorXd::Constant(1, 1.0);
+    gl.resize(0);
+    gu.resize(0);
+  }
+  double objective(const VectorXd& x) const override { return (x(0) - 2) * (x(0) - 2); }
+  void gradient(const VectorXd& x, VectorXd& g) const override { g = VectorXd::Constant(1, 2 * (x(0) - 2)); }
+  void constraints(const VectorXd&, VectorXd& c) const override { c.resize(0); }
+  void jacobian(const VectorXd&, Eigen::MatrixXd& J) const override { J.resize(0, 1); }
+  bool hessian(const VectorXd&, double sigma, const VectorXd&, Eigen::MatrixXd& H) const override {
+    H = Eigen::MatrixXd::Constant(1, 1, 2 * sigma);
+    return true;
+  }
+};
+}  // namespace
+
+// The merit's penalty also covers the variable bounds' multipliers: restoring x <= 1 raises the cost
+// by 0.75 and lowers the violation by 0.5, a decrease of the merit only with a penalty above the
+// bound's multiplier 2 (with 1, or with the constraints' multipliers alone, every step was refused).
+TEST(Sqp, AStartOutsideAVariableBoundIsRestoredWhenItsMultiplierExceedsOne) {
+  plugin::Registry reg;
+  auto sqp = reg.create<solver::NlpSolver>("sqp", {{"max_iterations", 50}, {"hessian", "exact"}});
+  solver::NlpWarmStart ws;
+  ws.x = VectorXd::Constant(1, 1.5);
+  const solver::NlpResult r = sqp->solve(BoundOnly(), ws);
+  ASSERT_EQ(r.status, solver::NlpStatus::Optimal) << solver::toString(r.status) << " after " << r.iterations;
+  EXPECT_NEAR(r.x(0), 1.0, 1e-9);
+  EXPECT_LE(r.iterations, 3);
+}

@@ -61,9 +61,14 @@ int cmdValidate(const Args& a) {
   // x0 is checked by ray shooting, an LP: a controller whose top problem is nonlinear is not (not a
   // warning, so --strict can pass; said so that "valid" is not read as "x0 can start")
   for (const auto& c : s.controllers)
-    if (!c.report.ray)
-      std::printf("note: %s: whether x0 can start is not checked (its top level is nonlinear; the check is an LP); "
-                  "try `pcmpc horizon %s --controller %s`\n", c.name.c_str(), a.config.c_str(), c.name.c_str());
+    if (!c.report.ray) {
+      std::printf("note: %s: whether x0 can start is not checked (its top level is nonlinear; the check is an LP)", c.name.c_str());
+      if (c.controller->numLevels() == 1)  // (horizon searches one-level controllers)
+        std::printf("; try `pcmpc horizon %s --controller %s`", a.config.c_str(), c.name.c_str());
+      else
+        std::printf("; a short `pcmpc run` or `pcmpc montecarlo` shows it");
+      std::printf("\n");
+    }
   return 0;
 }
 

@@ -501,7 +501,7 @@ struct Designer::Impl {
       const Polytope given = Polytope::symmetricBox(*d.stateSet);
       if (!s.X.contains(given, 1e-9))
         throw ConfigError(ptr(p, "state_set"), "must lie inside the tightened state set X (-) E: state_set " + boxString(given) +
-                                                   ", X (-) E " + (s.X.isEmpty() ? std::string("empty") : boxString(s.X)) + " (tube E: box " +
+                                                   ", X (-) E within " + (s.X.isEmpty() ? std::string("(empty)") : boxString(s.X)) + " (tube E within " +
                                                    boxString(s.tube.polytope) + "); shrink state_set or the tube");
       s.X = given;
     }
@@ -760,7 +760,7 @@ VectorXd steadyInput(const model::Model& m, const VectorXd& target, const std::s
   if (!(finite && res.lpNorm<Eigen::Infinity>() <= tol)) {
     std::ostringstream os;
     os.precision(3);
-    os << "the target is not a steady state of model '" << m.name() << "' (no input keeps it there: the best input found, v = "
+    os << "the target is not a steady state of model '" << m.name() << "' (no input found keeps it there: the best one, v = "
        << vectorString(vss) << ", leaves |f(r, v) - r| = " << (finite ? res.lpNorm<Eigen::Infinity>() : std::numeric_limits<double>::infinity())
        << ", above " << tol << ")";
     throw ConfigError(pointer, os.str());

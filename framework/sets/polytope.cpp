@@ -10,6 +10,7 @@
 #include <limits>
 #include <mutex>
 #include <sstream>
+#include <vector>
 
 #include "sets/lp.hpp"
 #include "util/error.hpp"
@@ -202,9 +203,11 @@ bool hullHolds(const MatrixXd& H, const VectorXd& h, const MatrixXd& P) {
   if (H.rows() == 0 || !H.allFinite() || !h.allFinite()) return false;
   const VectorXd nr = H.rowwise().norm();
   if ((nr.array() <= 0).any()) return false;
-  const double scale = 1.0 + P.cwiseAbs().maxCoeff();
+  // round-off of the points' extent (a cloud 1e-8 wide far from the origin must not pass as a point)
+  const double extent = (P.rowwise().maxCoeff() - P.rowwise().minCoeff()).maxCoeff();
+  const double tol = 1e-7 * extent + 1e-12 * (1.0 + P.cwiseAbs().maxCoeff());
   const MatrixXd ex = (H * P).colwise() - h;  // rows x points
-  if (((ex.array().colwise() / nr.array()) > 1e-7 * scale).any()) return false;
+  if (((ex.array().colwise() / nr.array()) > tol).any()) return false;
   return Polytope(H, h).isBounded();
 }
 }  // namespace
@@ -558,10 +561,16 @@ MatrixXd Polytope::vertices() const {
   // a box smaller than cddlib's zero tolerance (~1e-7: it would see one point): its 2^n corners
   VectorXd lo, hi;
   if (n <= 16 && asBox(P, lo, hi) && (hi - lo).maxCoeff() < 1e-5) {
-    MatrixXd V(n, Index(1) << n);
-    for (Index c = 0; c < V.cols(); ++c)
-      for (Index i = 0; i < n; ++i) V(i, c) = (c >> i) & 1 ? hi(i) : lo(i);
-    return uniqueColumns(V, 0.0);
+    std::vector<Index> wide;  // the axes with hi > lo: 2^(their number) distinct corners
+    for (Index i = 0; i < n; ++i)
+      if (hi(i) > lo(i)) wide.push_back(i);
+    MatrixXd V(n, Index(1) << wide.size());
+    for (Index c = 0; c < V.cols(); ++c) {
+      V.col(c) = lo;
+      for (size_t b = 0; b < wide.size(); ++b)
+        if ((c >> b) & 1) V(wide[b], c) = hi(wide[b]);
+    }
+    return V;
   }
   std::lock_guard<std::mutex> lock(cddMutex());
   cddInit();

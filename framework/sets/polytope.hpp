@@ -35,7 +35,10 @@ class Polytope : public SupportSet {
   static Polytope symmetricBox(const Eigen::VectorXd& halfWidth);
   /// The single point {p}.
   static Polytope point(const Eigen::VectorXd& p);
-  /// Convex hull of the columns of V (n x k). Uses cddlib.
+  /// Convex hull of the columns of V (n x k). Uses cddlib, whose result is checked (every point
+  /// inside, bounded); where cddlib's floating point fails, the hull of the points merged within
+  /// 1e-9 .. 1e-4 of their extent in scaled coordinates, each facet moved out over every point:
+  /// then an outer approximation at most that much larger.
   static Polytope hull(const Eigen::MatrixXd& V);
 
   Eigen::Index dim() const override { return H_.cols(); }
@@ -80,7 +83,8 @@ class Polytope : public SupportSet {
   /// {A x + b : x in this}; exact via halfspaces when A is invertible, else via vertices (cddlib).
   Polytope image(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) const;
   Polytope image(const Eigen::MatrixXd& A) const;
-  /// Minkowski sum this (+) other, via the hull of pairwise vertex sums (bounded sets only).
+  /// Minkowski sum this (+) other, via the hull of pairwise vertex sums (bounded sets only); two
+  /// boxes give the box of the summed bounds exactly.
   Polytope minkowskiSum(const Polytope& other) const;
   /// Pontryagin difference this (-) S = {x : H_i x <= h_i - sigma_S(H_i)}.
   Polytope pontryagin(const SupportSet& S) const;

@@ -199,7 +199,11 @@ void Sqp::solveInto(const solver::NlpProblem& p, const solver::NlpWarmStart& war
     for (Index i : loRows) lamNew(i) -= s.lambdaIn(r++);
     const VectorXd& d = s.x;
     const double viol = violation(c, x, gl, gu, xl, xu);
-    mu = std::max(mu, 1.1 * lamNew.lpNorm<Eigen::Infinity>() + 1e-6);
+    // the penalty exceeds every multiplier of what the merit's violation counts: the constraints'
+    // and the variable bounds' (the rows after the constraints' in the QP)
+    const Index boundRows = static_cast<Index>(xuRows.size() + xlRows.size());
+    const double boundLam = boundRows > 0 ? s.lambdaIn.tail(boundRows).lpNorm<Eigen::Infinity>() : 0.0;
+    mu = std::max(mu, 1.1 * std::max(lamNew.lpNorm<Eigen::Infinity>(), boundLam) + 1e-6);
     // convergence: tiny step, feasible (the QP's KKT conditions are those of the NLP at d = 0)
     const double scale = 1.0 + x.lpNorm<Eigen::Infinity>();
     if (elastic && d.lpNorm<Eigen::Infinity>() <= opt_.tolerance * scale) {

@@ -97,8 +97,10 @@ def test_x0_outside_a_feasible_region_is_a_start_up_warning():
     h = pcmpc.load(example("three-level.json"))
     assert any("x0 = [20000, 0] is outside the feasible region of parent-child" in w for w in h.warnings), h.warnings
     # outside the region of every controller: an error, as for the command
-    with pytest.raises(pcmpc.Error, match="lies outside the feasible region of every controller"):
+    with pytest.raises(pcmpc.ConfigError, match="lies outside the feasible region of every controller") as e:
         pcmpc.load(example("three-level.json"), controllers="parent-child")  # a name alone is one controller
+    assert e.value.pointer == "/simulation/x0"
+    assert isinstance(e.value, pcmpc.Error)
 
 
 def test_a_dict_may_hold_numpy_values_and_a_nan_is_named_by_its_pointer():

@@ -453,7 +453,8 @@ void checkReferenceNames(const Json& cfg, std::vector<std::string>& warnings) {
   for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
     controllers.push_back(it.key());
     const Json& c = it.value();
-    if (c.is_object() && c.value("type", "tmpc") == "stack" && c.contains("levels") && c["levels"].is_array()) {
+    const bool stack = c.is_object() && c.contains("type") && c["type"].is_string() && c["type"].get<std::string>() == "stack";
+    if (stack && c.contains("levels") && c["levels"].is_array()) {  // (a "type" of the wrong kind: reported by the schema)
       levels.push_back(it.key() + "/child");
       for (size_t l = 1; l < c["levels"].size(); ++l) levels.push_back(it.key() + "/parent " + std::to_string(l));
       levels.push_back(it.key() + "/secondary");
@@ -463,7 +464,7 @@ void checkReferenceNames(const Json& cfg, std::vector<std::string>& warnings) {
   }
   auto check = [&](const char* key, const std::vector<std::string>& names, const char* what) {
     const Json& r = cfg["reference"];
-    if (!r.contains(key)) return;
+    if (!r.is_object() || !r.contains(key) || !r[key].is_object()) return;  // (wrong kinds: reported by the schema)
     for (auto it = r[key].begin(); it != r[key].end(); ++it)
       if (std::find(names.begin(), names.end(), it.key()) == names.end()) {
         std::string have;

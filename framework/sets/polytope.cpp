@@ -223,15 +223,12 @@ Polytope Polytope::hull(const MatrixXd& V) {
   MatrixXd H;
   VectorXd h;
   dd_ErrorType err = dd_NoError;
-  auto attempt = [&](const MatrixXd& P) {
-    {
-      std::lock_guard<std::mutex> lock(cddMutex());
-      cddInit();
-      if (!cddHull(P, H, h, err)) return false;
-    }
-    return hullHolds(H, h, P);  // (LPs by GLPK: outside cddlib's lock)
+  auto facets = [&](const MatrixXd& P) {  // cddlib under its lock (the check's LPs, by GLPK, outside it)
+    std::lock_guard<std::mutex> lock(cddMutex());
+    cddInit();
+    return cddHull(P, H, h, err);
   };
-  if (attempt(U)) return Polytope(H, h).normalized();
+  if (facets(U) && hullHolds(H, h, U)) return Polytope(H, h).normalized();
   // cddlib's floating-point arithmetic failed (an error, or facets that leave points out or do
   // not bound the set): coordinates of very different scales (a cart's metres next to a pole's
   // radians), points a round-off apart (the vertices of a lifted set that project onto almost the
@@ -251,13 +248,7 @@ Polytope Polytope::hull(const MatrixXd& V) {
   for (const double tol : {1e-9, 1e-6, 1e-4}) {
     const MatrixXd S = uniqueColumns(Sall, tol);
     if (S.cols() == 1) return point(c + d.cwiseProduct(S.col(0)));
-    bool ok = false;
-    {
-      std::lock_guard<std::mutex> lock(cddMutex());
-      cddInit();
-      ok = cddHull(S, H, h, err);
-    }
-    if (!ok) continue;
+    if (!facets(S)) continue;
     h = h.cwiseMax((H * Sall).rowwise().maxCoeff());  // every given point inside
     if (!hullHolds(H, h, Sall)) continue;
     const MatrixXd Hx = H * d.cwiseInverse().asDiagonal();

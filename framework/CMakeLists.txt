@@ -71,7 +71,7 @@ set(PCMPC_SDK_HEADERS
   sets/polytope.hpp sets/lp.hpp sets/mrpi.hpp sets/invariant.hpp sets/controllable.hpp sets/zonotope.hpp sets/template_rpi.hpp
   model/model.hpp model/autodiff_model.hpp model/continuous.hpp
   solver/qp.hpp solver/nlp.hpp solver/ocp_qp.hpp
-  tube/tube_designer.hpp tube/certificate.hpp tube/options.hpp
+  tube/tube_designer.hpp tube/certificate.hpp tube/guarantee.hpp tube/options.hpp
   hierarchy/controller.hpp hierarchy/level.hpp hierarchy/stack.hpp
   design/choices.hpp design/report.hpp design/designer.hpp
   config/hierarchy.hpp

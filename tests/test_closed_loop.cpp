@@ -47,7 +47,7 @@ class Feedback final : public hierarchy::Controller {
   int deferredHandovers() const override { return 0; }
   bool nominalInTerminal(const VectorXd& z) const override { return z.norm() < 1.0; }
   bool converged(const VectorXd& x, const sets::Polytope&) const override { return x.norm() < 1.0; }
-  std::vector<hierarchy::TubeGuarantee> tubeGuarantees() const override { return {{"feedback", false, "no tube"}}; }
+  std::vector<hierarchy::TubeGuarantee> tubeGuarantees() const override { return {{"feedback", {tube::Guarantee::None, "no tube"}}}; }
 
  private:
   std::string name_ = "feedback";
@@ -129,8 +129,8 @@ TEST(ClosedLoop, DrivesAnyControllerAndCountsAsAnIndependentSimulation) {
   EXPECT_EQ(s.levels[0].solveMs.count, static_cast<size_t>(steps));
   EXPECT_EQ(s.perIteration.count, static_cast<size_t>(steps));
   ASSERT_EQ(s.tubeGuarantees.size(), 1u);
-  EXPECT_FALSE(s.tubeGuarantees[0].guaranteed);
-  EXPECT_EQ(s.tubeGuarantees[0].whyNot, "no tube");
+  EXPECT_EQ(s.tubeGuarantees[0].guarantee.state, tube::Guarantee::None);
+  EXPECT_EQ(s.tubeGuarantees[0].guarantee.note, "no tube");
   // the records: the applied (saturated) input and the stage costs that sum to the total
   ASSERT_EQ(r.steps.size(), static_cast<size_t>(steps));
   double sum = 0;

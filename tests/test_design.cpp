@@ -116,7 +116,7 @@ TEST(Design, CaseStudy1FromValuesMatchesDesignReferenceValues) {
   EXPECT_NEAR(child.tightenedInput.upper(0), 5 - child.maxAbsKe(0), 1e-9);
   EXPECT_LE(child.tightenedState.lower(0), -40.77);
   EXPECT_GE(child.tightenedInput.upper(0), 2.86);
-  EXPECT_TRUE(child.tube.guaranteed) << child.tube.guaranteeNote;
+  EXPECT_EQ(child.tube.guarantee.state, tube::Guarantee::Certified) << child.tube.guarantee.note;
   EXPECT_TRUE(d.report.levels[0].tube.certificate.robustlyInvariant);
   // the secondary's tube is the Child's (the same designer, options, model, gain and W): designed once
   ASSERT_TRUE(d.report.secondary);

@@ -254,7 +254,7 @@ TEST(ExamplesE2E, ExamplesBeyondThePaperRunWithCertifiedTubes) {
     const Json& levels = sets["controllers"][c.stack]["levels"];
     ASSERT_EQ(levels.size(), static_cast<size_t>(c.levels));
     for (const auto& lv : levels) {
-      EXPECT_TRUE(lv["tube"]["certificate"]["guaranteed"].get<bool>()) << lv["name"];
+      EXPECT_EQ(lv["tube"]["certificate"]["guarantee"], "certified") << lv["name"];
       EXPECT_EQ(lv["tube"]["certificate"]["failing_facets"].get<int>(), 0) << lv["name"];
       EXPECT_EQ(lv["tube_box"]["lower"].size(), static_cast<size_t>(c.states));
       if (lv.contains("ep_stability")) {
@@ -268,6 +268,7 @@ TEST(ExamplesE2E, ExamplesBeyondThePaperRunWithCertifiedTubes) {
       EXPECT_EQ(s["input_saturations"].get<int>(), 0) << name;
       for (const auto& [level, n] : s["tube_violations"].items()) EXPECT_EQ(n.get<int>(), 0) << level;
       EXPECT_TRUE(s["levels_without_tube_guarantee"].empty()) << name;
+      EXPECT_TRUE(s["levels_with_sampled_tube_guarantee"].empty()) << name;
       EXPECT_EQ(s["final_state"].size(), static_cast<size_t>(c.states));
     }
     // the stack reached the end of its primary phase (every Parent dropped, the secondary took over)
@@ -288,7 +289,9 @@ TEST(ExamplesE2E, ContinuousCartPoleUnderABiLevelStackWithModelErrorTubes) {
   for (const std::string c : {"parent-child", "tmpc"})
     for (const auto& lv : sets["controllers"][c]["levels"]) {
       SCOPED_TRACE(lv["name"].get<std::string>());
-      EXPECT_TRUE(lv["tube"]["certificate"]["guaranteed"].get<bool>());
+      // the model-error box is a sampled maximum: the guarantee is 'sampled', and says so
+      EXPECT_EQ(lv["tube"]["certificate"]["guarantee"], "sampled");
+      EXPECT_NE(lv["tube"]["certificate"]["sampled"].get<std::string>().find("sampled maximum"), std::string::npos);
       ASSERT_TRUE(lv["tube"].contains("model_error"));
       EXPECT_GE(lv["tube"]["model_error"]["designs"].get<int>(), 2);  // the bound depends on E: a fixed point
       for (const auto& h : lv["tube"]["model_error"]["half_widths"]) EXPECT_GT(h.get<double>(), 0.0);

@@ -88,10 +88,16 @@ TEST(Faults, QpSolverIterationLimitIsAFallbackWithItsStatusLogged) {
   cfg["simulation"]["steps"] = 5;
   const Outcome o = run("iteration-limit", cfg, "--verbose");
   EXPECT_EQ(o.cli.rc, 0) << o.cli.out;
-  EXPECT_TRUE(contains(o.cli.out, "tmpc: k=0 tmpc solve iteration limit; applying the warm start")) << o.cli.out;
+  // a top level's first solve has no earlier plan: its fallback is the saturated terminal law, which
+  // here violates the level's rows, so the run says that its guarantees are lost, and counts it
+  EXPECT_TRUE(contains(o.cli.out, "tmpc: k=0 tmpc solve iteration limit; applying the saturated terminal law (no earlier plan), which violates"))
+      << o.cli.out;
+  EXPECT_TRUE(contains(o.cli.out, "the recursive feasibility of paper Theorems 1-2 is lost at this step")) << o.cli.out;
   const Json s = summaryOf(o.out, "tmpc");
   EXPECT_EQ(s["fallbacks"].get<int>(), 5);
   EXPECT_EQ(s["infeasible_solves"].get<int>(), 0);  // a limit is not infeasibility
+  EXPECT_EQ(s["fallbacks_without_guarantee"].get<int>(), 5);
+  EXPECT_EQ(s["fallbacks_without_guarantee_per_level"]["tmpc"].get<int>(), 5);
 }
 
 TEST(Faults, NlpSolverTimeLimitIsAFallbackWithItsStatusLogged) {
@@ -99,7 +105,7 @@ TEST(Faults, NlpSolverTimeLimitIsAFallbackWithItsStatusLogged) {
   cfg["controllers"]["tmpc-extended"]["solver"]["options"] = {{"time_limit", 1e-12}};
   const Outcome o = run("time-limit", cfg, "--verbose");
   EXPECT_EQ(o.cli.rc, 0) << o.cli.out;
-  EXPECT_TRUE(contains(o.cli.out, "tmpc-extended solve time limit; applying the warm start")) << o.cli.out;
+  EXPECT_TRUE(contains(o.cli.out, "k=0 tmpc-extended solve time limit; applying the saturated terminal law (no earlier plan)")) << o.cli.out;
   EXPECT_EQ(summaryOf(o.out, "tmpc-extended")["fallbacks"].get<int>(), 12);
 }
 

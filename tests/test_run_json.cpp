@@ -42,7 +42,9 @@ sim::RunResult aRun() {
   m.levels[1].maxWarmStartViolation = -0.5;
   m.perIteration = sim::timeStats({1.0, 3.0, 2.0});
   m.phaseSwitchSteps = {1};
-  m.tubeGuarantees = {{"c/child", true, ""}, {"c/parent 1", false, "no certificate"}};
+  m.tubeGuarantees = {{"c/child", {tube::Guarantee::Certified, ""}},
+                      {"c/parent 1", {tube::Guarantee::None, "no certificate"}},
+                      {"c/parent 2", {tube::Guarantee::Sampled, "W^P checked against samples"}}};
   return r;
 }
 }  // namespace
@@ -59,9 +61,13 @@ TEST(RunJson, TheSummaryCarriesEveryTypedField) {
   EXPECT_EQ(j["solve_time_ms"]["per_iteration"]["count"], 3);
   EXPECT_EQ(j["step_latency_ms"]["max"], 3.0);
   EXPECT_EQ(j["phase_switch_steps"], json::Json::array({1}));
-  EXPECT_EQ(j["tube_guarantees"]["c/child"], json::Json({{"tube_guaranteed", true}}));
+  EXPECT_EQ(j["tube_guarantees"]["c/child"], json::Json({{"guarantee", "certified"}}));
+  EXPECT_EQ(j["tube_guarantees"]["c/parent 1"]["guarantee"], "none");
   EXPECT_EQ(j["tube_guarantees"]["c/parent 1"]["why_not"], "no certificate");
+  EXPECT_EQ(j["tube_guarantees"]["c/parent 2"]["guarantee"], "sampled");
+  EXPECT_EQ(j["tube_guarantees"]["c/parent 2"]["sampled"], "W^P checked against samples");
   EXPECT_EQ(j["levels_without_tube_guarantee"], json::Json::array({"c/parent 1"}));
+  EXPECT_EQ(j["levels_with_sampled_tube_guarantee"], json::Json::array({"c/parent 2"}));
   sim::RunSummary failed = aRun().summary;
   failed.error = "step 1: the sensor failed";
   EXPECT_EQ(io::toJson(failed)["error"], "step 1: the sensor failed");

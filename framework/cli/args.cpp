@@ -126,9 +126,14 @@ Args parse(const std::vector<std::string>& a) {
     } else if (s == "--markdown") {
       given.push_back(s);
       r.markdown = true;
-    } else if (s == "--strict") {
-      given.push_back(s);
+    } else if (s == "--strict" || s == "--strict=none") {
+      given.push_back("--strict");
       r.strict = true;
+    } else if (s == "--strict=certified") {
+      given.push_back("--strict");
+      r.strict = r.strictCertified = true;
+    } else if (s.rfind("--strict=", 0) == 0) {
+      throw UsageError(s + ": expected --strict (fails on a guarantee 'none') or --strict=certified (also on 'sampled')");
     } else if (s == "--no-sets") {
       given.push_back(s);
       r.noSets = true;

@@ -24,7 +24,7 @@ class UsageError : public Error {
 struct Args {
   std::string command, config, out;
   std::vector<std::string> controllers, extra;  ///< extra: further positional arguments (merge, help)
-  bool progress = true, strict = false, noSets = false, help = false, version = false, markdown = false;
+  bool progress = true, strict = false, strictCertified = false, noSets = false, help = false, version = false, markdown = false;
   int runs = 200, jobs = 1, replay = -1;
   std::uint64_t seed = 0;
   std::string shard = "1/1";

@@ -20,6 +20,7 @@
 #include "config/hierarchy.hpp"
 #include "model/model.hpp"
 #include "plugin/registry.hpp"
+#include "tube/guarantee.hpp"
 #include "util/error.hpp"
 
 namespace pcmpc::cli {
@@ -49,14 +50,34 @@ int cmdValidate(const Args& a) {
     return load(a);
   }();
   for (const auto& w : inFile(a.config, [&] { return config::checkInitialState(s); })) s.warnings.push_back(w);
-  if (a.strict && !s.warnings.empty()) {
-    std::string msg = a.config + ": " + std::to_string(s.warnings.size()) + " start-up warning(s), errors with --strict:";
-    for (const auto& w : s.warnings) msg += "\n  " + w;
+  // every level's guarantee state (tube/guarantee.hpp); 'none' has a start-up warning of its own
+  std::vector<std::string> sampled;
+  for (const auto& c : s.controllers)
+    for (const auto& g : c.controller->tubeGuarantees())
+      if (g.guarantee.state == tube::Guarantee::Sampled) sampled.push_back(g.level + ": " + g.guarantee.note);
+  if (a.strict && (!s.warnings.empty() || (a.strictCertified && !sampled.empty()))) {
+    std::string msg = a.config + ": ";
+    if (!s.warnings.empty()) {
+      msg += std::to_string(s.warnings.size()) + " start-up warning(s), errors with --strict:";
+      for (const auto& w : s.warnings) msg += "\n  " + w;
+    }
+    if (a.strictCertified && !sampled.empty()) {
+      msg += std::string(s.warnings.empty() ? "" : "\n") + std::to_string(sampled.size()) +
+             " level(s) whose tube guarantee is sampled, not certified (errors with --strict=certified):";
+      for (const auto& w : sampled) msg += "\n  " + w;
+    }
     throw Error(msg);
   }
   std::printf("%s: valid; %zu controller(s):", a.config.c_str(), s.controllers.size());
   for (const auto& c : s.controllers) std::printf(" %s", c.name.c_str());
   std::printf("\n");
+  for (const auto& c : s.controllers) {
+    std::printf("guarantees: %s:", c.name.c_str());
+    const auto gs = c.controller->tubeGuarantees();
+    for (size_t i = 0; i < gs.size(); ++i) std::printf("%s %s %s", i ? "," : "", gs[i].level.c_str(), tube::toString(gs[i].guarantee.state));
+    std::printf("\n");
+  }
+  for (const auto& w : sampled) std::printf("sampled: %s\n", w.c_str());
   for (const auto& w : s.warnings) std::printf("warning: %s\n", w.c_str());
   // x0 is checked by ray shooting, an LP: a controller whose top problem is nonlinear is not (not a
   // warning, so --strict can pass; said so that "valid" is not read as "x0 can start")
@@ -73,17 +94,21 @@ int cmdValidate(const Args& a) {
 }
 
 extern const Command kValidateCommand;
-const Command kValidateCommand = {"validate", "validate CONFIG [--controller NAME]... [--strict | --no-sets]",
+const Command kValidateCommand = {"validate", "validate CONFIG [--controller NAME]... [--strict[=certified] | --no-sets]",
        "check a hierarchy file (and build every controller)",
        "Checks the hierarchy file CONFIG and builds every controller (plugins, tubes, tightened and\n"
        "terminal sets, the design conditions), checks that x0 can start, and prints \"valid\" and\n"
-       "the start-up warnings. With --no-sets it checks everything but the designs, in milliseconds.\n"
+       "the start-up warnings, and each level's tube guarantee: certified (an LP/inclusion proof),\n"
+       "sampled (a proof relative to a sampled bound, which it names) or none. With --no-sets it checks everything but the designs, in milliseconds.\n"
        "\n"
        "arguments:\n"
        "  CONFIG               hierarchy file (docs/json-reference.md)\n"
        "options:\n"
        "  --controller NAME    build only this controller (repeat for several)\n"
-       "  --strict             every start-up warning is an error: exit 1, listing the warnings\n"
+       "  --strict             every start-up warning is an error (among them a level whose tube\n"
+       "                       guarantee is 'none'): exit 1, listing the warnings\n"
+       "  --strict=certified   as --strict, and a level whose tube guarantee is only 'sampled' (it\n"
+       "                       rests on a sampled bound, not a proof) is an error too\n"
        "  --no-sets            check the schema, every value, shape and size, the gains and the\n"
        "                       plugins' options, but design nothing: no LQR gain, tube or set (their\n"
        "                       checks and the start-up warnings are left out)\n"

@@ -342,18 +342,11 @@ struct Designer::Impl {
     if (isChild && s.model.get() != below.model.get())
       base = sampled([&] { return tube::modelDifferenceBound(*below.model, *s.model, xb.first, xb.second, ub.first, ub.second, so); });
     MatrixXd M = MatrixXd::Zero(n, n + m);
-    tube::Tube t;
-    VectorXd r = margin * base, h = VectorXd::Zero(n + m);
-    int it = 0;
-    bool settled = false;
-    for (; it < maxIt && !settled; ++it) {
-      tube::TubeContext c = ctx;
-      c.W = ctx.W.minkowskiSum(Polytope::symmetricBox(r));  // paper's W, enlarged by the model error
-      t = design(c);
-      h = widths(t);
+    // the model-error bound R that a tube of widths h (= [max |e|; max |K e|] over E) implies
+    auto boundFor = [&](const VectorXd& h) -> VectorXd {
       VectorXd rNext;
       if (isChild) {
-        if (!s.linear)
+        if (!s.linear && M.isZero(0.0))
           M = sampled([&] {
             return tube::jacobianDeviationBound(*s.model, ctx.A, ctx.B, xb.first, xb.second, ub.first, ub.second, so);
           });
@@ -371,6 +364,18 @@ struct Designer::Impl {
         }
         rNext = margin * sampled([&] { return tube::modelDifferenceBound(*below.model, *s.model, rb.first, rb.second, ub.first, ub.second, so); });
       }
+      return rNext;
+    };
+    tube::Tube t;
+    VectorXd r = margin * base, h = VectorXd::Zero(n + m);
+    int it = 0;
+    bool settled = false;
+    for (; it < maxIt && !settled; ++it) {
+      tube::TubeContext c = ctx;
+      c.W = ctx.W.minkowskiSum(Polytope::symmetricBox(r));  // paper's W, enlarged by the model error
+      t = design(c);
+      h = widths(t);
+      const VectorXd rNext = boundFor(h);
       if (!rNext.allFinite())
         throw ConfigError(op, "the model-error bound is not finite (tube E: box " + boxString(t.polytope) + ")");
       settled = ((rNext - r).array().abs() <= 1e-3 * r.array().abs() + 1e-12).all();
@@ -383,13 +388,24 @@ struct Designer::Impl {
     if (!settled)
       throw ConfigError(op, "the model-error bound did not settle in " + std::to_string(maxIt) + " designs (last half-widths " +
                                 vectorString(r) + "); raise max_iterations");
-    // one more design for the settled bound itself, so that E is made for exactly the W (+) R its
-    // certificate is checked against
-    {
+    // designs for the settled bound itself, so that E is made for exactly the W (+) R its
+    // certificate is checked against, until the final E's own bound lies inside that R (the
+    // fixed point closes: R >= bound(E) for the E designed for W (+) R); R grows by 0.1 % a try
+    bool closed = false;
+    VectorXd rFinal;
+    for (int extra = 0; extra < 20 && !closed; ++extra) {
       tube::TubeContext c = ctx;
       c.W = ctx.W.minkowskiSum(Polytope::symmetricBox(r));
       t = design(c);
       t.disturbance = c.W;
+      rFinal = boundFor(widths(t));
+      closed = (rFinal.array() <= r.array() * (1 + 1e-12) + 1e-15).all();
+      if (!closed) r = rFinal.cwiseMax(r) * (1 + 1e-3);
+      ++it;
+    }
+    if (!closed) {
+      t.guarantee = {tube::Guarantee::None, "the model-error fixed point did not close: the final tube's own bound " + vectorString(rFinal) +
+                                                " exceeds the R it was designed for, " + vectorString(r)};
     }
     t.modelErrorBounded = true;
     tube::ModelErrorReport me;
@@ -397,11 +413,11 @@ struct Designer::Impl {
     me.samples = so.samples;
     me.seed = so.seed;
     me.margin = margin;
-    me.designs = it + 1;
+    me.designs = it;
     me.halfWidths = r.head(n);
     if (isChild && !s.linear) me.jacobianDeviation = M;
     t.report.modelError = me;
-    spdlog::info("{}: model-error bound {} after {} designs", name, vectorString(r), it + 1);
+    spdlog::info("{}: model-error bound {} after {} designs", name, vectorString(r), it);
     return t;
   }
 
@@ -423,9 +439,93 @@ struct Designer::Impl {
     } else if (isChild && t.disturbance && !t.disturbance->contains(ctx.W, 1e-9)) {
       why << "the tube was designed for a disturbance set that does not contain the system's W";
     }
-    t.guaranteed = why.str().empty();
-    t.guaranteeNote = why.str();
-    if (!t.guaranteed) warnings.push_back(name + " (" + p + "): tube guarantees do not hold: " + t.guaranteeNote);
+    tube::GuaranteeState g{tube::Guarantee::Certified, ""};
+    if (!why.str().empty()) g = {tube::Guarantee::None, why.str()};
+    if (g.holds() && t.modelErrorBounded && t.report.modelError) {
+      const tube::ModelErrorReport& me = *t.report.modelError;
+      std::ostringstream os;
+      os << "the model-error box R (half-widths " << vectorString(me.halfWidths) << ") is a sampled maximum ("
+         << (me.child ? "Jacobian deviation" : "difference to the model below") << ", " << me.samples << " uniform samples and the box's corners, seed "
+         << me.seed << ", margin " << me.margin << ")";
+      g.lower(tube::Guarantee::Sampled, os.str());
+    }
+    // a reason the framework found while designing (the model-error fixed point did not close)
+    if (t.guarantee.state == tube::Guarantee::None && !t.guarantee.note.empty()) g.lower(tube::Guarantee::None, t.guarantee.note);
+    t.guarantee = g;
+    if (!g.holds()) warnings.push_back(name + " (" + p + "): tube guarantees do not hold: " + g.note);
+  }
+
+  // The gap between the model the level's error really follows and its own prediction,
+  //   d = f_below(x, u) - f_level(x, u)   (the plant for a Child, the model below for a Parent),
+  // over the box the pair (x, u) stays in. The tube's certificate covers d only when W_below (+) D
+  // lies in the disturbance set it was checked against (a Parent's W^P: paper Theorem 1 takes
+  // W^P as given). Exact when both models are linear (an affine map's range over a box), sampled
+  // otherwise. Levels whose tube absorbed a model-error bound, or whose law cancels the
+  // nonlinearity (compensate), are covered by their own design.
+  void checkModelGap(hierarchy::LevelSpec& s, const Below& below, bool isChild, const Polytope& Wbelow, const std::string& name,
+                     const std::string& p) {
+    tube::Tube& t = s.tube;
+    if (!t.guarantee.holds() || t.modelErrorBounded || s.compensate) return;
+    if (s.model.get() == below.model.get()) return;  // the same model: no gap
+    const Index n = s.model->nx(), m = s.model->nu();
+    // the box of (x, u): a Child's x in X, u in U; a Parent's z below in (Z^P (+) E^P) cap X_below,
+    // its input in V_below (Theorem 2's warm start: v below = v^P + K^P (z below - z^P))
+    auto xb = below.X.boundingBox();
+    const auto ub = below.V.boundingBox();
+    if (!isChild) {
+      const auto zb = s.X.boundingBox();
+      VectorXd h(n);
+      for (Index i = 0; i < n; ++i)
+        h(i) = std::max(t.support->support(VectorXd::Unit(n, i)), t.support->support(-VectorXd::Unit(n, i)));
+      xb.first = (zb.first - h).cwiseMax(xb.first);
+      xb.second = (zb.second + h).cwiseMin(xb.second);
+    }
+    VectorXd gap;
+    bool exact = false;
+    const auto sb = below.model->structure(), sl = s.model->structure();
+    if (sb && sb->linear && sl && sl->linear) {
+      // max over the box of |(A_b - A) x + (B_b - B) u|, per row: |D c| + |D| r (c the centre, r the half-widths)
+      MatrixXd D(n, n + m);
+      D << sb->A - sl->A, sb->B - sl->B;
+      VectorXd lo(n + m), hi(n + m);
+      lo << xb.first, ub.first;
+      hi << xb.second, ub.second;
+      gap = VectorXd::Zero(n);
+      for (Index i = 0; i < n; ++i) {  // a zero entry adds nothing, also along an unbounded coordinate
+        double up = 0, down = 0;          // max and min of row i over the box
+        for (Index j = 0; j < n + m; ++j) {
+          const double a = D(i, j);
+          if (a == 0.0) continue;
+          up += a > 0 ? a * hi(j) : a * lo(j);
+          down += a > 0 ? a * lo(j) : a * hi(j);
+        }
+        gap(i) = std::max(std::abs(up), std::abs(down));
+      }
+      exact = true;
+    } else {
+      tube::SamplingOptions so;  // 4000 uniform points and the box's corners, seed 1
+      try {
+        gap = tube::modelDifferenceBound(*below.model, *s.model, xb.first, xb.second, ub.first, ub.second, so);
+      } catch (const Error& e) {
+        throw ConfigError(ptr(p, "tube"), std::string("sampling the gap between the model below and this level's prediction failed: ") + e.what());
+      }
+    }
+    const Polytope& Wc = t.disturbance ? *t.disturbance : Polytope::point(VectorXd::Zero(n));
+    const bool bounded = gap.allFinite();
+    const Polytope need = bounded ? Wbelow.minkowskiSum(Polytope::symmetricBox(gap)) : Wbelow;
+    const std::string what = isChild ? "the plant's model and the Child's prediction" : "the model below (" + below.model->name() + ") and this level's prediction";
+    std::ostringstream os;
+    os << "the gap between " << what << " reaches half-widths " << vectorString(gap) << (exact ? " (exact: both linear)" : " (sampled: 4000 points and the corners, seed 1)")
+       << " over the box " << vectorString(xb.first) << " .. " << vectorString(xb.second) << " of the state below";
+    if (!bounded || !Wc.contains(need, 1e-9)) {
+      const auto wb = Wc.boundingBox();
+      os << ", which the disturbance set the tube was checked against (" << (t.disturbance ? "within " + vectorString(wb.first) + " .. " + vectorString(wb.second) : std::string("none: {0}"))
+         << (isChild ? ", the system's W" : ", W^P") << ") does not cover: the tube can be left; design it with tube \"model_error\" or give a disturbance that covers the gap";
+      t.guarantee = {tube::Guarantee::None, os.str()};
+      warnings.push_back(name + " (" + p + "): tube guarantees do not hold: " + os.str());
+      return;
+    }
+    if (!exact) t.guarantee.lower(tube::Guarantee::Sampled, os.str() + ", covered by the tube's disturbance set");
   }
 
   // Phase 2 of a level: its LQR gains, tube, certificate, tightened sets, terminal set and cost,
@@ -515,6 +615,11 @@ struct Designer::Impl {
       const VectorXd b = compensationInputBound(s, below.X);
       compensationBound = b;
       s.V = below.V.pontryagin(Polytope::symmetricBox(1.02 * b));
+      std::ostringstream os;
+      os << "the compensated law's input margin |K e - B^+ (g(z + e) - g(z))| <= " << vectorString(b)
+         << " (+ 2 %) is a sampled maximum (about 400 states over X, the tube's vertices and a grid inside it), and so is the "
+            "check that the nonlinearity is matched";
+      s.tube.guarantee.lower(tube::Guarantee::Sampled, os.str());
     } else {
       s.V = below.V.pontryagin(ImageSupport(s.K, s.tube.support));
     }
@@ -523,16 +628,15 @@ struct Designer::Impl {
       if (!s.V.contains(given, 1e-9))
       {
         warnings.push_back(name + ": input_set is larger than U (-) K E; the actual input may leave U");
-        if (s.tube.modelErrorBounded && s.tube.guaranteed) {  // the model-error bound was sampled over U
-          s.tube.guaranteed = false;
-          s.tube.guaranteeNote = "input_set is larger than U (-) K E, so the input may leave U, where the model-error bound was sampled";
-        }
+        if (s.tube.modelErrorBounded && s.tube.guarantee.holds())  // the model-error bound was sampled over U
+          s.tube.guarantee = {tube::Guarantee::None, "input_set is larger than U (-) K E, so the input may leave U, where the model-error bound was sampled"};
       }
       s.V = given;
     }
     if (s.V.isEmpty())
       throw ConfigError(ptr(p, "tube"), "the tightened input set V (-) K E is empty: K E does not fit in the input constraints (input set: box " +
                                             boxString(below.V) + ")");
+    checkModelGap(s, below, isChild, isChild ? sys.W : Polytope::point(VectorXd::Zero(n)), name, p);
     stage.emplace(name + ": terminal set");
     // terminal set and cost
     const std::string tp = ptr(p, "terminal");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "sets/polytope.hpp"
+#include "tube/guarantee.hpp"
 
 namespace pcmpc::hierarchy {
 
@@ -32,6 +33,10 @@ struct LevelStats {
   int inaccurateSolves = 0;
   double maxResidual = 0.0;
   double maxWarmStartViolation = -std::numeric_limits<double>::infinity();
+  /// Fallbacks whose applied plan violates the level's own constraints (a warm start that is not
+  /// feasible: a first solve with no earlier plan, or Theorem 2's premise broken below a failed
+  /// Parent): from such a step on, no guarantee of paper Theorems 1-2 holds for the run.
+  int fallbacksWithoutGuarantee = 0;
   std::vector<double> solveMs;
   std::vector<double> iterations;  ///< solver iterations per solve
 };
@@ -63,11 +68,10 @@ struct StepRecord {
   double stateViolation = 0.0, inputViolation = 0.0;
 };
 
-/// Whether a level's tube is certified robustly invariant for the error dynamics it has.
+/// How far a level's tube guarantee is proven (tube/guarantee.hpp: certified, sampled, none).
 struct TubeGuarantee {
   std::string level;
-  bool guaranteed = false;
-  std::string whyNot;  ///< when not guaranteed
+  tube::GuaranteeState guarantee;
 };
 
 /// A controller in a closed loop.

@@ -160,6 +160,10 @@ inline constexpr long kScreenAboveRows = 2000;
 /// A returned plan counts as inaccurate when LevelResult::residual exceeds
 /// kResidualTolerance * (1 + |z|_inf) (e.g. a real-time SQP iteration far from convergence).
 inline constexpr double kResidualTolerance = 1e-6;
+/// An applied fallback plan whose largest row violation (LevelResult::warmStartViolation) exceeds
+/// kWarmStartTolerance * (1 + |z|_inf) is not feasible: the run's guarantees are lost at that step
+/// (LevelStats::fallbacksWithoutGuarantee).
+inline constexpr double kWarmStartTolerance = 1e-6;
 
 /// Builds, solves (QP or NLP) and checks one level's problem. Not thread-safe (workspace).
 class Level {

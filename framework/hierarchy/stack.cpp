@@ -302,7 +302,7 @@ bool StackController::nominalInTerminal(const VectorXd& z) const {
 
 std::vector<TubeGuarantee> StackController::tubeGuarantees() const {
   std::vector<TubeGuarantee> out;
-  auto add = [&](const LevelSpec& sp) { out.push_back({sp.name, sp.tube.guaranteed, sp.tube.guaranteed ? std::string() : sp.tube.guaranteeNote}); };
+  auto add = [&](const LevelSpec& sp) { out.push_back({sp.name, sp.tube.guarantee}); };
   for (const auto& l : levels_) add(l.spec());
   if (secondary_) add(secondary_->spec());
   return out;
@@ -478,8 +478,20 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     if (keep) {
       spdlog::log(lvl, "{}: k={} {} solve {}; keeping its previous plan", name_, k, L.spec().name, statusFor(lvl, r));
     } else {
-      spdlog::log(lvl, "{}: k={} {} solve {}; applying {}", name_, k, L.spec().name, statusFor(lvl, r),
-                  second ? "the shifted plan" : "the warm start (Theorem 2)");
+      // what the fallback is (Level::warmStart): Theorem 2's warm start under a parent, else the
+      // shifted previous plan, else (no earlier plan: a top level's first solve) the terminal law
+      const char* what = req.parent ? "the warm start (Theorem 2)" : mine.covers(k, 0) ? "the shifted plan" : "the saturated terminal law (no earlier plan)";
+      if (r.warmStartViolation > kWarmStartTolerance * (1.0 + r.plan.z.lpNorm<Eigen::Infinity>())) {
+        // the applied plan violates the level's own rows: the chain of paper Theorems 1-2 (a
+        // feasible plan at every step) is broken here, so no constraint or tube guarantee holds
+        // the first such step of a level is a warning; later ones are counted (the summary) and logged
+        const auto loud = st.fallbacksWithoutGuarantee++ == 0 ? spdlog::level::warn : spdlog::level::info;
+        spdlog::log(loud, "{}: k={} {} solve {}; applying {}, which violates the level's constraints by {:.3g}: the recursive "
+                     "feasibility of paper Theorems 1-2 is lost at this step (no constraint or tube guarantee holds from here on)",
+                     name_, k, L.spec().name, r.describe(), what, r.warmStartViolation);
+      } else {
+        spdlog::log(lvl, "{}: k={} {} solve {}; applying {}", name_, k, L.spec().name, statusFor(lvl, r), what);
+      }
       mine = r.plan;
     }
     if (l == 0 && top_ > 0 && trigger_ == ResolveTrigger::TubeExit && !r.deadlineFallback) {

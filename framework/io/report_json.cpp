@@ -41,8 +41,8 @@ json toJson(const tube::Tube& t) {
                       {"failing_facets", t.certificate.failingFacets},
                       {"worst_excess", t.certificate.worstExcess},
                       {"seconds", t.certificate.seconds},
-                      {"guaranteed", t.guaranteed}};
-  if (!t.guaranteed) j["certificate"]["why_not"] = t.guaranteeNote;
+                      {"guarantee", tube::toString(t.guarantee.state)}};
+  if (!t.guarantee.note.empty()) j["certificate"][t.guarantee.holds() ? "sampled" : "why_not"] = t.guarantee.note;
   if (!t.report.designedFor.empty()) j["designed_for"] = t.report.designedFor;
   if (!t.report.sameAs.empty()) j["same_as"] = t.report.sameAs;
   return j;

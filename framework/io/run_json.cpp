@@ -19,7 +19,7 @@ json toJson(const sim::TimeStats& t) {
 json toJson(const sim::RunSummary& s) {
   json tube = json::object(), tubeMax = json::object(), times = json::object(), warm = json::object(),
        residuals = json::object(), infeasiblePer = json::object(), fallbackPer = json::object(),
-       deadlinePer = json::object();
+       deadlinePer = json::object(), unguaranteedPer = json::object();
   for (const auto& l : s.levels) {
     tube[l.name] = l.tubeViolations;
     tubeMax[l.name] = l.maxTubeViolation;
@@ -29,16 +29,16 @@ json toJson(const sim::RunSummary& s) {
     infeasiblePer[l.name] = l.infeasible;
     fallbackPer[l.name] = l.fallbacks;
     deadlinePer[l.name] = l.deadlineFallbacks;
+    unguaranteedPer[l.name] = l.fallbacksWithoutGuarantee;
   }
   times["per_iteration"] = toJson(s.perIteration);
-  // which levels' tube guarantees hold (an LP certificate, for the error dynamics the level has)
-  json guarantees = json::object(), uncertified = json::array();
+  // how far each level's tube guarantee is proven (tube/guarantee.hpp): certified, sampled, none
+  json guarantees = json::object(), uncertified = json::array(), sampled = json::array();
   for (const auto& g : s.tubeGuarantees) {
-    guarantees[g.level] = {{"tube_guaranteed", g.guaranteed}};
-    if (!g.guaranteed) {
-      guarantees[g.level]["why_not"] = g.whyNot;
-      uncertified.push_back(g.level);
-    }
+    guarantees[g.level] = {{"guarantee", tube::toString(g.guarantee.state)}};
+    if (!g.guarantee.note.empty()) guarantees[g.level][g.guarantee.holds() ? "sampled" : "why_not"] = g.guarantee.note;
+    if (!g.guarantee.holds()) uncertified.push_back(g.level);
+    if (g.guarantee.state == tube::Guarantee::Sampled) sampled.push_back(g.level);
   }
   const json tolerances = {
       {"measure", "distance beyond a facet's hyperplane, max_i (H_i p - h_i) / |H_i|_2"},
@@ -72,6 +72,8 @@ json toJson(const sim::RunSummary& s) {
           {"infeasible_solves_per_level", infeasiblePer},
           {"fallbacks", s.fallbacks},
           {"fallbacks_per_level", fallbackPer},
+          {"fallbacks_without_guarantee", s.fallbacksWithoutGuarantee},
+          {"fallbacks_without_guarantee_per_level", unguaranteedPer},
           {"deadline_fallbacks", s.deadlineFallbacks},
           {"deadline_fallbacks_per_level", deadlinePer},
           {"deadline_iterates_applied", s.deadlineIteratesApplied},
@@ -87,7 +89,8 @@ json toJson(const sim::RunSummary& s) {
           {"solve_time_ms", times},
           {"tolerances", tolerances},
           {"tube_guarantees", guarantees},
-          {"levels_without_tube_guarantee", uncertified}};
+          {"levels_without_tube_guarantee", uncertified},
+          {"levels_with_sampled_tube_guarantee", sampled}};
 }
 
 void writeResults(const std::string& dir, const sim::RunResult& r, const std::vector<std::string>& levelNames) {

@@ -22,7 +22,7 @@
 namespace pcmpc::plugin {
 
 /// Bumped whenever an interface class or PluginInfo changes layout.
-inline constexpr int kAbiVersion = 10;
+inline constexpr int kAbiVersion = 11;
 
 struct PluginInfo {
   int abiVersion;

@@ -106,12 +106,14 @@ RunResult runClosedLoop(hierarchy::Controller& c, const design::System& sys, con
     l.infeasible = st.infeasible;
     l.fallbacks = st.fallbacks;
     l.deadlineFallbacks = st.deadlineFallbacks;
+    l.fallbacksWithoutGuarantee = st.fallbacksWithoutGuarantee;
     l.solveMs = timeStats(st.solveMs);
     if (std::isfinite(st.maxWarmStartViolation)) l.maxWarmStartViolation = st.maxWarmStartViolation;
     s.levels.push_back(std::move(l));
     s.infeasibleSolves += st.infeasible;
     s.fallbacks += st.fallbacks;
     s.deadlineFallbacks += st.deadlineFallbacks;
+    s.fallbacksWithoutGuarantee += st.fallbacksWithoutGuarantee;
     s.deadlineIteratesApplied += st.deadlineIterates;
     s.async.adopted += st.asyncAdopted;
     s.async.late += st.asyncLate;

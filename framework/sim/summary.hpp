@@ -28,6 +28,7 @@ struct LevelSummary {
   int inaccurateSolves = 0;
   double maxResidual = 0.0;
   int infeasible = 0, fallbacks = 0, deadlineFallbacks = 0;
+  int fallbacksWithoutGuarantee = 0;  ///< hierarchy::LevelStats::fallbacksWithoutGuarantee
   TimeStats solveMs;
   std::optional<double> maxWarmStartViolation;  ///< levels under a parent (Theorem 2's warm start)
 };
@@ -55,6 +56,7 @@ struct RunSummary {
   double maxConstraintViolation() const { return std::max(maxStateViolation, maxInputViolation); }
   std::vector<LevelSummary> levels;
   int infeasibleSolves = 0, fallbacks = 0, deadlineFallbacks = 0, deadlineIteratesApplied = 0;
+  int fallbacksWithoutGuarantee = 0;  ///< summed over the levels
   TimeStats perIteration;  ///< the step's computation (StepRecord::totalMs); the step latency
   AsyncSummary async;
   int triggeredParentResolves = 0, deferredHandovers = 0;

@@ -11,6 +11,7 @@
 #include "plugin/family.hpp"
 #include "sets/polytope.hpp"
 #include "tube/certificate.hpp"
+#include "tube/guarantee.hpp"
 
 namespace pcmpc::tube {
 
@@ -60,11 +61,11 @@ struct Tube {
   std::optional<sets::Polytope> disturbance;
   /// Filled by the framework after design (designers need not): A_K E (+) W subset E.
   Certificate certificate;
-  /// The certificate holds and the level's error dynamics are the linear ones it was checked for
-  /// (a linear model, or a nonlinear one under the compensated ancillary law). When false, the
-  /// level's tube guarantees do not hold and `guaranteeNote` says why.
-  bool guaranteed = false;
-  std::string guaranteeNote;
+  /// How far the level's tube guarantee is proven (tube/guarantee.hpp), filled by the framework:
+  /// `certified` when the certificate holds for the error dynamics the level has and every set in
+  /// its chain is exact, `sampled` when it rests on a sampled bound (the note says which), `none`
+  /// when it does not hold (the note says why).
+  GuaranteeState guarantee;
   /// The framework designed E for W (+) a sampled model-error bound (tube "model_error"), so the
   /// certificate covers the nonlinear error dynamics (up to the sampling).
   bool modelErrorBounded = false;

@@ -134,7 +134,8 @@ py::dict levelSets(const hierarchy::LevelSpec& s) {
   d["K"] = s.K;
   d["horizon"] = s.horizon;
   d["target"] = s.target;
-  d["tube_guaranteed"] = s.tube.guaranteed;
+  d["tube_guarantee"] = tube::toString(s.tube.guarantee.state);
+  d["tube_guarantee_note"] = s.tube.guarantee.note;
   return d;
 }
 

@@ -53,8 +53,9 @@ int cmdRun(const Args& a) {
       setRows.push_back({c.name, ln, "[" + vec(lv.maxAbsE) + "], [" + vec(lv.maxAbsKe) + "]", box(lv.tightenedState), box(lv.tightenedInput)});
     }
     if (c.report.ray) {
-      setRows.push_back({c.name, "", "largest start along x0's direction: " + cell("%.4g", c.report.ray->distance) + " (x0 at " +
-                                         cell("%.4g", c.report.ray->x0Distance) + ")"});
+      const auto& ray = *c.report.ray;
+      setRows.push_back({c.name, "", (ray.nearest > 0 ? "starts along x0's direction from " + cell("%.4g", ray.nearest) + " to " : std::string("largest start along x0's direction: ")) +
+                                         cell("%.4g", ray.distance) + " (x0 at " + cell("%.4g", ray.x0Distance) + ")"});
     }
   }
   for (size_t r = 0; r < setRows.size(); ++r)

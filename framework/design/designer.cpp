@@ -58,6 +58,9 @@ std::string vectorString(const VectorXd& v) {
   return os.str();
 }
 
+// Relative distance to the feasible region's boundary along x0 within which x0 counts as on it.
+constexpr double kBoundaryMargin = 1e-6;
+
 struct Below {  // what a level inherits from the level below (the system for the Child)
   Polytope X, V;
   std::shared_ptr<const model::Model> model;  ///< what the nominal below follows (the plant for the Child)
@@ -231,6 +234,7 @@ sets::LinearMpcSpec mpcSpec(const hierarchy::LevelSpec& s, bool withTube) {
   spec.inputSet = s.V;
   spec.terminalSet = s.terminal;
   if (withTube) spec.initialTube = s.tube.polytope;
+  spec.initialStateInX = s.initialStateInX;  // as the level's own problem (Level::build)
   return spec;
 }
 
@@ -798,10 +802,13 @@ struct Designer::Impl {
     const auto r = sets::rayShoot(mpcSpec(top, true), VectorXd::Zero(x0.size()), d, 1e7);
     RayDistance rd;
     rd.direction = d;
-    rd.distance = r.feasible ? r.t : 0.0;
+    rd.distance = r.any ? r.t : 0.0;
+    rd.nearest = r.any ? r.tMin : 0.0;
     rd.feasibleAtOrigin = r.feasible;
     rd.x0Distance = x0.norm();
-    rd.x0Feasible = r.feasible && r.t >= x0.norm() * (1 - 1e-6);  // on the boundary counts as inside (LP tolerance ~1e-7)
+    // x0 in [near, far] along d (the feasible t are an interval; a region without the origin is
+    // met only beyond its near end); on the boundary counts as inside (LP tolerance ~1e-7)
+    rd.x0Feasible = r.any && r.t >= x0.norm() * (1 - kBoundaryMargin) && r.tMin <= x0.norm() * (1 + kBoundaryMargin) + 1e-12;
     return rd;
   }
 };
@@ -934,8 +941,11 @@ std::vector<std::string> checkInitialState(const std::vector<const ControllerRep
     const RayDistance& r = *c->ray;
     std::ostringstream os;
     os.precision(6);
-    if (!r.feasibleAtOrigin)
-      os << c->controller << ": its problem is infeasible even at the origin";
+    if (r.distance <= 0 && !r.feasibleAtOrigin)
+      os << c->controller << ": its problem is infeasible along x0's whole direction, the origin included";
+    else if (r.x0Distance < r.nearest)
+      os << c->controller << ": along x0's direction it is feasible from " << r.nearest << " to " << r.distance << " only, x0 is at "
+         << r.x0Distance << " (the region does not hold the origin)";
     else
       os << c->controller << ": feasible up to " << r.distance << " along x0's direction, x0 is at " << r.x0Distance << " ("
          << r.x0Distance - r.distance << " outside, " << r.x0Distance / r.distance << " times the feasible distance)";
@@ -949,6 +959,19 @@ std::vector<std::string> checkInitialState(const std::vector<const ControllerRep
   }
   std::vector<std::string> warnings;
   for (const auto& o : outside) warnings.push_back("x0 = " + x0.str() + " is outside the feasible region of " + o);
+  // x0 within the LP's tolerance of the region's boundary: inside for the ray, but the first
+  // solve's own solver may find the problem infeasible (its tolerances differ), and then the
+  // run starts without its guarantees
+  for (const ControllerReport* c : reports)
+    if (c->ray && c->ray->x0Feasible && c->ray->distance < c->ray->x0Distance * (1 + kBoundaryMargin)) {
+      std::ostringstream os;
+      os.precision(8);
+      os << "x0 = " << x0.str() << " lies on the boundary of the feasible region of " << c->controller << " (feasible up to "
+         << c->ray->distance << " along x0's direction, x0 at " << c->ray->x0Distance
+         << "): its first solve may be reported infeasible, and the run would then start without the guarantees of paper "
+            "Theorems 1-2; move x0 inside";
+      warnings.push_back(os.str());
+    }
   return warnings;
 }
 

@@ -52,7 +52,8 @@ struct LevelReport {
 /// Largest t with t d feasible for the top level (d: x0's direction), from ray shooting.
 struct RayDistance {
   Eigen::VectorXd direction;
-  double distance = 0.0;
+  double distance = 0.0;  ///< the far end of the feasible part of the ray (0 when none is feasible)
+  double nearest = 0.0;   ///< its near end (0 when the origin is feasible)
   bool feasibleAtOrigin = false;
   double x0Distance = 0.0;
   bool x0Feasible = false;

@@ -99,7 +99,7 @@ json toJson(const design::ControllerReport& r) {
   for (const auto& l : r.levels) j["levels"].push_back(toJson(l));
   if (r.secondary) j["secondary"] = toJson(*r.secondary);
   if (r.ray)
-    j["ray_distance"] = {{"direction", vec(r.ray->direction)}, {"distance", r.ray->distance}, {"feasible_at_origin", r.ray->feasibleAtOrigin},
+    j["ray_distance"] = {{"direction", vec(r.ray->direction)}, {"distance", r.ray->distance}, {"nearest", r.ray->nearest}, {"feasible_at_origin", r.ray->feasibleAtOrigin},
                          {"x0_distance", r.ray->x0Distance}, {"x0_feasible", r.ray->x0Feasible}};
   if (r.controllableVertices) j["controllable_set_vertices"] = toJson(*r.controllableVertices);
   if (r.childControllableVertices) j["child_controllable_set_vertices"] = toJson(*r.childControllableVertices);

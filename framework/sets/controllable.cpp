@@ -38,7 +38,8 @@ RayResult rayShoot(const LinearMpcSpec& spec, const VectorXd& x0, const VectorXd
   const Index nv = 1 + nu + ne;  // [t, U, e]
   const int N = spec.horizon;
   const Polytope& X = spec.stateSet;
-  const Index rows = N * X.numConstraints() + P.numBlocks * spec.inputSet.numConstraints() +
+  const int firstX = spec.initialStateInX ? 0 : 1;
+  const Index rows = (N + 1 - firstX) * X.numConstraints() + P.numBlocks * spec.inputSet.numConstraints() +
                      (spec.terminalSet ? spec.terminalSet->numConstraints() : 0) +
                      (spec.initialTube ? spec.initialTube->numConstraints() : 0);
   MatrixXd Aineq = MatrixXd::Zero(rows, nv);
@@ -54,7 +55,7 @@ RayResult rayShoot(const LinearMpcSpec& spec, const VectorXd& x0, const VectorXd
     b.segment(r, k) = S.h() - S.H() * Phi * x0;
     r += k;
   };
-  for (int i = 1; i <= N; ++i) addStateRows(X, i);
+  for (int i = firstX; i <= N; ++i) addStateRows(X, i);
   for (int j = 0; j < P.numBlocks; ++j) {
     const Index k = spec.inputSet.numConstraints();
     Aineq.block(r, 1 + m * j, k, m) = spec.inputSet.H();
@@ -77,9 +78,16 @@ RayResult rayShoot(const LinearMpcSpec& spec, const VectorXd& x0, const VectorXd
   RayResult out;
   if (res.status == LpStatus::Infeasible) return out;
   if (res.status != LpStatus::Optimal) throw NumericalError(std::string("rayShoot: LP ") + toString(res.status));
-  out.feasible = true;
+  out.any = true;
   out.t = res.value;
   out.capped = res.value >= tMax * (1 - 1e-12);
+  if (d.lpNorm<Eigen::Infinity>() > 0) {
+    // the near end: a region that does not hold x0 is met only further along d (t > 0)
+    const LpResult near = lp.maximize(-VectorXd::Unit(nv, 0));
+    if (near.status != LpStatus::Optimal) throw NumericalError(std::string("rayShoot: LP (near end) ") + toString(near.status));
+    out.tMin = std::max(0.0, -near.value);
+  }
+  out.feasible = out.tMin <= 1e-9 * (1.0 + out.t);
   return out;
 }
 
@@ -132,6 +140,7 @@ Polytope controllableSet(const LinearMpcSpec& spec) {
     K = backwardReach(spec.A, spec.B, spec.stateSet, spec.inputSet, K, it->second);
     if (K.isEmpty()) return K;
   }
+  if (spec.initialStateInX) K = K.intersect(spec.stateSet).removeRedundant();
   if (spec.initialTube) K = K.minkowskiSum(*spec.initialTube).removeRedundant();
   return K;
 }

@@ -20,15 +20,22 @@ struct LinearMpcSpec {
   Polytope inputSet;
   std::optional<Polytope> terminalSet;
   std::optional<Polytope> initialTube;
+  /// z_0 in stateSet too (a level whose tube absorbed a sampled model-error bound constrains its
+  /// initial nominal state: hierarchy::LevelSpec::initialStateInX); otherwise z_1 .. z_N only.
+  bool initialStateInX = false;
 };
 
 struct RayResult {
-  bool feasible = false;  ///< false when even x0 itself is infeasible
-  double t = 0.0;         ///< largest t >= 0 with x0 + t d feasible (capped at tMax)
+  bool feasible = false;  ///< x0 itself is feasible (t = 0); false also when no t in [0, tMax] is
+  double t = 0.0;         ///< largest t in [0, tMax] with x0 + t d feasible (capped at tMax); 0 when none is
+  double tMin = 0.0;      ///< smallest such t (0 when x0 is feasible: the feasible t form the interval [tMin, t])
   bool capped = false;    ///< t reached tMax
+  bool any = false;       ///< some t in [0, tMax] is feasible
 };
 
-/// Largest t in [0, tMax] such that the MPC problem is feasible from x0 + t d (one LP).
+/// Largest t in [0, tMax] such that the MPC problem is feasible from x0 + t d, and whether x0 itself
+/// is (the feasible region is convex: the feasible t are an interval; one LP for each end, the
+/// second only for d != 0).
 RayResult rayShoot(const LinearMpcSpec& spec, const Eigen::VectorXd& x0, const Eigen::VectorXd& d,
                    double tMax = 1e9);
 

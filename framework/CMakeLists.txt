@@ -7,7 +7,7 @@
 set(PCMPC_LAYERS util json plugin control sets model solver tube hierarchy design sim io config campaign autodesign)
 set(PCMPC_JSON_FREE_LAYERS util control sets model solver tube hierarchy design sim)
 
-set(pcmpc_util_SOURCES util/error.cpp util/progress.cpp util/shape.cpp)
+set(pcmpc_util_SOURCES util/error.cpp util/progress.cpp util/shape.cpp util/sha256.cpp)
 set(pcmpc_json_SOURCES json/json.cpp)
 set(pcmpc_plugin_SOURCES plugin/registry.cpp)
 set(pcmpc_control_SOURCES control/lqr.cpp control/condensing.cpp)

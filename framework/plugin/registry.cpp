@@ -1,5 +1,7 @@
 #include "plugin/registry.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <boost/dll/runtime_symbol_info.hpp>
 #include <boost/core/demangle.hpp>
 #include <boost/dll/shared_library.hpp>
@@ -12,6 +14,7 @@
 #include <sstream>
 
 #include "json/json.hpp"
+#include "util/sha256.hpp"
 
 #ifndef PCMPC_BUILD_PLUGIN_DIR
 #define PCMPC_BUILD_PLUGIN_DIR ""
@@ -65,12 +68,12 @@ std::string Registry::fileName(Family f, const std::string& name) {
   return std::string("pcmpc-") + filePrefix(f) + "-" + name + ".so";
 }
 
-Registry::Registry(std::vector<std::string> extraPaths) : path_(std::move(extraPaths)) {
+Registry::Registry(std::vector<std::string> filePaths) : path_(std::move(filePaths)), origin_(path_.size(), Origin::PluginPaths) {
   if (const char* env = std::getenv("PCMPC_PLUGIN_PATH")) {
     std::stringstream ss(env);
     std::string item;
     while (std::getline(ss, item, ':'))
-      if (!item.empty()) path_.push_back(item);
+      if (!item.empty()) path_.push_back(item), origin_.push_back(Origin::Environment);
   }
   // The build tree's plugin folder when this library is the one in the build tree; otherwise the
   // plugin folder of the prefix this library is installed in (<prefix>/lib/pcmpc/plugins). Where
@@ -82,9 +85,54 @@ Registry::Registry(std::vector<std::string> extraPaths) : path_(std::move(extraP
       return std::string(PCMPC_BUILD_PLUGIN_DIR);
     return self.empty() ? std::string() : (self / "pcmpc" / "plugins").string();
   }();
-  if (!own.empty()) path_.push_back(own);
-  if (std::string(PCMPC_INSTALL_PLUGIN_DIR).size() && std::find(path_.begin(), path_.end(), PCMPC_INSTALL_PLUGIN_DIR) == path_.end())
-    path_.emplace_back(PCMPC_INSTALL_PLUGIN_DIR);
+  std::vector<std::string> installed;
+  if (!own.empty()) installed.push_back(own);
+  if (std::string(PCMPC_INSTALL_PLUGIN_DIR).size() && std::find(installed.begin(), installed.end(), PCMPC_INSTALL_PLUGIN_DIR) == installed.end())
+    installed.emplace_back(PCMPC_INSTALL_PLUGIN_DIR);
+  // a folder named by the file or the environment that is an installed one counts as installed
+  for (size_t i = 0; i < path_.size(); ++i)
+    for (const auto& dir : installed) {
+      boost::system::error_code ec;
+      if (path_[i] == dir || fs::equivalent(fs::path(path_[i]), fs::path(dir), ec)) origin_[i] = Origin::Installed;
+    }
+  for (const auto& dir : installed)
+    if (std::find(path_.begin(), path_.end(), dir) == path_.end()) path_.push_back(dir), origin_.push_back(Origin::Installed);
+}
+
+namespace {
+const char* originText(Registry::Origin o) {
+  switch (o) {
+    case Registry::Origin::PluginPaths: return "a folder of the hierarchy file's plugin_paths";
+    case Registry::Origin::Environment: return "a folder of $PCMPC_PLUGIN_PATH";
+    case Registry::Origin::Installed: return "an installed plugin folder";
+  }
+  return "?";
+}
+}  // namespace
+
+void Registry::warn(const std::string& text) const {
+  if (std::find(warnings_.begin(), warnings_.end(), text) != warnings_.end()) return;
+  warnings_.push_back(text);
+  if (logWarnings_) spdlog::warn("{}", text);
+}
+
+void Registry::checkShadowing(const std::string& what, size_t i, const std::string& candidateFile) const {
+  if (origin_[i] == Origin::Installed) return;
+  const fs::path candidate(candidateFile);
+  for (size_t j = i + 1; j < path_.size(); ++j) {
+    if (origin_[j] != Origin::Installed) continue;
+    const fs::path other = fs::path(path_[j]) / candidate.filename();
+    boost::system::error_code ec;
+    if (!fs::exists(other, ec) || fs::equivalent(candidate, other, ec)) continue;
+    warn(what + ": " + candidate.string() + " (" + originText(origin_[i]) + ") shadows the installed " + other.string());
+    return;
+  }
+}
+
+std::vector<LoadedPlugin> Registry::loaded() const {
+  std::vector<LoadedPlugin> out;
+  for (const auto& l : loaded_) out.push_back(l.record);
+  return out;
 }
 
 namespace {
@@ -148,14 +196,24 @@ const nlohmann::json& optionsSchema(const char* text) {
 std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, const nlohmann::json& options,
                                            const std::string& pointer, const Invoke& invoke) const {
   const std::string file = fileName(f, name);
+  const std::string who = std::string(toString(f)) + " plugin '" + name + "'";
   std::vector<std::string> tried;
-  bool unloadable = false;  // a file of that name that is no loadable plugin
-  for (const auto& dir : path_) {
-    const fs::path candidate = fs::path(dir) / file;
+  // The first file of the plugin's name on the search path is the plugin: one that cannot be used
+  // is an error (the folders after it are not searched), so the order the user chose is the order
+  // that counts and no other library of that name is taken in its place.
+  auto unusable = [&](const std::string& why) {
+    std::ostringstream os;
+    os << who << " not found (the first file of its name on the search path cannot be used; the folders after it are not searched); searched:";
+    for (const auto& t : tried) os << "\n  " << t;
+    return PluginNotFound(os.str() + ": " + why);
+  };
+  for (size_t i = 0; i < path_.size(); ++i) {
+    const fs::path candidate = fs::path(path_[i]) / file;
     Loaded l;
-    const auto known = std::find_if(loaded_.begin(), loaded_.end(), [&](const auto& e) { return e.first == candidate.string(); });
+    const auto known = std::find_if(loaded_.begin(), loaded_.end(), [&](const Library& e) { return e.record.path == candidate.string(); });
+    std::string sha256;
     if (known != loaded_.end()) {  // this registry loaded it before (another level): no look-up, no dlopen
-      l.lib = std::static_pointer_cast<boost::dll::shared_library>(known->second);
+      l.lib = std::static_pointer_cast<boost::dll::shared_library>(known->lib);
       l.info = l.lib->get_alias<InfoFn>("pcmpc_plugin_info")();
     } else {
       boost::system::error_code ec;  // the non-throwing query: a name too long for a path is "not found"
@@ -164,23 +222,26 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
         tried.push_back(candidate.string() + (odd ? ": " + ec.message() : std::string(": not found")));
         continue;
       }
+      checkShadowing(who, i, candidate.string());  // said before anything of the file runs
+      if (installedOnly_ && origin_[i] != Origin::Installed)
+        throw PluginNotLoaded(who + " is " + candidate.string() + ", in " + originText(origin_[i]) +
+                              ": not loaded (only the installed plugins are loaded here; nothing of this file ran)");
+      tried.push_back(candidate.string());
       try {
+        sha256 = sha256File(candidate.string());  // the bytes about to be loaded
         l = loadLibrary(candidate);
-      } catch (const PluginError& e) {
-        tried.push_back(candidate.string() + ": " + e.what());
-        unloadable = true;
-        continue;
+      } catch (const Error& e) {
+        throw unusable(e.what());
       }
     }
     if (l.info->family != f || name != l.info->name) {
-      tried.push_back(candidate.string() + ": declares " + toString(l.info->family) + " plugin '" + l.info->name + "'");
-      continue;
+      if (tried.empty() || tried.back() != candidate.string()) tried.push_back(candidate.string());
+      throw unusable(std::string("declares ") + toString(l.info->family) + " plugin '" + l.info->name + "'");
     }
     const nlohmann::json& schema = optionsSchema(l.info->optionsSchema);
     const nlohmann::json opts = options.is_null() ? nlohmann::json::object() : options;
     json::validate(opts, schema, pointer);  // ConfigError names the bad key
     const nlohmann::json filled = json::applyDefaults(opts, schema);
-    const std::string who = std::string(toString(f)) + " plugin '" + name + "'";
     bool created = false;
     // What the factory throws is copied into an exception made here, while the library is still
     // loaded: the original's vtable lives in the plugin, which is unloaded once the last owner of
@@ -198,14 +259,23 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
       throw PluginError(who + " threw an unknown exception while creating its object from the options at " +
                         (pointer.empty() ? "/" : pointer));
     }
-    if (known == loaded_.end()) loaded_.emplace_back(candidate.string(), std::static_pointer_cast<void>(l.lib));
+    if (known == loaded_.end())
+      loaded_.push_back({std::static_pointer_cast<void>(l.lib), {f, l.info->name, l.info->version, candidate.string(), sha256}});
     if (!created) throw PluginError(who + ": factory returned null");
     return std::static_pointer_cast<void>(l.lib);
   }
   std::ostringstream os;
-  os << toString(f) << " plugin '" << name << (unloadable ? "' not found (a file of its name cannot be loaded); searched:" : "' not found; searched:");
+  os << who << " not found; searched:";
   for (const auto& t : tried) os << "\n  " << t;
   if (tried.empty()) os << " (empty search path: set PCMPC_PLUGIN_PATH or plugin_paths)";
+  if (!ignored_.empty()) {  // what the file's plugin_paths would have offered (nothing is loaded to say so)
+    os << "\n  not searched, the hierarchy file's plugin_paths (allow them with --allow-file-plugin-paths or "
+          "PCMPC_ALLOW_FILE_PLUGIN_PATHS=1 if you trust the file):";
+    for (const auto& dir : ignored_) {
+      boost::system::error_code ec;
+      os << " " << dir << (fs::exists(fs::path(dir) / file, ec) ? " (holds " + file + ")" : "");
+    }
+  }
   std::string own;  // in-process plugins of the family (pcmpc.register_model)
   {
     const std::lock_guard<std::mutex> lock(inProcessMutex());
@@ -244,7 +314,8 @@ std::shared_ptr<void> Registry::createWith(Family f, const std::string& name, co
 std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems) const {
   std::vector<PluginDescription> out;
   std::vector<std::string> seen;
-  for (const auto& dir : path_) {
+  for (size_t i = 0; i < path_.size(); ++i) {
+    const std::string& dir = path_[i];
     boost::system::error_code ec;
     if (!fs::is_directory(dir, ec)) continue;
     std::vector<fs::path> files;
@@ -255,6 +326,11 @@ std::vector<PluginDescription> Registry::list(std::vector<std::string>* problems
     std::sort(files.begin(), files.end());
     for (const auto& file : files) {
       if (std::find(seen.begin(), seen.end(), file.filename().string()) != seen.end()) continue;  // shadowed
+      if (installedOnly_ && origin_[i] != Origin::Installed) {
+        if (problems) problems->push_back(file.string() + ": not loaded (" + originText(origin_[i]) + "; only the installed plugins are loaded here)");
+        continue;
+      }
+      checkShadowing(file.filename().string(), i, file.string());
       try {
         const Loaded l = loadLibrary(file);
         seen.push_back(file.filename().string());

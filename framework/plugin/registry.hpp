@@ -18,10 +18,27 @@ class PluginError : public Error {
   using Error::Error;
 };
 
-/// No library on the search path provides the plugin (the message lists every path tried).
+/// No library on the search path provides the plugin (the message lists every path tried), or the
+/// first file of its name there is no loadable plugin of that family and name.
 class PluginNotFound : public PluginError {
  public:
   using PluginError::PluginError;
+};
+
+/// The plugin's file was found outside the installed folders while the registry loads only
+/// installed plugins (Registry::loadOnlyInstalled, `pcmpc validate --no-sets`): it was not
+/// loaded, nothing of it ran. The message names the file and where its folder comes from.
+class PluginNotLoaded : public PluginError {
+ public:
+  using PluginError::PluginError;
+};
+
+/// A plugin library a registry loaded: what a run's summary.json records under "plugins".
+struct LoadedPlugin {
+  Family family;
+  std::string name, version;
+  std::string path;    ///< the library file
+  std::string sha256;  ///< of the file's contents when it was loaded (64 hex digits)
 };
 
 struct PluginDescription {
@@ -56,11 +73,39 @@ std::string optionsMarkdown(const std::vector<PluginDescription>& plugins);
 
 class Registry {
  public:
-  /// Search path, in order: extraPaths (the config's plugin_paths), $PCMPC_PLUGIN_PATH
-  /// (colon-separated), the build tree's plugin folder, the install prefix's lib/pcmpc/plugins.
-  explicit Registry(std::vector<std::string> extraPaths = {});
+  /// Where a folder of the search path comes from.
+  enum class Origin {
+    PluginPaths,  ///< a hierarchy file's plugin_paths (searched only when the user allows them)
+    Environment,  ///< $PCMPC_PLUGIN_PATH
+    Installed,    ///< the build tree's or the install prefix's plugin folder (pcmpc's own)
+  };
+
+  /// Search path, in order: filePaths (a hierarchy file's plugin_paths, when the user allowed
+  /// them: config::LoadOptions), $PCMPC_PLUGIN_PATH (colon-separated), the build tree's plugin
+  /// folder, the install prefix's lib/pcmpc/plugins. A folder that is one of the last two is an
+  /// installed one wherever it is listed.
+  explicit Registry(std::vector<std::string> filePaths = {});
 
   const std::vector<std::string>& searchPath() const { return path_; }
+  /// Where the i-th folder of searchPath() comes from.
+  Origin origin(size_t i) const { return origin_.at(i); }
+
+  /// From now on only libraries in installed folders are loaded: a plugin whose file is found
+  /// first in another folder throws PluginNotLoaded, and nothing of that file runs (`pcmpc
+  /// validate --no-sets`: a check that executes no code from a folder the user did not install).
+  void loadOnlyInstalled(bool on) { installedOnly_ = on; }
+  /// The folders of a hierarchy file's plugin_paths that are not searched (not allowed): a
+  /// plugin that is not found names them, and says which of them holds a file of its name.
+  void setIgnoredPaths(std::vector<std::string> paths) { ignored_ = std::move(paths); }
+
+  /// The warnings about the plugins found so far, once each: a plugin found in a folder that is
+  /// not an installed one which shadows an installed plugin of the same file name (both paths).
+  /// Each is also logged (spdlog::warn) when it arises, unless logWarnings(false).
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  void logWarnings(bool on) { logWarnings_ = on; }
+
+  /// The plugin libraries this registry loaded, in the order it loaded them.
+  std::vector<LoadedPlugin> loaded() const;
 
   /// Creates an object of `Interface` (which must name its family as `kPluginFamily`).
   /// `pointer` is the JSON pointer of the options, used in error messages.
@@ -101,10 +146,24 @@ class Registry {
   using Invoke = std::function<bool(const boost::dll::shared_library&, const nlohmann::json& filled)>;
   std::shared_ptr<void> createWith(Family f, const std::string& name, const nlohmann::json& options, const std::string& pointer,
                                    const Invoke& invoke) const;
+  /// Records (and logs) the warning once.
+  void warn(const std::string& text) const;
+  /// The warning (about `what`) when the file `candidate`, found in folder `i` that is not an
+  /// installed one, shadows a file of the same name in an installed folder; nothing is loaded.
+  void checkShadowing(const std::string& what, size_t i, const std::string& candidate) const;
+
   std::vector<std::string> path_;
+  std::vector<Origin> origin_;  ///< per folder of path_
+  std::vector<std::string> ignored_;
+  bool installedOnly_ = false, logWarnings_ = true;
+  mutable std::vector<std::string> warnings_;
+  struct Library {
+    std::shared_ptr<void> lib;
+    LoadedPlugin record;
+  };
   // Libraries stay loaded at least as long as the registry: values a plugin creates besides the
   // object itself (e.g. a shared_ptr made inside the plugin) may refer to its code.
-  mutable std::vector<std::pair<std::string, std::shared_ptr<void>>> loaded_;
+  mutable std::vector<Library> loaded_;
 };
 
 }  // namespace pcmpc::plugin

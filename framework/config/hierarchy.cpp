@@ -3,9 +3,11 @@
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <initializer_list>
 #include <map>
 #include <limits>
@@ -169,13 +171,19 @@ Polytope readBox(const Json& j, const std::string& p, Index n, bool unbounded) {
 }
 
 // The plugin named by j[key] ("plugin", "designer") with its options j["options"], where j is at
-// pointer p; a plugin that is not found is an error at the name's pointer.
+// pointer p; a plugin that is not found is an error at the name's pointer. With `notLoaded`, a
+// plugin the registry does not load (Registry::loadOnlyInstalled) is a note there and null.
 template <class Interface>
-std::shared_ptr<Interface> createPlugin(const plugin::Registry& registry, const Json& j, const std::string& key, const std::string& p) {
+std::shared_ptr<Interface> createPlugin(const plugin::Registry& registry, const Json& j, const std::string& key, const std::string& p,
+                                        std::vector<std::string>* notLoaded = nullptr) {
   try {
     return registry.create<Interface>(j.at(key).get<std::string>(), j.value("options", Json::object()), ptr(p, "options"));
   } catch (const plugin::PluginNotFound& e) {
     throw ConfigError(ptr(p, key), e.what());
+  } catch (const plugin::PluginNotLoaded& e) {
+    if (!notLoaded) throw;
+    notLoaded->push_back(ptr(p, key) + ": " + e.what() + "; its options (" + ptr(p, "options") + ") were not checked");
+    return nullptr;
   }
 }
 
@@ -193,7 +201,8 @@ VectorXd readHalfWidths(const Json& j, const std::string& p, Index n) {
 
 class Builder {
  public:
-  explicit Builder(Setup& s) : s_(s) {}
+  /// `notes`: checkHierarchy's, where plugins that are not loaded are noted (createPlugin).
+  explicit Builder(Setup& s, std::vector<std::string>* notes = nullptr) : s_(s), notes_(notes) {}
 
   // Phase 1 of a gain: a matrix K (shape; A + B K must be Schur), or what an LQR design needs
   // ("lqr": the cost's Q and R; {"lqr": {"Q", "R"}}: shapes, R positive definite).
@@ -295,7 +304,7 @@ class Builder {
       mo.maxIterations = o.value("max_iterations", mo.maxIterations);
       d.modelError = mo;
     }
-    d.designer = createPlugin<tube::TubeDesigner>(*s_.registry, tj, "designer", ptr(p, "tube"));
+    d.designer = createPlugin<tube::TubeDesigner>(*s_.registry, tj, "designer", ptr(p, "tube"), notes_);
     if (j.contains("state_set"))
       d.stateSet = readHalfWidths(j["state_set"].at("half_widths"), ptr(ptr(p, "state_set"), "half_widths"), n);
     if (j.contains("input_set"))
@@ -334,16 +343,16 @@ class Builder {
       if (!s.linear) throw ConfigError(ptr(sp, "plugin"), "\"auto\" chooses between QP solvers; a nonlinear level needs an nlp_solver plugin (e.g. \"ipopt\" or \"sqp\")");
       if (sj.contains("options")) throw ConfigError(ptr(sp, "options"), "\"auto\" takes no options; name the plugin (\"dense-active-set\" or \"sparse-ipm\") to set its options");
       const Json large{{"plugin", "sparse-ipm"}};
-      s.qpLarge = createPlugin<solver::QpSolver>(*s_.registry, large, "plugin", sp);
+      s.qpLarge = createPlugin<solver::QpSolver>(*s_.registry, large, "plugin", sp, notes_);
       const auto registry = s_.registry;
       const std::string op = ptr(sp, "options");
       s.makeQpLarge = [registry, op] { return registry->create<solver::QpSolver>("sparse-ipm", Json::object(), op); };
       sj = Json{{"plugin", "dense-active-set"}};
     }
     if (s.linear)
-      s.qp = createPlugin<solver::QpSolver>(*s_.registry, sj, "plugin", sp);
+      s.qp = createPlugin<solver::QpSolver>(*s_.registry, sj, "plugin", sp, notes_);
     else
-      s.nlp = createPlugin<solver::NlpSolver>(*s_.registry, sj, "plugin", sp);
+      s.nlp = createPlugin<solver::NlpSolver>(*s_.registry, sj, "plugin", sp, notes_);
     {
       // the factory makes the replicas' solvers (one per Monte Carlo thread) from the same plugin and options
       const auto registry = s_.registry;
@@ -434,7 +443,15 @@ class Builder {
       }
     for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
       if (!only.empty() && std::find(only.begin(), only.end(), it.key()) == only.end()) continue;
-      drafts.push_back(readController(it.key(), it.value(), ptr("/controllers", it.key())));
+      try {
+        drafts.push_back(readController(it.key(), it.value(), ptr("/controllers", it.key())));
+      } catch (const plugin::PluginNotLoaded& e) {  // a level's own model (checkHierarchy only: notes_)
+        if (!notes_) throw;
+        notes_->push_back(ptr("/controllers", it.key()) + ": not checked beyond this point: " + e.what());
+        design::ControllerChoice named;
+        named.name = it.key();
+        drafts.push_back(std::move(named));
+      }
     }
     if (drafts.empty()) throw ConfigError("/controllers", "no controller to run");
     return drafts;
@@ -442,6 +459,7 @@ class Builder {
 
  private:
   Setup& s_;
+  std::vector<std::string>* notes_;
 };
 
 // The names in "reference" are this file's controllers (ms_per_iteration) and levels (ms_per_solve,
@@ -477,20 +495,47 @@ void checkReferenceNames(const Json& cfg, std::vector<std::string>& warnings) {
   check("ms_per_solve", levels, "level");
 }
 
+// The plugins' registry: the file's plugin_paths (relative to its folder) are searched first when
+// the user allows them; otherwise they are ignored with a warning and no folder of them is looked
+// into but to say, for a plugin not found, which of them holds its file. The registry's own
+// warnings (a plugin that shadows an installed one) are collected, not logged (takeRegistryWarnings).
+void makeRegistry(const Json& cfg, const std::string& baseDirectory, const LoadOptions& options, Setup& s) {
+  std::vector<std::string> paths;
+  const Json list = cfg.value("plugin_paths", Json::array());
+  for (size_t i = 0; i < list.size(); ++i) {
+    std::string q = list[i].get<std::string>();
+    if (q.empty()) throw ConfigError(ptr("/plugin_paths", i), "an empty folder name (give a folder, relative to this file or absolute)");
+    if (q[0] != '/' && !baseDirectory.empty()) q = baseDirectory + "/" + q;
+    paths.push_back(q);
+  }
+  const bool allowed = filePluginPathsAllowed(options);
+  s.registry = std::make_shared<plugin::Registry>(allowed ? paths : std::vector<std::string>{});
+  s.registry->logWarnings(false);
+  s.registry->loadOnlyInstalled(options.loadOnlyInstalled);
+  if (!allowed && !paths.empty()) {
+    std::string folders;
+    for (size_t i = 0; i < paths.size(); ++i) folders += (i ? ", " : "") + ptr("/plugin_paths", i) + " " + paths[i];
+    s.warnings.push_back("/plugin_paths: ignored, no plugin is loaded from " + folders +
+                         " (a hierarchy file's plugin_paths are searched only when you allow them: --allow-file-plugin-paths, "
+                         "PCMPC_ALLOW_FILE_PLUGIN_PATHS=1, or pcmpc.load(..., allow_file_plugin_paths=True))");
+    s.registry->setIgnoredPaths(paths);
+  }
+}
+
+// The registry's warnings not yet in s.warnings, appended.
+void takeRegistryWarnings(Setup& s) {
+  for (const auto& w : s.registry->warnings())
+    if (std::find(s.warnings.begin(), s.warnings.end(), w) == s.warnings.end()) s.warnings.push_back(w);
+}
+
 // The plugins' registry, the system, the cost, the simulation settings and the output folder
 // (phase 1 of both loadSetup and checkHierarchy).
-void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
+void readSystem(const Json& cfg, const std::string& baseDirectory, const LoadOptions& options, Setup& s) {
   validate(cfg, hierarchySchema(), "");
   s.baseDirectory = baseDirectory;
   s.reference = cfg.value("reference", Json::object());
   checkReferenceNames(cfg, s.warnings);
-  std::vector<std::string> paths;
-  for (const auto& pth : cfg.value("plugin_paths", Json::array())) {
-    std::string q = pth.get<std::string>();
-    if (!q.empty() && q[0] != '/' && !baseDirectory.empty()) q = baseDirectory + "/" + q;
-    paths.push_back(q);
-  }
-  s.registry = std::make_shared<plugin::Registry>(paths);
+  makeRegistry(cfg, baseDirectory, options, s);
   const Json& sys = cfg["system"];
   const std::string plugin = sys["model"].at("plugin").get<std::string>();
   s.system.model = std::make_shared<model::CheckedModel>(
@@ -575,9 +620,16 @@ void readSystem(const Json& cfg, const std::string& baseDirectory, Setup& s) {
 
 }  // namespace
 
-Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only) {
+bool filePluginPathsAllowed(const LoadOptions& options) {
+  const char* env = std::getenv("PCMPC_ALLOW_FILE_PLUGIN_PATHS");
+  return options.allowFilePluginPaths || (env && std::string(env) == "1");
+}
+
+Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only, const LoadOptions& options) {
   Setup s;
-  readSystem(cfg, baseDirectory, s);
+  LoadOptions o = options;
+  o.loadOnlyInstalled = false;  // (checkHierarchy's)
+  readSystem(cfg, baseDirectory, o, s);
   Builder b(s);
   std::vector<design::ControllerChoice> choices = b.readControllers(cfg, only);  // checkHierarchy's errors, first
   design::Designer designer(s.system, s.simulation.x0);
@@ -585,8 +637,10 @@ Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::ve
     design::ControllerDesign d = designer.design(c);
     s.controllers.push_back({d.name, std::move(d.controller), std::move(d.report)});
   }
+  takeRegistryWarnings(s);
   s.warnings.insert(s.warnings.end(), designer.warnings().begin(), designer.warnings().end());
   for (const auto& w : s.warnings) spdlog::warn("{}", w);
+  s.registry->logWarnings(true);  // (plugins created later: the replicas' solvers)
   return s;
 }
 
@@ -604,11 +658,27 @@ Setup replicate(const Setup& s) {
   return r;
 }
 
-CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only) {
+CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only,
+                           const LoadOptions& options) {
   Setup s;
-  readSystem(cfg, baseDirectory, s);
-  Builder b(s);
   CheckResult r;
+  try {
+    readSystem(cfg, baseDirectory, options, s);
+  } catch (const plugin::PluginNotLoaded& e) {  // the system model (loadOnlyInstalled): only the schema is checked
+    r.notes.push_back("/system/model/plugin: " + std::string(e.what()) +
+                      "; nothing that needs the model was checked (sizes, bounds, gains, targets, the controllers beyond their names)");
+    std::string have;
+    for (auto it = cfg["controllers"].begin(); it != cfg["controllers"].end(); ++it) {
+      have += (have.empty() ? "" : ", ") + it.key();
+      if (only.empty() || std::find(only.begin(), only.end(), it.key()) != only.end()) r.controllers.push_back(it.key());
+    }
+    for (const auto& name : only)  // (readControllers' message)
+      if (!cfg["controllers"].contains(name)) throw ConfigError("/controllers", "no controller named '" + name + "'; this file has: " + have);
+    takeRegistryWarnings(s);
+    r.warnings = s.warnings;
+    return r;
+  }
+  Builder b(s, &r.notes);
   r.nx = s.system.model->nx();
   r.nu = s.system.model->nu();
   {
@@ -617,6 +687,8 @@ CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, co
     std::tie(r.A, r.B) = design::predictionModel(*s.system.model, Eigen::VectorXd::Zero(r.nx), Eigen::VectorXd::Zero(r.nu));
   }
   for (const design::ControllerChoice& d : b.readControllers(cfg, only)) r.controllers.push_back(d.name);
+  takeRegistryWarnings(s);
+  r.warnings = s.warnings;
   return r;
 }
 

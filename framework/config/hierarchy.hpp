@@ -57,10 +57,27 @@ struct Setup {
 /// The JSON Schema of a hierarchy file (closed objects: unknown keys are errors).
 const Json& hierarchySchema();
 
+/// How a hierarchy file may reach plugins. A file's `plugin_paths` are folders next to a file that
+/// may come from anyone: they are searched (before $PCMPC_PLUGIN_PATH and the installed folders)
+/// only when the user allows it; otherwise they are ignored with a start-up warning that names
+/// them, and nothing in them is loaded.
+struct LoadOptions {
+  /// `--allow-file-plugin-paths`, `pcmpc.load(..., allow_file_plugin_paths=True)`; the environment
+  /// variable PCMPC_ALLOW_FILE_PLUGIN_PATHS=1 allows them too (filePluginPathsAllowed).
+  bool allowFilePluginPaths = false;
+  /// checkHierarchy only (`validate --no-sets`): load no library outside the installed plugin
+  /// folders (plugin::Registry::loadOnlyInstalled). A plugin found first elsewhere is checked to
+  /// exist, not loaded; what needs it is not checked, and CheckResult::notes say so.
+  bool loadOnlyInstalled = false;
+};
+/// Whether a file's plugin_paths are searched: the option, or PCMPC_ALLOW_FILE_PLUGIN_PATHS=1.
+bool filePluginPathsAllowed(const LoadOptions& options);
+
 /// Validates and builds everything (loads plugins, designs tubes, tightens sets, checks the
 /// design conditions). `only` restricts to the named controllers (empty: all). Every check of
 /// checkHierarchy runs first, for every controller, before the first set is computed.
-Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {});
+Setup loadSetup(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {},
+                const LoadOptions& options = {});
 
 /// A copy of `s` for another thread: system, simulation and the controllers' read-only design are
 /// shared or copied (no set is recomputed); each controller gets fresh solvers and workspaces
@@ -76,6 +93,10 @@ struct CheckResult {
   bool linear = false;                   ///< the system model has a linear structure (x+ = A x + B u)
   Eigen::MatrixXd A, B;                  ///< its prediction model at the origin (design::predictionModel)
   std::vector<std::string> controllers;  ///< the controllers checked, in the order loadSetup builds them (by name)
+  /// The start-up warnings known without the sets: ignored plugin_paths, plugins that shadow installed ones.
+  std::vector<std::string> warnings;
+  /// What was not checked because a plugin was not loaded (LoadOptions::loadOnlyInstalled).
+  std::vector<std::string> notes;
 };
 
 /// Checks a hierarchy file completely except for the set computations, much faster than
@@ -91,8 +112,12 @@ struct CheckResult {
 /// Not checked (the designs): the LQR gains (a Riccati equation each), the tube design (and
 /// designer options whose size depends on the model, e.g. box half widths), its certificate, the
 /// tightened, terminal and input sets, the compensation check (samples the model over the state
-/// set), EP_stability, x0's feasibility.
-CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {});
+/// set), EP_stability, x0's feasibility. With options.loadOnlyInstalled, a plugin outside the
+/// installed folders is not loaded: without the system model only the schema and the controllers'
+/// names are checked; without a level's model, that controller is not checked further; without a
+/// solver or tube designer, its options are not checked (each said in CheckResult::notes).
+CheckResult checkHierarchy(const Json& cfg, const std::string& baseDirectory, const std::vector<std::string>& only = {},
+                           const LoadOptions& options = {});
 
 /// Pairs of controllers (a, b), a before b in the file's order, that are the same but for their
 /// solvers (every "solver" object set aside, anywhere in them): `pcmpc bench` compares their times.

@@ -132,6 +132,9 @@ Args parse(const std::vector<std::string>& a) {
     } else if (s == "--no-sets") {
       given.push_back(s);
       r.noSets = true;
+    } else if (s == "--allow-file-plugin-paths") {
+      given.push_back(s);
+      r.allowFilePluginPaths = true;
     } else if (s == "-o" || s == "--output") {
       r.out = value("a folder");
     } else if (s == "--repeat") {

@@ -148,9 +148,10 @@ const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--c
        "options:\n"
        "  --repeat R           closed-loop runs per controller (default 20)\n"
        "  -o, --output DIR     also write DIR/bench.json\n"
-       "  --controller NAME    only this controller (repeat for several)\n"
+       "  --controller NAME    only this controller (repeat for several)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "writes: stdout, and DIR/bench.json with -o.\n",
-       {"--repeat", "-o", "--controller"},
+       {"--repeat", "-o", "--controller", "--allow-file-plugin-paths"},
     cmdBench};
 
 }  // namespace pcmpc::cli

@@ -25,6 +25,7 @@ struct Args {
   std::string command, config, out;
   std::vector<std::string> controllers, extra;  ///< extra: further positional arguments (merge, help)
   bool progress = true, strict = false, noSets = false, help = false, version = false, markdown = false;
+  bool allowFilePluginPaths = false;  ///< --allow-file-plugin-paths (config::LoadOptions)
   int runs = 200, jobs = 1, replay = -1;
   std::uint64_t seed = 0;
   std::string shard = "1/1";
@@ -73,7 +74,11 @@ auto inFile(const std::string& file, F&& f) {
 }
 
 
+/// The hierarchy file's load options from the command line (--allow-file-plugin-paths).
+config::LoadOptions loadOptions(const Args& a);
 config::Setup load(const Args& a);
+/// The help line of --allow-file-plugin-paths, for the commands that load a hierarchy file.
+extern const char* const kAllowFilePluginPathsHelp;
 std::string outDir(const Args& a, const config::Setup& s);
 /// A run folder's inputs, as `run` and `montecarlo --replay` write them: DIR/sets.json (the
 /// controllers' sets report) and DIR/disturbance.csv (one row per step), which `plot` reads.

@@ -15,10 +15,22 @@ std::atomic<bool> gInterrupted{false};
 void onSignal(int) { gInterrupted = true; }
 TerminalProgress* gTerminal = nullptr;
 
+const char* const kAllowFilePluginPathsHelp =
+    "  --allow-file-plugin-paths\n"
+    "                       search the file's plugin_paths for plugins, before $PCMPC_PLUGIN_PATH\n"
+    "                       and the installed ones (also PCMPC_ALLOW_FILE_PLUGIN_PATHS=1); without\n"
+    "                       it they are ignored with a warning: only allow a file you trust\n";
+
+config::LoadOptions loadOptions(const Args& a) {
+  config::LoadOptions o;
+  o.allowFilePluginPaths = a.allowFilePluginPaths;
+  return o;
+}
+
 config::Setup load(const Args& a) {
   const json::Json cfg = json::readFile(a.config);
   const std::string base = fs::path(a.config).parent_path().string();
-  return inFile(a.config, [&] { return config::loadSetup(cfg, base, a.controllers); });
+  return inFile(a.config, [&] { return config::loadSetup(cfg, base, a.controllers, loadOptions(a)); });
 }
 
 std::string outDir(const Args& a, const config::Setup& s) {

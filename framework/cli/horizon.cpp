@@ -40,7 +40,7 @@ int cmdHorizon(const Args& a) {
   for (int N = first; N <= a.maxHorizon; ++N) {
     json::Json c = cfg;
     c["controllers"][name]["horizon"] = N;
-    config::Setup s = inFile(a.config, [&] { return config::loadSetup(c, base, {name}); });
+    config::Setup s = inFile(a.config, [&] { return config::loadSetup(c, base, {name}, loadOptions(a)); });
     auto& ctl = *s.controllers.front().controller;
     if (ctl.numLevels() != 1) throw Error("horizon: '" + name + "' is a stack; the search is for one-level controllers");
     ctl.step(0, s.simulation.x0);
@@ -68,13 +68,14 @@ const Command kHorizonCommand = {"horizon", "horizon CONFIG --controller NAME [-
        "  CONFIG               hierarchy file\n"
        "options:\n"
        "  --controller NAME    the controller (required, exactly one; a tmpc controller)\n"
-       "  --max N              largest horizon tried (default 60)\n"
+       "  --max N              largest horizon tried (default 60)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "Each horizon tried prints one line: feasible (solved at x0), infeasible (the solver showed\n"
        "that no plan meets the constraints; for a nonlinear level: it found none, a local verdict), or\n"
        "not solved (it stopped without a verdict: an iteration or time limit, or a numerical failure).\n"
        "writes: stdout only.\n"
        "exit: 4 when no horizon up to N is feasible.\n",
-       {"--controller", "--max"},
+       {"--controller", "--max", "--allow-file-plugin-paths"},
     cmdHorizon};
 
 }  // namespace pcmpc::cli

@@ -58,7 +58,7 @@ int cmdMonteCarlo(const Args& a) {
       const sim::RunResult r = sim::runClosedLoop(*c.controller, first.system, x0, w, &gInterrupted);
       std::vector<std::string> levels;
       for (const auto& st : c.controller->stats()) levels.push_back(st.name);
-      io::writeResults(dir, r, levels);
+      io::writeResults(dir, r, levels, first.registry->loaded());
       std::printf("  %-16s cost %.6g, constraint-violation steps %d, fallbacks %d\n", c.name.c_str(),
                   r.summary.totalCost, r.summary.constraintViolationSteps, r.summary.fallbacks);
     }
@@ -111,14 +111,15 @@ const Command kMontecarloCommand = {"montecarlo", "montecarlo CONFIG [--runs N] 
        "  --shard K/N          only the runs i with i mod N = K-1 (default 1/1); see `pcmpc merge`\n"
        "  --replay I           only run I of the campaign (with --seed S), with full trajectories\n"
        "  -o, --output DIR     campaign folder (default out/<CONFIG name>-montecarlo)\n"
-       "  --controller NAME    only this controller (repeat for several)\n"
+       "  --controller NAME    only this controller (repeat for several)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "writes:\n"
        "  DIR/campaign.json    the campaign's identity and this folder's shard\n"
        "  DIR/runs.jsonl       one record per controller and run, appended as runs end\n"
        "  DIR/report.json      counts and cost quantiles per controller\n"
        "  DIR/run-I/...        with --replay I: sets.json, disturbance and per-controller results as `run`\n"
        "exit: 130 on SIGINT/SIGTERM (finished runs are kept; run the same command to resume).\n",
-       {"--runs", "--seed", "--jobs", "--shard", "--replay", "-o", "--controller"},
+       {"--runs", "--seed", "--jobs", "--shard", "--replay", "-o", "--controller", "--allow-file-plugin-paths"},
     cmdMonteCarlo};
 
 }  // namespace pcmpc::cli

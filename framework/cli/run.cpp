@@ -78,7 +78,7 @@ int cmdRun(const Args& a) {
     sim::RunResult r = sim::runClosedLoop(*c.controller, s.system, s.simulation.x0, w, &gInterrupted, progress);
     std::vector<std::string> names;
     for (const auto& st : c.controller->stats()) names.push_back(st.name);
-    io::writeResults(dir, r, names);
+    io::writeResults(dir, r, names, s.registry->loaded());
     summaries.push_back(r.summary);
     if (!r.summary.error.empty()) {
       if (bar) std::fprintf(stderr, "\n");
@@ -124,15 +124,17 @@ const Command kRunCommand = {"run", "run CONFIG [-o DIR] [--controller NAME]..."
        "  CONFIG               hierarchy file (docs/json-reference.md)\n"
        "options:\n"
        "  -o, --output DIR     output folder (default: the file's output.directory, else out/<CONFIG name>)\n"
-       "  --controller NAME    run only this controller (repeat for several)\n"
+       "  --controller NAME    run only this controller (repeat for several)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "writes:\n"
        "  DIR/sets.json                   tubes, tightened and terminal sets, checks (as `pcmpc sets`)\n"
        "  DIR/disturbance.csv             the disturbance sequence every controller saw\n"
-       "  DIR/<controller>/summary.json   cost, violations, infeasible solves, fallbacks, solve times\n"
+       "  DIR/<controller>/summary.json   cost, violations, infeasible solves, fallbacks, solve times,\n"
+       "                                  the plugins loaded (path, version, SHA-256 of the library)\n"
        "  DIR/<controller>/trajectory.csv per step: x, u, nominal states, costs, solve times\n"
        "exit: 1 when the file is invalid or a controller's run failed (the steps before are saved);\n"
        "130 on SIGINT/SIGTERM (finished steps saved, summaries marked \"complete\": false).\n",
-       {"-o", "--controller"},
+       {"-o", "--controller", "--allow-file-plugin-paths"},
     cmdRun};
 
 }  // namespace pcmpc::cli

@@ -51,9 +51,10 @@ const Command kSetsCommand = {"sets", "sets CONFIG [-o DIR] [--controller NAME].
        "  CONFIG               hierarchy file\n"
        "options:\n"
        "  -o, --output DIR     write DIR/sets.json instead of printing\n"
-       "  --controller NAME    only this controller (repeat for several)\n"
+       "  --controller NAME    only this controller (repeat for several)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "writes: stdout, or DIR/sets.json with -o.\n",
-       {"-o", "--controller"},
+       {"-o", "--controller", "--allow-file-plugin-paths"},
     cmdSets};
 
 }  // namespace pcmpc::cli

@@ -30,10 +30,17 @@ int cmdValidate(const Args& a) {
   if (a.noSets) {
     const json::Json cfg = json::readFile(a.config);
     const std::string base = fs::path(a.config).parent_path().string();
-    const config::CheckResult r = inFile(a.config, [&] { return config::checkHierarchy(cfg, base, a.controllers); });
-    std::printf("%s: valid except for the sets (not built: --no-sets); %zu controller(s):", a.config.c_str(), r.controllers.size());
+    // no library outside the installed plugin folders is loaded: a check that runs no code from
+    // a folder the user did not install (the plugins found elsewhere are checked to exist)
+    config::LoadOptions o = loadOptions(a);
+    o.loadOnlyInstalled = true;
+    const config::CheckResult r = inFile(a.config, [&] { return config::checkHierarchy(cfg, base, a.controllers, o); });
+    std::printf("%s: valid except for the sets (not built: --no-sets)%s; %zu controller(s):", a.config.c_str(),
+                r.notes.empty() ? "" : " and what the plugins not loaded would check (notes below)", r.controllers.size());
     for (const auto& c : r.controllers) std::printf(" %s", c.c_str());
     std::printf("\n");
+    for (const auto& w : r.warnings) std::printf("warning: %s\n", w.c_str());
+    for (const auto& n : r.notes) std::printf("note: %s\n", n.c_str());
     return 0;
   }
   config::Setup s = [&] {
@@ -78,6 +85,7 @@ const Command kValidateCommand = {"validate", "validate CONFIG [--controller NAM
        "Checks the hierarchy file CONFIG and builds every controller (plugins, tubes, tightened and\n"
        "terminal sets, the design conditions), checks that x0 can start, and prints \"valid\" and\n"
        "the start-up warnings. With --no-sets it checks everything but the designs, in milliseconds.\n"
+       "A hierarchy file's plugin_paths are ignored (a warning) unless --allow-file-plugin-paths.\n"
        "\n"
        "arguments:\n"
        "  CONFIG               hierarchy file (docs/json-reference.md)\n"
@@ -86,10 +94,15 @@ const Command kValidateCommand = {"validate", "validate CONFIG [--controller NAM
        "  --strict             every start-up warning is an error: exit 1, listing the warnings\n"
        "  --no-sets            check the schema, every value, shape and size, the gains and the\n"
        "                       plugins' options, but design nothing: no LQR gain, tube or set (their\n"
-       "                       checks and the start-up warnings are left out)\n"
+       "                       checks and the start-up warnings are left out). It loads no plugin\n"
+       "                       outside the installed plugin folders: one found first in\n"
+       "                       $PCMPC_PLUGIN_PATH or the file's plugin_paths is checked to exist, not\n"
+       "                       loaded, and a note says what that left unchecked (its options; for a\n"
+       "                       model, everything that needs its sizes)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "writes: nothing.\n"
        "exit: 1 when the file is invalid (the message names the file and the JSON pointer).\n",
-       {"--controller", "--strict", "--no-sets"},
+       {"--controller", "--strict", "--no-sets", "--allow-file-plugin-paths"},
     cmdValidate};
 
 }  // namespace pcmpc::cli

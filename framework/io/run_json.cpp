@@ -90,11 +90,21 @@ json toJson(const sim::RunSummary& s) {
           {"levels_without_tube_guarantee", uncertified}};
 }
 
-void writeResults(const std::string& dir, const sim::RunResult& r, const std::vector<std::string>& levelNames) {
+json toJson(const std::vector<plugin::LoadedPlugin>& plugins) {
+  json out = json::array();
+  for (const auto& p : plugins)
+    out.push_back({{"family", plugin::toString(p.family)}, {"name", p.name}, {"path", p.path}, {"version", p.version}, {"sha256", p.sha256}});
+  return out;
+}
+
+void writeResults(const std::string& dir, const sim::RunResult& r, const std::vector<std::string>& levelNames,
+                  const std::vector<plugin::LoadedPlugin>& plugins) {
   namespace fs = std::filesystem;
   const fs::path d = fs::path(dir) / r.summary.controller;
   ensureOutputDirectory(d.string());
-  writeFileAtomic((d / "summary.json").string(), toJson(r.summary).dump(2) + "\n");
+  json summary = toJson(r.summary);
+  summary["plugins"] = toJson(plugins);
+  writeFileAtomic((d / "summary.json").string(), summary.dump(2) + "\n");
   std::ostringstream csv;
   const Index n = r.x.rows();
   const Index m = r.steps.empty() ? 0 : r.steps.front().u.size();

@@ -119,16 +119,19 @@ def _read(config, base, who):
     raise TypeError(who + ": expected a file path or a dict, got " + type(config).__name__)
 
 
-def load(config, base=None, controllers=()):
+def load(config, base=None, controllers=(), allow_file_plugin_paths=False):
     """A hierarchy from a file path or a dict (the JSON of a hierarchy file), checked and designed.
 
     Bad input raises ConfigError with the JSON pointer of the mistake as `.pointer`. Relative paths
     in the hierarchy (disturbance files, plugin paths) are resolved against `base`: the file's
-    folder, or the current folder for a dict. `controllers` restricts to the named controllers."""
+    folder, or the current folder for a dict. `controllers` restricts to the named controllers.
+    The hierarchy's `plugin_paths` are searched for plugins only with `allow_file_plugin_paths=True`
+    (or PCMPC_ALLOW_FILE_PLUGIN_PATHS=1): otherwise they are ignored, nothing in them is loaded,
+    and `warnings` says so. Allow them only for a file you trust."""
     cfg, base = _read(config, base, "pcmpc.load")
     if isinstance(controllers, str):
         controllers = [controllers]
-    return Hierarchy(_core._load(cfg, base, list(controllers)), cfg, base)
+    return Hierarchy(_core._load(cfg, base, list(controllers), bool(allow_file_plugin_paths)), cfg, base)
 
 
 def design(system, start, budget_ms, max_levels=4, base=None):

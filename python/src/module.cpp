@@ -55,6 +55,7 @@ struct PyController {
 struct PyResult {
   sim::RunResult run;
   std::vector<std::string> levels;  ///< per-level column names (Controller::stats order)
+  std::vector<plugin::LoadedPlugin> plugins;  ///< the libraries the hierarchy loaded (summary.json's "plugins")
 };
 
 struct Hierarchy {
@@ -71,13 +72,16 @@ struct Hierarchy {
   }
 };
 
-std::shared_ptr<Hierarchy> load(const nlohmann::json& cfg, const std::string& base, const std::vector<std::string>& only) {
+std::shared_ptr<Hierarchy> load(const nlohmann::json& cfg, const std::string& base, const std::vector<std::string>& only,
+                                bool allowFilePluginPaths) {
   auto h = std::make_shared<Hierarchy>();
   h->config = cfg;
   h->base = base;
   {
     py::gil_scoped_release release;
-    h->setup = config::loadSetup(cfg, base, only);
+    config::LoadOptions o;
+    o.allowFilePluginPaths = allowFilePluginPaths;
+    h->setup = config::loadSetup(cfg, base, only, o);
     // as `pcmpc run` and `validate`: x0 outside a controller's feasible region is a start-up warning
     for (const auto& w : config::checkInitialState(h->setup)) {
       spdlog::warn("{}", w);
@@ -399,9 +403,14 @@ PYBIND11_MODULE(_core, m) {
                                for (const auto& st : r.run.steps) p.push_back(st.phaseName());
                                return p;
                              })
-      .def_property_readonly("summary", [](const PyResult& r) { return toPython(io::toJson(r.run.summary)); },
+      .def_property_readonly("summary",
+                             [](const PyResult& r) {
+                               nlohmann::json j = io::toJson(r.run.summary);
+                               j["plugins"] = io::toJson(r.plugins);
+                               return toPython(j);
+                             },
                              "the run's summary, the same as summary.json")
-      .def("save", [](const PyResult& r, const std::string& dir) { io::writeResults(dir, r.run, r.levels); }, py::arg("directory"),
+      .def("save", [](const PyResult& r, const std::string& dir) { io::writeResults(dir, r.run, r.levels, r.plugins); }, py::arg("directory"),
            "writes DIRECTORY/<controller>/{summary.json,trajectory.csv}, as `pcmpc run`");
 
   py::class_<Hierarchy, std::shared_ptr<Hierarchy>>(m, "Hierarchy", "A loaded and designed hierarchy file.")
@@ -436,6 +445,7 @@ PYBIND11_MODULE(_core, m) {
               r->run = sim::runClosedLoop(c, s.system, s.simulation.x0, dist);
             }
             r->levels = levelNames(c);
+            r->plugins = s.registry->loaded();
             return r;
           },
           py::arg("controller"), py::arg("disturbance") = py::none(),
@@ -533,8 +543,10 @@ PYBIND11_MODULE(_core, m) {
 
   m.def(
       "_load",
-      [](py::object cfg, const std::string& base, const std::vector<std::string>& only) { return load(fromPython(cfg), base, only); },
-      py::arg("config"), py::arg("base"), py::arg("only"));
+      [](py::object cfg, const std::string& base, const std::vector<std::string>& only, bool allowFilePluginPaths) {
+        return load(fromPython(cfg), base, only, allowFilePluginPaths);
+      },
+      py::arg("config"), py::arg("base"), py::arg("only"), py::arg("allow_file_plugin_paths") = false);
   m.def(
       "_design",
       [](py::object system, const std::string& base, const std::string& start, double budgetMs, int maxLevels) {

@@ -6,6 +6,7 @@ if(PCMPC_SANITIZE)
   set(PCMPC_TEST_CXX_FLAGS "-fsanitize=address,undefined -fno-omit-frame-pointer")  # plugins must share the host's flags
 endif()
 set(PCMPC_FAULT_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins-faults)
+set(PCMPC_UNTRUSTED_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test-plugins-untrusted)
 configure_file(test_config.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/test_config.hpp.pre @ONLY)
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_config.hpp INPUT ${CMAKE_CURRENT_BINARY_DIR}/test_config.hpp.pre)
 # a model plugin with injectable faults, in its own folder (tests name it in "plugin_paths")
@@ -14,11 +15,17 @@ target_link_libraries(pcmpc-model-faulty PRIVATE pcmpc_framework)
 set_target_properties(pcmpc-model-faulty PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
                       LIBRARY_OUTPUT_DIRECTORY ${PCMPC_FAULT_PLUGIN_DIR})
 
+# not a plugin, named as the installed model plugin double-integrator, whose static initialiser
+# writes a marker file: a hierarchy file's plugin_paths naming its folder must not load it unless allowed
+add_library(pcmpc-test-not-a-plugin MODULE plugins/not_a_plugin.cpp)
+set_target_properties(pcmpc-test-not-a-plugin PROPERTIES PREFIX "" OUTPUT_NAME pcmpc-model-double-integrator
+                      LIBRARY_OUTPUT_DIRECTORY ${PCMPC_UNTRUSTED_PLUGIN_DIR})
+
 function(pcmpc_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE pcmpc_framework GTest::gtest_main ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
-  add_dependencies(${name} pcmpc-runtime pcmpc-model-faulty pcmpc-embed-example)  # the command, every plugin, the test plugin, the embedding example
+  add_dependencies(${name} pcmpc-runtime pcmpc-model-faulty pcmpc-test-not-a-plugin pcmpc-embed-example)  # the command, every plugin, the test plugins, the embedding example
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${PCMPC_TEST_ENV}")
 endfunction()
 
@@ -32,6 +39,7 @@ pcmpc_test(test_qp_solvers)
 pcmpc_test(test_hot_start pcmpc_goldfarb_idnani)
 pcmpc_test(test_sparse_ipm)
 pcmpc_test(test_plugin_registry)
+pcmpc_test(test_plugin_safety)
 pcmpc_test(test_plugin_options)
 pcmpc_test(test_models)
 pcmpc_test(test_model_error)

@@ -38,7 +38,7 @@ struct Outcome {
 Outcome run(const std::string& name, const Json& cfg, const std::string& extra = "") {
   const fs::path dir = e2e::scratch(name);
   const std::string file = e2e::writeConfig(dir, cfg);
-  return {runCli("run " + file + " -o " + (dir / "out").string() + " --no-progress " + extra), dir / "out"};
+  return {runCli("run " + file + " -o " + (dir / "out").string() + " --no-progress --allow-file-plugin-paths " + extra), dir / "out"};
 }
 
 }  // namespace

@@ -52,11 +52,13 @@ Failure createError(const std::string& plugin, const Json& options, const std::s
   return f;
 }
 
-// What building the hierarchy throws.
+// What building the hierarchy throws (its plugin_paths, the test plugin's folder, allowed).
 Failure loadError(const Json& cfg) {
   Failure f;
   try {
-    config::loadSetup(cfg, "");
+    config::LoadOptions o;
+    o.allowFilePluginPaths = true;
+    config::loadSetup(cfg, "", {}, o);
   } catch (const pcmpc::ConfigError& e) {
     f = {true, true, e.pointer(), e.what()};
   } catch (const Error& e) {

@@ -140,7 +140,7 @@ TEST(MonteCarlo, RunsThatFailAreRecordedWithTheirErrorAndTheCampaignGoesOn) {
   cfg["plugin_paths"] = {PCMPC_FAULT_PLUGIN_DIR};
   cfg["system"]["model"] = {{"plugin", "faulty"}, {"options", {{"fault", "throw"}, {"in", "calc"}, {"after_calls", 300}}}};
   const fs::path dir = e2e::scratch("mc-faulty");
-  const e2e::Cli r = runCli("montecarlo " + e2e::writeConfig(dir, cfg) + " --runs 3 --jobs 2 -o " + (dir / "c").string());
+  const e2e::Cli r = runCli("montecarlo " + e2e::writeConfig(dir, cfg) + " --runs 3 --jobs 2 --allow-file-plugin-paths -o " + (dir / "c").string());
   ASSERT_EQ(r.rc, 0) << r.out;
   const Json c = report(dir / "c")["controllers"]["tmpc-extended"];
   EXPECT_EQ(c["failed_runs"], 3);

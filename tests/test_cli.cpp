@@ -78,7 +78,8 @@ TEST(Cli, HelpOfEachCommandGoesToStdoutAndMatchesCommandDashDashHelp) {
 TEST(Cli, EachCommandTakesExactlyTheOptionsItsHelpLists) {
   const std::map<std::string, std::string> values = {
       {"-o", "d"},          {"--controller", "c"}, {"--strict", ""},   {"--repeat", "2"}, {"--max", "3"},    {"--options", "{}"},
-      {"--box", "[1]"},     {"--runs", "2"},       {"--seed", "1"},    {"--jobs", "1"},   {"--shard", "1/1"}, {"--replay", "0"}};
+      {"--box", "[1]"},     {"--runs", "2"},       {"--seed", "1"},    {"--jobs", "1"},   {"--shard", "1/1"}, {"--replay", "0"},
+      {"--allow-file-plugin-paths", ""}};
   for (const auto& c : kCommands) {
     const std::string help = runCli("help " + c, kStdout).out;
     const std::string usageLines = help.substr(0, help.find("\n\n"));

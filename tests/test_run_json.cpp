@@ -81,5 +81,14 @@ TEST(RunJson, TheTrajectoryHasOneRowPerStepWithItsColumns) {
                     "viol_tube[c/parent 1],ms[c/child],ms[c/parent 1],ms_total");
   EXPECT_EQ(row0, "0,P1,4,-0.5,3,7,10,10,0,0,0,0,0.25,0.5,1");
   EXPECT_EQ(row1, "1,P1,2,-1.5,2,7,11,21,0,0,0,0.001,0.25,0.5,1");
-  EXPECT_EQ(json::readFile((dir / "c" / "summary.json").string()), io::toJson(aRun().summary));
+  json::Json summary = io::toJson(aRun().summary);
+  summary["plugins"] = json::Json::array();  // (none given)
+  EXPECT_EQ(json::readFile((dir / "c" / "summary.json").string()), summary);
+  // the libraries loaded, as plugin::Registry::loaded records them
+  const plugin::LoadedPlugin lib{plugin::Family::QpSolver, "dense-active-set", "1.0.0", "/x/pcmpc-qp-dense-active-set.so",
+                                 std::string(64, 'a')};
+  io::writeResults(dir.string(), aRun(), {"c/child", "c/parent 1"}, {lib});
+  EXPECT_EQ(json::readFile((dir / "c" / "summary.json").string())["plugins"],
+            json::Json::parse(R"([{"family": "qp_solver", "name": "dense-active-set", "path": "/x/pcmpc-qp-dense-active-set.so",
+                                   "version": "1.0.0", "sha256": ")" + std::string(64, 'a') + R"("}])"));
 }

@@ -137,7 +137,7 @@ int cmdBench(const Args& a) {
 }
 
 extern const Command kBenchCommand;
-const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--controller NAME]...",
+const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--controller NAME]... [--allow-file-plugin-paths]",
        "per-iteration and per-level solve times over R closed-loop runs",
        "Runs every controller of CONFIG R times on the same disturbance and prints per-iteration and\n"
        "per-level solve times (median, p95, p99, mean, max) and solver iterations, the ratio of every stack to\n"

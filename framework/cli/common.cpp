@@ -16,8 +16,7 @@ void onSignal(int) { gInterrupted = true; }
 TerminalProgress* gTerminal = nullptr;
 
 const char* const kAllowFilePluginPathsHelp =
-    "  --allow-file-plugin-paths\n"
-    "                       search the file's plugin_paths for plugins, before $PCMPC_PLUGIN_PATH\n"
+    "  --allow-file-plugin-paths  search the file's plugin_paths for plugins, before $PCMPC_PLUGIN_PATH\n"
     "                       and the installed ones (also PCMPC_ALLOW_FILE_PLUGIN_PATHS=1); without\n"
     "                       it they are ignored with a warning: only allow a file you trust\n";
 

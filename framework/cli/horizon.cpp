@@ -59,7 +59,7 @@ int cmdHorizon(const Args& a) {
 }
 
 extern const Command kHorizonCommand;
-const Command kHorizonCommand = {"horizon", "horizon CONFIG --controller NAME [--max N]",
+const Command kHorizonCommand = {"horizon", "horizon CONFIG --controller NAME [--max N] [--allow-file-plugin-paths]",
        "smallest horizon feasible at x0 (one-level controllers)",
        "Tries horizons from the controller's own up to N and prints the first one from which the\n"
        "one-level controller NAME's problem is feasible at x0.\n"

@@ -93,7 +93,7 @@ int cmdMonteCarlo(const Args& a) {
 }
 
 extern const Command kMontecarloCommand;
-const Command kMontecarloCommand = {"montecarlo", "montecarlo CONFIG [--runs N] [--seed S] [--jobs J] [--shard K/N] [-o DIR] [--controller NAME]...",
+const Command kMontecarloCommand = {"montecarlo", "montecarlo CONFIG [--runs N] [--seed S] [--jobs J] [--shard K/N] [-o DIR] [--controller NAME]... [--allow-file-plugin-paths]",
        "N closed-loop runs per controller (uniform and vertex disturbances),\n"
        "DIR/{campaign.json,runs.jsonl,report.json}; resumes an interrupted DIR;\n"
        "with --seed S --replay I: run I of the campaign with full trajectories (DIR/run-I/...)",

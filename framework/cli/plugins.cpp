@@ -61,8 +61,10 @@ extern const Command kPluginsCommand;
 const Command kPluginsCommand = {"plugins", "plugins [--markdown]", "list the plugins on the search path with their options",
        "Lists the plugin search path and every plugin found on it (family, name, version,\n"
        "description) with its options, types and defaults; libraries that cannot be loaded are\n"
-       "listed with the reason. The search path: the hierarchy file's plugin_paths (not used here),\n"
-       "$PCMPC_PLUGIN_PATH, the build tree's or the install prefix's plugin folder.\n"
+       "listed with the reason. The search path: a hierarchy file's plugin_paths (when allowed with\n"
+       "--allow-file-plugin-paths; not used here), $PCMPC_PLUGIN_PATH, the build tree's or the install\n"
+       "prefix's plugin folder (the installed ones). A plugin in $PCMPC_PLUGIN_PATH that shadows an\n"
+       "installed one of the same file name is a warning naming both.\n"
        "\n"
        "options:\n"
        "  --markdown           the option tables of docs/plugin-options.md instead\n"

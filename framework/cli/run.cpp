@@ -115,7 +115,7 @@ int cmdRun(const Args& a) {
 }
 
 extern const Command kRunCommand;
-const Command kRunCommand = {"run", "run CONFIG [-o DIR] [--controller NAME]...",
+const Command kRunCommand = {"run", "run CONFIG [-o DIR] [--controller NAME]... [--allow-file-plugin-paths]",
        "closed-loop runs, summary table, DIR/<controller>/{summary.json,trajectory.csv}",
        "Builds the controllers of the hierarchy file CONFIG, runs each in closed loop on the same\n"
        "disturbance sequence, prints the sets each was built with and a summary table.\n"

@@ -41,7 +41,7 @@ int cmdSets(const Args& a) {
 }
 
 extern const Command kSetsCommand;
-const Command kSetsCommand = {"sets", "sets CONFIG [-o DIR] [--controller NAME]...",
+const Command kSetsCommand = {"sets", "sets CONFIG [-o DIR] [--controller NAME]... [--allow-file-plugin-paths]",
        "tubes, tightened sets, terminal sets, ray-shooting distances (JSON)",
        "Builds the controllers of CONFIG and prints their sets report as JSON: per controller and\n"
        "level the model, gains, terminal cost, tube, tightened state and input boxes, terminal set,\n"

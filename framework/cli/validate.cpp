@@ -80,7 +80,7 @@ int cmdValidate(const Args& a) {
 }
 
 extern const Command kValidateCommand;
-const Command kValidateCommand = {"validate", "validate CONFIG [--controller NAME]... [--strict | --no-sets]",
+const Command kValidateCommand = {"validate", "validate CONFIG [--controller NAME]... [--strict | --no-sets] [--allow-file-plugin-paths]",
        "check a hierarchy file (and build every controller)",
        "Checks the hierarchy file CONFIG and builds every controller (plugins, tubes, tightened and\n"
        "terminal sets, the design conditions), checks that x0 can start, and prints \"valid\" and\n"

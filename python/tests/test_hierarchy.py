@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import pcmpc
-from conftest import example, run_cli
+from conftest import CLI, example, run_cli
 
 TIMING = {"solve_time_ms", "step_latency_ms", "max_wait_ms"}
 
@@ -128,3 +128,45 @@ def test_a_given_disturbance_must_be_two_dimensional(cs1):
     with pytest.raises(pcmpc.Error, match="2-D array"):
         cs1.run("tmpc", np.zeros(2))
     assert cs1.run("tmpc", np.zeros((2, 7))).summary["steps"] == 7  # as many steps as columns
+
+
+def _shared_file(tmp_path):
+    """Case study 1's TMPC in a file whose plugin_paths name a folder beside it holding a library
+    named as the installed double-integrator that is no plugin: its static initialiser writes the
+    file $PCMPC_TEST_UNTRUSTED_MARKER (tests/plugins/not_a_plugin.cpp)."""
+    import shutil
+
+    lib = "pcmpc-model-double-integrator.so"
+    build = os.path.dirname(os.path.dirname(os.path.abspath(CLI)))
+    (tmp_path / "plugins").mkdir()
+    shutil.copy(os.path.join(build, "test-plugins-untrusted", lib), tmp_path / "plugins" / lib)
+    cfg = json.load(open(example("cs1-linear.json")))
+    cfg["controllers"] = {"tmpc": cfg["controllers"]["tmpc"]}
+    cfg.pop("reference", None)
+    cfg["simulation"]["steps"] = 5
+    cfg["plugin_paths"] = ["plugins"]
+    path = tmp_path / "shared.json"
+    path.write_text(json.dumps(cfg))
+    return str(path), tmp_path / "marker"
+
+
+def test_a_files_plugin_paths_are_ignored_unless_allowed(tmp_path, monkeypatch):
+    path, marker = _shared_file(tmp_path)
+    monkeypatch.setenv("PCMPC_TEST_UNTRUSTED_MARKER", str(marker))
+    monkeypatch.delenv("PCMPC_ALLOW_FILE_PLUGIN_PATHS", raising=False)
+    h = pcmpc.load(path)
+    assert not marker.exists(), "the library beside the file was loaded"
+    assert any(w.startswith("/plugin_paths: ignored") for w in h.warnings), h.warnings
+    # the run's summary records the installed plugins it loaded, with their SHA-256
+    plugins = h.run("tmpc").summary["plugins"]
+    assert {(p["family"], p["name"]) for p in plugins} >= {("model", "double-integrator")}, plugins
+    for p in plugins:
+        assert p["path"].endswith(os.path.join("plugins", "pcmpc-" + {"model": "model", "qp_solver": "qp", "nlp_solver": "nlp",
+                                                                     "tube_designer": "tube"}[p["family"]] + "-" + p["name"] + ".so"))
+        assert len(p["sha256"]) == 64 and p["version"]
+    # allowed: the folder is searched first, its library is loaded and is no plugin
+    with pytest.raises(pcmpc.ConfigError) as e:
+        pcmpc.load(path, allow_file_plugin_paths=True)
+    assert e.value.pointer == "/system/model/plugin"
+    assert "not a pcmpc plugin" in str(e.value)
+    assert marker.exists()

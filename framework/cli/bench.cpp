@@ -137,7 +137,7 @@ int cmdBench(const Args& a) {
 }
 
 extern const Command kBenchCommand;
-const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--controller NAME]...",
+const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--controller NAME]... [--allow-file-plugin-paths]",
        "per-iteration and per-level solve times over R closed-loop runs",
        "Runs every controller of CONFIG R times on the same disturbance and prints per-iteration and\n"
        "per-level solve times (median, p95, p99, mean, max) and solver iterations, the ratio of every stack to\n"
@@ -148,9 +148,10 @@ const Command kBenchCommand = {"bench", "bench CONFIG [--repeat R] [-o DIR] [--c
        "options:\n"
        "  --repeat R           closed-loop runs per controller (default 20)\n"
        "  -o, --output DIR     also write DIR/bench.json\n"
-       "  --controller NAME    only this controller (repeat for several)\n"
+       "  --controller NAME    only this controller (repeat for several)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "writes: stdout, and DIR/bench.json with -o.\n",
-       {"--repeat", "-o", "--controller"},
+       {"--repeat", "-o", "--controller", "--allow-file-plugin-paths"},
     cmdBench};
 
 }  // namespace pcmpc::cli

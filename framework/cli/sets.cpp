@@ -41,7 +41,7 @@ int cmdSets(const Args& a) {
 }
 
 extern const Command kSetsCommand;
-const Command kSetsCommand = {"sets", "sets CONFIG [-o DIR] [--controller NAME]...",
+const Command kSetsCommand = {"sets", "sets CONFIG [-o DIR] [--controller NAME]... [--allow-file-plugin-paths]",
        "tubes, tightened sets, terminal sets, ray-shooting distances (JSON)",
        "Builds the controllers of CONFIG and prints their sets report as JSON: per controller and\n"
        "level the model, gains, terminal cost, tube, tightened state and input boxes, terminal set,\n"
@@ -51,9 +51,10 @@ const Command kSetsCommand = {"sets", "sets CONFIG [-o DIR] [--controller NAME].
        "  CONFIG               hierarchy file\n"
        "options:\n"
        "  -o, --output DIR     write DIR/sets.json instead of printing\n"
-       "  --controller NAME    only this controller (repeat for several)\n"
+       "  --controller NAME    only this controller (repeat for several)\n" +
+           std::string(kAllowFilePluginPathsHelp) +
        "writes: stdout, or DIR/sets.json with -o.\n",
-       {"-o", "--controller"},
+       {"-o", "--controller", "--allow-file-plugin-paths"},
     cmdSets};
 
 }  // namespace pcmpc::cli

@@ -48,6 +48,7 @@ pcmpc_test(test_model_options)
 pcmpc_test(test_level)
 pcmpc_test(test_design)
 pcmpc_test(test_reach)
+pcmpc_test(test_async_parent)
 if(NOT PCMPC_SANITIZE)  # it replaces malloc, which the sanitizers own
   pcmpc_test(test_allocations)
   target_link_libraries(test_allocations PRIVATE dl)

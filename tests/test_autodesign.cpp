@@ -150,7 +150,7 @@ TEST(Autodesign, CaseStudy1FromTheSegmentToThePapersStartNeedsTwoLevels) {
   pcmpc::config::Setup s = pcmpc::config::loadSetup(shorter, "", {"tmpc"});
   auto& c = *s.controllers.front().controller;
   c.step(0, Eigen::Vector2d(2700, 0));
-  EXPECT_GT(c.stats().front().fallbacks, 0) << "horizon " << N - 1 << " should be infeasible at 2700";
+  EXPECT_GT(c.stats().front().infeasible, 0) << "horizon " << N - 1 << " should be infeasible at 2700";
   // the report: a reason for every choice, every certificate held
   for (const auto& l : o.design)
     for (const auto& ch : l.choices) EXPECT_FALSE(ch.reason.empty()) << l.name << " " << ch.what;

@@ -259,10 +259,10 @@ TEST(ConfigErrors, AsynchronousParentsAreRefusedWhereTheArgumentDoesNotHold) {
   c = base();
   c["controllers"]["tmpc"]["async"] = {{"delay", 1}};
   expectError(c, "/controllers/tmpc/async", "only a Parent");
-  c = base();
+  c = base();  // the worker solves the Parent's own problem (no fixed z_0): any QP solver
   c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 2}};
   c["controllers"]["parent-child"]["levels"][0]["solver"] = {{"plugin", "sparse-ipm"}};
-  expectError(c, pp + "/solver", "condensed QP");
+  EXPECT_EQ(errorOf(c), "<no error>");
   c = base();
   c["controllers"]["parent-child"]["levels"][0]["async"] = {{"delay", 2}};
   c["controllers"]["parent-child"]["resolve_trigger"] = "paper";

@@ -193,7 +193,10 @@ TEST(ExamplesE2E, CaseStudy2WithTheIpoptChild) {
   const Json pc = summary(dir / "out", "parent-child");
   EXPECT_TRUE(pc["converged"].get<bool>());
   EXPECT_EQ(pc["max_constraint_violation"].get<double>(), 0.0);
-  EXPECT_GE(pc["fallbacks_per_level"]["parent-child/child"].get<int>(), 1);  // the first corridor problems
+  // the first corridor problems are infeasible (Theorem 2's premise fails near x0): solved with the
+  // smallest feasible inflation of the corridor, not the warm start
+  EXPECT_GE(pc["inflated_solves_per_level"]["parent-child/child"].get<int>(), 1);
+  EXPECT_EQ(pc["fallbacks"].get<int>(), 0);
 }
 
 TEST(ExamplesE2E, InterruptKeepsTheStepsDoneAndMarksTheSummaryIncomplete) {
@@ -334,6 +337,10 @@ TEST(ExamplesE2E, SparseAndDenseQpSolversGiveTheSameClosedLoops) {
                                (level.contains("solver") && level["solver"].value("plugin", "") == "sqp");
         if (nonlinear) return;
         level["solver"] = Json{{"plugin", plugin}};
+        // an infeasible problem (three-level's parent-child starts outside its region) on the
+        // warm start: the inflation search would turn the solvers' 1e-9 differences at a
+        // degenerate minimal inflation into different plans; the paper's problems are compared
+        level["on_infeasible"] = "warm-start";
         ++linearLevels;
       };
       for (auto& [cname, c] : j["controllers"].items()) {

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <random>
 #include <optional>
 #include <sstream>
 
@@ -32,7 +33,11 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using json::Json;
 
-constexpr double kFeasible = -1e-6;  // a ray margin t - 1 at least this counts as reaching the point
+constexpr double kFeasible = 0.0;  // a ray margin t - 1 at least this counts as reaching the point (no point outside)
+// A nonlinear top level's feasible region is no polytope: besides the region's points, its first
+// problem is solved from this many uniform points of the region's box (seeded), and the region is
+// reported as sampled, not certified.
+constexpr int kInteriorSamples = 1000;
 constexpr int kMaxTmpcHorizon = 400;
 constexpr int kMaxSecondaryHorizon = 60;
 // A Parent tube takes at most this share of the state room around its target left by the levels
@@ -519,23 +524,56 @@ Outcome designHierarchy(const Request& req) {
     // a nonlinear TMPC's feasible region is not a polytope: its first problem is solved from every
     // start point (the horizon search of `pcmpc horizon`)
     maxTmpc = 64;
+    // (infeasible counts too: an inflated first solve is no start)
     tmpcCovers = [&](int N) {
       config::Setup s = D.load({{"candidate", D.tmpc(N)}}, inside);
       auto& c = *s.controllers.front().controller;
       for (const auto& p : pts) {
         c.reset();
         c.step(0, p);
-        if (c.stats().front().fallbacks != 0) return false;
+        if (c.stats().front().fallbacks != 0 || c.stats().front().infeasible != 0) return false;
       }
       return true;
     };
   }
+  // the interior of the region for a nonlinear top: kInteriorSamples uniform points of its box
+  std::vector<VectorXd> interior;
+  if (!D.linear && !region.fromFile) {
+    std::mt19937_64 g(1);
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    for (int i = 0; i < kInteriorSamples; ++i) {
+      VectorXd p(D.n);
+      for (Index j = 0; j < D.n; ++j) p(j) = region.lower(j) + U(g) * (region.upper(j) - region.lower(j));
+      interior.push_back(p);
+    }
+  }
+  auto interiorFails = [&](int N) {  // the first interior point whose first problem fails, or -1
+    config::Setup s = D.load({{"candidate", D.tmpc(N)}}, inside);
+    auto& c = *s.controllers.front().controller;
+    for (size_t i = 0; i < interior.size(); ++i) {
+      c.reset();
+      c.step(0, interior[i]);
+      if (c.stats().front().fallbacks != 0 || c.stats().front().infeasible != 0) return static_cast<long>(i);
+    }
+    return -1L;
+  };
   {
     int hi = 2;
     while (hi <= maxTmpc && !tmpcCovers(hi)) hi *= 2;
     if (hi <= maxTmpc || tmpcCovers(maxTmpc)) {
       hi = std::min(hi, maxTmpc);
       tmpcN = smallest(std::max(1, hi / 2), hi, tmpcCovers);
+      // a nonlinear top: the horizon found from the region's points must also start from the
+      // interior samples; else it grows until it does
+      while (tmpcN && !interior.empty() && interiorFails(*tmpcN) >= 0) {
+        if (*tmpcN >= maxTmpc) {
+          D.notes.push_back("the conventional TMPC cannot start from every sampled interior point with a horizon up to " +
+                            std::to_string(maxTmpc) + "; the file has none");
+          tmpcN.reset();
+          break;
+        }
+        tmpcN = std::min(maxTmpc, *tmpcN + std::max(1, *tmpcN / 4));
+      }
     } else {
       D.notes.push_back("the conventional TMPC cannot start from every point with a horizon up to " + std::to_string(maxTmpc) +
                         "; the file has none");
@@ -791,9 +829,16 @@ Outcome designHierarchy(const Request& req) {
                             rr.margin >= kFeasible,
                             "worst margin " + num(rr.margin) + (rr.worst >= 0 ? " at " + str(pts[static_cast<size_t>(rr.worst)]) : std::string())});
       }
-      else if (tmpcN && ctl.numLevels() == 1)
-        o.checks.push_back({c.name + ": every start point feasible (its first nonlinear problem solved from each of the " + std::to_string(pts.size()) + ")",
-                            tmpcCovers(*tmpcN), "horizon " + std::to_string(*tmpcN)});
+      else if (tmpcN && ctl.numLevels() == 1) {
+        // sampled, not certified: a nonlinear problem's feasible region is no polytope
+        const long bad = interior.empty() ? -1L : interiorFails(*tmpcN);
+        o.checks.push_back({c.name + ": every start point feasible, sampled (its first nonlinear problem solved from each of the " +
+                                std::to_string(pts.size()) + " region points and " + std::to_string(interior.size()) +
+                                " uniform points of the region, seed 1; the region is sampled, not certified)",
+                            tmpcCovers(*tmpcN) && bad < 0,
+                            "horizon " + std::to_string(*tmpcN) + (bad >= 0 ? ", fails at " + str(interior[static_cast<size_t>(bad)]) : std::string())});
+        o.regionGuarantee = "sampled";
+      }
       if (ctl.numLevels() > 1)
         o.checks.push_back({c.name + ": nesting (M_l < N_l - N_(l-1), update periods nest, tightened sets nonempty)", true, "checked by the loader"});
     }
@@ -865,6 +910,7 @@ Json toJson(const Outcome& o) {
   Json pts = Json::array();
   for (const auto& p : o.start.points) pts.push_back(vec(p));
   j["start_points"] = pts;
+  j["region_guarantee"] = o.regionGuarantee;
   return j;
 }
 

@@ -83,11 +83,15 @@ struct Outcome {
   std::vector<std::string> notes;  ///< what the search tried and dropped
   double designSeconds = 0.0;
   StartRegion start;               ///< the region as read
+  /// How the designed controller's start from the whole region is shown: "certified" (linear top:
+  /// ray-shooting LPs from every corner, the region convex) or "sampled" (a nonlinear top: its first
+  /// problem solved from the corners and kInteriorSamples uniform interior points).
+  std::string regionGuarantee = "certified";
 };
 
 /// The outcome as JSON: {"hierarchy", "levels", "design": [{"name", "choices": [{"what", "value",
 /// "reason"}]}], "checks": [{"what", "holds", "detail"}], "timing": [{"controller", "median_ms",
-/// "mean_ms", "p99_ms", "max_ms", "runs", "steps"}], "notes", "design_seconds", "start_points"}.
+/// "mean_ms", "p99_ms", "max_ms", "runs", "steps"}], "notes", "design_seconds", "start_points", "region_guarantee"}.
 json::Json toJson(const Outcome& o);
 
 /// Designs the hierarchy. Throws pcmpc::Error when the region cannot be covered within the budget

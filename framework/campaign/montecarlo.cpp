@@ -65,6 +65,7 @@ json recordFromSummary(json rec, const sim::RunSummary& s) {
   rec["deadline_iterates_applied"] = s.deadlineIteratesApplied;
   rec["async_plans_adopted"] = s.async.adopted;
   rec["async_plans_late"] = s.async.late;
+  rec["async_plans_rejected"] = s.async.rejected;
   rec["input_saturations"] = s.inputSaturations;
   rec["converged"] = s.converged;
   rec["ms_per_iteration_mean"] = s.perIteration.mean;  // timing (ms_*): not reproducible
@@ -299,7 +300,7 @@ json campaignReport(const json& identity, std::vector<json> records) {
     auto summarise = [&](const std::string& kind) {
       int n = 0, complete = 0, errors = 0, cvRuns = 0, cvSteps = 0, tube = 0, tubeRuns = 0, infeasible = 0, infRuns = 0,
           fallbacks = 0, fbRuns = 0, converged = 0, saturations = 0, stateSteps = 0, inputSteps = 0, deferred = 0,
-          deadlineFallbacks = 0, deadlineIterates = 0, asyncAdopted = 0, asyncLate = 0;
+          deadlineFallbacks = 0, deadlineIterates = 0, asyncAdopted = 0, asyncLate = 0, asyncRejected = 0;
       double maxViol = 0;
       std::vector<double> costs;
       json perLevel = json::object();
@@ -332,6 +333,7 @@ json campaignReport(const json& identity, std::vector<json> records) {
         deadlineFallbacks += r.value("deadline_fallbacks", 0);
         deadlineIterates += r.value("deadline_iterates_applied", 0);
         asyncAdopted += r.value("async_plans_adopted", 0);
+        asyncRejected += r.value("async_plans_rejected", 0);
         asyncLate += r.value("async_plans_late", 0);
         converged += r["converged"].get<bool>();
         costs.push_back(r["total_cost"].get<double>());
@@ -354,6 +356,7 @@ json campaignReport(const json& identity, std::vector<json> records) {
                 {"deadline_fallbacks", deadlineFallbacks},
                 {"deadline_iterates_applied", deadlineIterates},
                 {"async_plans_adopted", asyncAdopted},
+                {"async_plans_rejected", asyncRejected},
                 {"async_plans_late", asyncLate},
                 {"input_saturations", saturations},
                 {"deferred_handovers", deferred},

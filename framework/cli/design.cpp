@@ -48,7 +48,7 @@ int cmdDesign(const Args& a) {
     const Table t({{"choice", 24, true}, {"value", 44, true}, {"reason", 0, true}});
     for (const auto& c : l.choices) t.row({c.what, c.value, c.reason});
   }
-  std::printf("\ncertificates\n");
+  std::printf("\ncertificates (the start region: %s)\n", o.regionGuarantee.c_str());
   const Table ct({{"holds", 5, true}, {"check", 0, true}});
   for (const auto& c : o.checks) ct.row({c.holds ? "yes" : "NO", c.what + ": " + c.detail});
   std::printf("\npredicted per-step time (closed-loop runs from the farthest start points)\n");

@@ -112,6 +112,7 @@ const Json& levelSchema() {
                "properties": {"plugin": {"type": "string"}, "options": {"type": "object"}}},
     "row_screening": {"type": "boolean"},
     "deadline_ms": {"type": "number", "exclusiveMinimum": 0},
+    "on_infeasible": {"enum": ["inflate", "warm-start"]},
     "async": {"type": "object", "additionalProperties": false, "required": ["delay"],
               "properties": {"delay": {"type": "integer", "minimum": 1}, "budget_ms": {"type": "number", "exclusiveMinimum": 0},
                              "wait": {"type": "boolean"}}},
@@ -329,6 +330,7 @@ class Builder {
     // solver: created (its options checked)
     s.rowScreening = j.value("row_screening", true);
     s.deadlineMs = j.value("deadline_ms", 0.0);
+    s.inflateOnInfeasible = j.value("on_infeasible", std::string("inflate")) == "inflate";
     if (j.contains("async")) {
       const Json& a = j["async"];
       s.asyncDelay = a["delay"].get<int>();
@@ -414,8 +416,9 @@ class Builder {
     secLevel.erase("blocking");
     const Json& props = levelSchema()["properties"];
     for (auto it = sec.begin(); it != sec.end(); ++it) {
-      if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set" && it.key() != "deadline_ms")
-        throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set, deadline_ms)");
+      if (it.key() != "horizon" && it.key() != "terminal" && it.key() != "solver" && it.key() != "input_set" && it.key() != "deadline_ms" &&
+          it.key() != "on_infeasible")
+        throw ConfigError(ptr(secp, it.key()), "unknown key (known keys: horizon, terminal, solver, input_set, deadline_ms, on_infeasible)");
       validate(it.value(), props[it.key()], ptr(secp, it.key()));  // before "terminal" is looked into
       secLevel[it.key()] = it.value();
     }

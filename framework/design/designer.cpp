@@ -903,7 +903,7 @@ void checkStack(const ControllerChoice& d) {
       throw ConfigError(ptr(upPtr, "update_every"), "must be below N_parent - N_child = " + std::to_string(up.horizon) + " - " +
                                                         std::to_string(low.horizon) + " = " + std::to_string(up.horizon - low.horizon) +
                                                         " so the Parent's corridor covers the level below until its next solve");
-    if (up.asyncDelay > 0) {  // DESIGN section 8: 1 <= d <= M, top Parent of a bi-level stack
+    if (up.asyncDelay > 0) {  // 1 <= d <= M, top Parent of a bi-level stack (docs/composing-hierarchies.md)
       const std::string ap = ptr(upPtr, "async");
       if (d.levels.size() != 2)
         throw ConfigError(ap, "an asynchronous Parent is supported on the top Parent of a bi-level stack (this stack has " +
@@ -912,9 +912,6 @@ void checkStack(const ControllerChoice& d) {
         throw ConfigError(ptr(ap, "delay"), "must be at most update_every = " + std::to_string(up.updateEvery) +
                                                 " (one plan in flight at a time)");
       if (!up.linear) throw ConfigError(ap, "an asynchronous Parent must be a linear level");
-      if (up.qp && up.qp->staged())
-        throw ConfigError(ptr(upPtr, "solver"), "an asynchronous Parent's fixed initial state is an equality of the condensed QP: use "
-                                                "\"dense-active-set\", \"ipopt\" or \"auto\", not '" + up.qp->name() + "'");
     }
     if (low.asyncDelay > 0) throw ConfigError(ptr(d.levels[l - 1].pointer, "async"), "only a Parent can be asynchronous");
     if (up.updateEvery % low.updateEvery != 0)

@@ -24,6 +24,9 @@ struct LevelStats {
   /// plans dropped (a forced synchronous re-solve, a phase switch); synchronous solves (the first
   /// plan, forced re-solves, an old plan that no longer covers the Child).
   int asyncAdopted = 0, asyncLate = 0, asyncDropped = 0, asyncSynchronous = 0;
+  /// Asynchronous plans refused at their step: the Child's latest prediction lay outside the new
+  /// plan's tube there (Theorem 2's premise checked), so the old plan was kept.
+  int asyncRejected = 0;
   double asyncMaxWaitMs = 0.0;  ///< longest wait of an adoption step for the worker (not step latency)
   /// Level 0 (Child, secondary): steps with x_k outside z_{k|k-1} (+) E_0 (Theorem 2's premise).
   /// Level l >= 1: new plans of level l-1 with some step j outside z^l_j (+) E_l (Theorem 1).
@@ -37,6 +40,10 @@ struct LevelStats {
   /// feasible: a first solve with no earlier plan, or Theorem 2's premise broken below a failed
   /// Parent): from such a step on, no guarantee of paper Theorems 1-2 holds for the run.
   int fallbacksWithoutGuarantee = 0;
+  /// Infeasible problems solved with their tube rows inflated (LevelSpec::inflateOnInfeasible), and
+  /// the largest inflation applied: the plan leaves the paper's tube rows by at most that factor.
+  int inflatedSolves = 0;
+  double maxInflation = 0.0;
   std::vector<double> solveMs;
   std::vector<double> iterations;  ///< solver iterations per solve
 };

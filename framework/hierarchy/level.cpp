@@ -316,6 +316,7 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
     // paper eqs. (initi2)/(initi): anchor in {z_0} (+) E  <=>  -H_E z_0 <= h_E - H_E anchor
     auto b = st.add(0, -1, negTubeH_);
     b = E.h();
+    if (req.tubeInflation > 0 && !underParent) b *= 1.0 + req.tubeInflation;  // the top level's fallback (LevelRequest)
     subProduct(E.H(), req.anchor.data(), b.data());
   }
   // paper eq. (state): z_i in X_l for i = 1..N (and i = 0 for a tube with a sampled model-error bound)
@@ -330,7 +331,8 @@ void Level::build(const LevelRequest& req, bool dense, Structure& st) const {
     // paper eq. (state2): z_j in {z^P_j} (+) E_P for j = 0..N
     const sets::Polytope& EP = req.parentSpec->tube.polytope;
     const Index epOff = st.usedRows;
-    for (int j = 0; j <= N; ++j) st.add(j, -1, EP.H()) = EP.h();
+    const double grow = 1.0 + std::max(0.0, req.tubeInflation);  // 1: the paper's corridor (LevelRequest::tubeInflation)
+    for (int j = 0; j <= N; ++j) st.add(j, -1, EP.H()) = grow * EP.h();
     runProduct<Into::Add>(EP.H(), req.parent->state(req.k).data(), N + 1, st.bAll.data() + epOff);
   } else {
     // paper eq. (input): v in V_l, one input per block
@@ -1236,6 +1238,7 @@ LevelResult Level::solve(const LevelRequest& req) {
 void Level::solve(const LevelRequest& req, LevelResult& res) {
   const auto t0 = std::chrono::steady_clock::now();
   res.solved = res.infeasible = res.deadlineFallback = res.deadlineIterate = false;
+  res.inflation = std::max(0.0, req.tubeInflation);
   res.status = LevelStatus::NumericalFailure;
   res.fault.clear();
   res.solveMs = 0.0;

@@ -66,6 +66,10 @@ struct LevelSpec {
   bool rowScreening = true;
   /// Deadline mode: wall-clock budget of one solve in ms (build, candidate and solve), 0 for none.
   double deadlineMs = 0.0;
+  /// A problem the solver finds infeasible is solved again with its tube rows inflated by the
+  /// smallest factor that makes it feasible (StackController; "on_infeasible": "inflate"), before
+  /// the warm start is applied; false: the warm start at once ("warm-start").
+  bool inflateOnInfeasible = true;
   /// Asynchronous Parent (DESIGN section 8; top Parent of a bi-level stack): its solve starts at k on
   /// a worker thread, from its own prediction z^P_{k+d} as a fixed initial state, and its plan is
   /// adopted at k + d. 0: synchronous.
@@ -102,6 +106,11 @@ struct LevelRequest {
   /// z_0 = anchor exactly instead of anchor in {z_0} (+) E (an asynchronous Parent's plan starts
   /// from its own earlier prediction; condensed QP levels only).
   bool fixInitialState = false;
+  /// The rows that tie the level to what it starts from are built with (1 + tubeInflation) times
+  /// their polytope's offsets: under a parent the corridor z_j in z^P_j (+) (1 + a) E_P (paper eq.
+  /// state2), as the top level the initial tube anchor in z_0 (+) (1 + a) E (eq. initi). 0: the
+  /// paper's problem. Only the right-hand sides change (the set-ups are the same).
+  double tubeInflation = 0.0;
 };
 
 /// How a level's solve ended (the solver's status, or why there was no solve).
@@ -142,6 +151,9 @@ struct LevelResult {
   /// start) was applied; not counted as a solver failure.
   bool deadlineFallback = false;
   bool deadlineIterate = false;  ///< ... and the solver's last iterate replaced the candidate (feasible, cheaper)
+  /// The plan solves the problem with its tube rows inflated by this factor (LevelRequest::
+  /// tubeInflation; StackController's fallback for an infeasible problem), 0 for the paper's problem.
+  double inflation = 0.0;
 };
 
 /// Solver "auto" takes the stage-structured solver when the condensed QP would have more than

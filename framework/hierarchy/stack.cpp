@@ -74,8 +74,10 @@ void countFailure(LevelStats& st, const LevelResult& r, bool iterateApplied) {
 }  // namespace
 
 // The asynchronous Parent's worker: one thread, started on the first launch, solving one request at
-// a time on the Parent's Level (which the main thread does not touch while a plan is in flight).
+// a time on its own replica of the Parent's Level (so a synchronous solve of the Parent, forced on
+// the main thread, never waits for a plan in flight: that plan is dropped when it arrives).
 struct StackController::AsyncWorker {
+  std::unique_ptr<Level> own;  ///< the Parent's level, replicated (its own solvers and workspaces)
   std::mutex mu;
   std::condition_variable cv;
   std::thread thread;
@@ -87,7 +89,8 @@ struct StackController::AsyncWorker {
   std::exception_ptr error;
   // main thread only
   bool inFlight = false;
-  long adoptAt = -1;  ///< -1: the plan in flight was given up (late), dropped when it arrives
+  long adoptAt = -1;  ///< -1: the plan in flight was given up (late, superseded), dropped when it arrives
+  Eigen::VectorXd anchor;  ///< the Child's prediction z^C_{adoptAt} the plan was made for (its row initi2)
 
   void run() {
     std::unique_lock<std::mutex> lock(mu);
@@ -156,6 +159,13 @@ StackController::AsyncHandle& StackController::AsyncHandle::operator=(const Asyn
 StackController::AsyncHandle::AsyncHandle(AsyncHandle&&) noexcept = default;
 StackController::AsyncHandle& StackController::AsyncHandle::operator=(AsyncHandle&&) noexcept = default;
 
+void StackController::giveUpAsync() {
+  AsyncWorker& w = *async_.worker;
+  if (!w.inFlight || w.adoptAt < 0) return;
+  w.adoptAt = -1;  // dropped when it arrives (the worker's own level: nothing here waits for it)
+  ++stats_[1].asyncDropped;
+}
+
 void StackController::dropAsync() {
   AsyncWorker& w = *async_.worker;
   if (!w.inFlight) return;
@@ -176,6 +186,10 @@ double StackController::adoptAsync(long k) {
     return 0.0;
   }
   if (w.adoptAt != k) return 0.0;
+  if (resolveAt_ >= 0 && resolveAt_ <= k) {  // a synchronous re-solve is forced at this step: it replaces the plan
+    giveUpAsync();
+    return 0.0;
+  }
   if (!ps.asyncWait && !w.ready()) {  // a real-time loop: not ready at its step, the old plan stays
     ++st.asyncLate;
     w.adoptAt = -1;
@@ -189,7 +203,20 @@ double StackController::adoptAsync(long k) {
   countSolve(st, r);
   const bool late = ps.asyncBudgetMs > 0 && r.solveMs > ps.asyncBudgetMs;
   if (r.solved && !late) {
-    plans_[1] = std::move(r.plan);  // starts at k: z^P_0 = the old plan's z^P_k (DESIGN section 8)
+    // Theorem 2's premise under the new plan, checked: the Child's latest prediction for k lies in
+    // z^{P,new}_k (+) E^P. The plan was made for the Child's prediction at launch, z^C_{k|k-d-1};
+    // the Child's plans made since may have moved it (docs/composing-hierarchies.md, "An
+    // asynchronous Parent"). If it does not, the old plan, whose corridor the Child's plan keeps,
+    // stays.
+    const Plan& child = plans_[0];
+    const double out = child.covers(k, 0) ? ps.tube.polytope.distance(child.state(k) - r.plan.state(k)) : 0.0;
+    if (child.covers(k, 0) && out > kTubeTolerance.at(child.state(k), r.plan.state(k))) {
+      ++st.asyncRejected;
+      spdlog::debug("{}: k={} the asynchronous {} plan leaves the Child's prediction outside its tube (by {:.3g}); keeping the old plan",
+                    name_, k, ps.name, out);
+      return waited;
+    }
+    plans_[1] = std::move(r.plan);  // starts at k, anchored to the Child's prediction (launchAsync)
     lastSolve_[1] = k;
     ++st.asyncAdopted;
   } else if (late) {
@@ -209,23 +236,70 @@ double StackController::adoptAsync(long k) {
   return waited;
 }
 
+void StackController::solveInflated(Level& L, LevelRequest& req, LevelResult& r) {
+  // paper Theorem 2: a level's problem is feasible when its premise holds; when it fails (a model
+  // error outside W^P, x outside the feasible region), the plan of the smallest tube inflation that
+  // the solver finds feasible leaves the tube by the least (bracketed by factors of 4 from 0.01 up
+  // to 100, then bisected to 1 % of the bracket); otherwise the warm start follows
+  double ms = r.solveMs, lo = 0.0, hi = 0.0;
+  bool found = false;
+  for (double a = 0.01; a <= 100.0 && !found; a *= 4.0) {
+    req.tubeInflation = a;
+    L.solve(req, inflateTrial_);
+    ms += inflateTrial_.solveMs;
+    if (inflateTrial_.solved) {
+      found = true;
+      hi = a;
+      std::swap(inflateBest_, inflateTrial_);
+    } else if (!inflateTrial_.infeasible) {
+      break;  // the solver failed otherwise: no inflation is known to help
+    } else {
+      lo = a;
+    }
+  }
+  for (int it = 0; found && hi - lo > 0.01 * hi && hi > 1e-12 && it < 60; ++it) {
+    req.tubeInflation = 0.5 * (lo + hi);
+    L.solve(req, inflateTrial_);
+    ms += inflateTrial_.solveMs;
+    if (inflateTrial_.solved) {
+      hi = req.tubeInflation;
+      std::swap(inflateBest_, inflateTrial_);
+    } else {
+      lo = req.tubeInflation;
+    }
+  }
+  req.tubeInflation = 0.0;
+  if (found) {
+    // the warm start and its violation stay those of the paper's problem
+    std::swap(inflateBest_.warmStart, r.warmStart);
+    inflateBest_.warmStartViolation = r.warmStartViolation;
+    std::swap(r, inflateBest_);
+    r.infeasible = false;
+  }
+  r.solveMs = ms;
+}
+
 void StackController::launchAsync(long k) {
   AsyncWorker& w = *async_.worker;
   const LevelSpec& ps = levels_[1].spec();
   const long d = ps.asyncDelay;
   const Plan& old = plans_[1];
   if (w.inFlight || lastSolve_[1] < 0 || k + d - lastSolve_[1] < ps.updateEvery || !old.covers(k + d, 0)) return;
-  // DESIGN section 8: the plan for k + d starts from the Parent's own prediction z^{P,old}_{k+d}
-  // (known now, deterministic); the Child's prediction for k + d lies in z^{P,old}_{k+d} (+) E^P by
-  // the old corridor, Theorem 2's premise under the new plan.
+  // The plan for k + d is the synchronous Parent's problem at k + d (paper eq. Parent, initi2),
+  // anchored to the Child's latest prediction for k + d, z^C_{k+d|k-1} (it carries the measurements
+  // up to x_{k-1}): feasible, since that prediction lies in the old corridor z^{P,old}_{k+d} (+) E^P
+  // and the old plan's tail is a point of the problem. Its warm start is that tail. At k + d the
+  // premise of Theorem 2 under the new plan is checked (adoptAsync).
+  const Plan& child = plans_[0];
+  w.anchor = child.covers(k + d, 0) ? VectorXd(child.state(k + d)) : VectorXd(old.state(k + d));
   w.previous = old;
   w.req.k = k + d;
-  w.req.anchor = old.state(k + d);
-  w.req.warmStartState = w.req.anchor;
-  w.req.fixInitialState = true;
+  w.req.anchor = w.anchor;
+  w.req.warmStartState = old.state(k + d);
+  w.req.fixInitialState = false;
   w.req.parent = nullptr;
   w.req.parentSpec = nullptr;
-  w.launch(levels_[1], k + d);
+  w.launch(*w.own, k + d);
 }
 
 StackController::StackController(std::string name, std::vector<LevelSpec> levels, std::optional<LevelSpec> secondary)
@@ -240,8 +314,7 @@ StackController::StackController(std::string name, std::vector<LevelSpec> levels
       throw Error(s.name + ": an asynchronous Parent must be the top Parent of a bi-level stack (deeper stacks: DESIGN section 8)");
     if (s.asyncDelay > s.updateEvery)
       throw Error(s.name + ": the asynchronous delay " + std::to_string(s.asyncDelay) + " exceeds update_every " + std::to_string(s.updateEvery));
-    if (!s.linear || !s.qp || s.qp->staged())
-      throw Error(s.name + ": an asynchronous Parent needs a linear level with a condensed QP solver (its fixed initial state is an equality)");
+    if (!s.linear) throw Error(s.name + ": an asynchronous Parent needs a linear level");
   }
   prepareLevels();
   reset();
@@ -253,7 +326,10 @@ void StackController::prepareLevels() {
   // that its Hessians are the newest in a solver's cache of factorisations)
   for (size_t l = 0; l < levels_.size(); ++l) {
     levels_[l].prepare(nullptr);
-    if (levels_[l].spec().asyncDelay > 0) levels_[l].prepare(nullptr, true);
+    if (levels_[l].spec().asyncDelay > 0) {  // the worker's own replica, as the top level
+      async_.worker->own = std::make_unique<Level>(levels_[l].replica());
+      async_.worker->own->prepare(nullptr);
+    }
     if (l + 1 < levels_.size()) levels_[l].prepare(&levels_[l + 1].spec());
   }
   if (secondary_) secondary_->prepare(nullptr);
@@ -270,6 +346,7 @@ StackController StackController::replica() const {
 
 void StackController::reset() {
   dropAsync();
+  if (async_.worker->own) async_.worker->own->reset();
   for (auto& l : levels_) l.reset();
   if (secondary_) secondary_->reset();
   plans_.assign(levels_.size(), Plan{});
@@ -427,11 +504,8 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
   for (int l = top_; l >= 0; --l) {
     if (async && l == 0) launchAsync(k);  // before the Child's solve, which it overlaps
     if (!due[static_cast<size_t>(l)]) continue;
-    if (async && l == 1) {  // a synchronous solve of the asynchronous Parent: its plan in flight is dropped
-      if (async_.worker->inFlight) {
-        stats_[1].asyncDropped += async_.worker->adoptAt >= 0;
-        dropAsync();
-      }
+    if (async && l == 1) {  // a synchronous solve of the asynchronous Parent: its plan in flight is given up, not awaited
+      giveUpAsync();
       ++stats_[1].asyncSynchronous;
     }
     Level& L = levelAt(l);
@@ -463,12 +537,27 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
     if (!(l == 0 && handover)) L.solve(req, r);  // the hand-over step solved the secondary above
     const size_t si = l == 0 ? lowStats : static_cast<size_t>(l);
     LevelStats& st = stats_[si];
+    if (!r.solved && r.infeasible && !r.deadlineFallback && L.spec().inflateOnInfeasible && !(l == 0 && handover)) {
+      solveInflated(L, req, r);
+      if (r.solved) {
+        ++st.inflatedSolves;
+        ++st.infeasible;  // the paper's problem was infeasible
+        st.maxInflation = std::max(st.maxInflation, r.inflation);
+        const auto loud = st.inflatedSolves == 1 ? spdlog::level::warn : spdlog::level::info;
+        spdlog::log(loud, "{}: k={} {} problem infeasible; applying the plan of its smallest feasible inflation of the {} by {:.4g} "
+                    "(the plan may leave the paper's tube by that factor: the guarantees of paper Theorems 1-2 do not hold at this step)",
+                    name_, k, L.spec().name, req.parent ? "corridor z^P (+) E_P" : "initial tube x in z_0 (+) E", r.inflation);
+      }
+    }
     countSolve(st, r);
     rec.levelMs[si] = r.solveMs;
     if (req.parent) st.maxWarmStartViolation = std::max(st.maxWarmStartViolation, r.warmStartViolation);
     lastSolve_[static_cast<size_t>(l)] = k;
     if (r.solved) {
       mine = r.plan;
+      // an inflated Child plan may leave the Parent's corridor (Theorem 1): the Child invokes the
+      // Parent as after a failed solve, so that its next plan is anchored to this one
+      if (l == 0 && r.inflation > 0 && top_ > 0 && trigger_ == ResolveTrigger::TubeExit) forceResolve(k + 1, true);
       continue;
     }
     const int belowHorizon = l > 0 ? levels_[static_cast<size_t>(l - 1)].spec().horizon : 0;

@@ -110,11 +110,17 @@ class StackController final : public Controller {
   AsyncHandle async_;
   bool asyncMode() const { return levels_.size() == 2 && levels_[1].spec().asyncDelay > 0; }
   void dropAsync();  ///< waits for a plan in flight and drops it
+  void giveUpAsync();  ///< the plan in flight, if any, is dropped when it arrives (no wait); counted as dropped
   double adoptAsync(long k);  ///< the plan due at k, if any; returns the wait in ms
   void launchAsync(long k);
   int triggered_ = 0, deferredHandovers_ = 0;
   long lastK_ = -1;  ///< the last step (phaseNote)
   void prepareLevels();  ///< set-up of every level's roles (Level::prepare)
+  /// After an infeasible solve of `L` for `req`: the smallest inflation of its tube rows (LevelRequest::
+  /// tubeInflation) that the solver finds feasible, to about 1 % of it, into `r` (r.solved, r.inflation);
+  /// `r` unchanged but for its time when none up to 100 is. `req` is left as it came.
+  void solveInflated(Level& L, LevelRequest& req, LevelResult& r);
+  LevelResult inflateTrial_, inflateBest_;
 };
 
 }  // namespace pcmpc::hierarchy

@@ -19,7 +19,7 @@ json toJson(const sim::TimeStats& t) {
 json toJson(const sim::RunSummary& s) {
   json tube = json::object(), tubeMax = json::object(), times = json::object(), warm = json::object(),
        residuals = json::object(), infeasiblePer = json::object(), fallbackPer = json::object(),
-       deadlinePer = json::object(), unguaranteedPer = json::object();
+       deadlinePer = json::object(), unguaranteedPer = json::object(), inflatedPer = json::object(), inflationMax = json::object();
   for (const auto& l : s.levels) {
     tube[l.name] = l.tubeViolations;
     tubeMax[l.name] = l.maxTubeViolation;
@@ -30,6 +30,8 @@ json toJson(const sim::RunSummary& s) {
     fallbackPer[l.name] = l.fallbacks;
     deadlinePer[l.name] = l.deadlineFallbacks;
     unguaranteedPer[l.name] = l.fallbacksWithoutGuarantee;
+    inflatedPer[l.name] = l.inflatedSolves;
+    inflationMax[l.name] = l.maxInflation;
   }
   times["per_iteration"] = toJson(s.perIteration);
   // how far each level's tube guarantee is proven (tube/guarantee.hpp): certified, sampled, none
@@ -72,6 +74,9 @@ json toJson(const sim::RunSummary& s) {
           {"infeasible_solves_per_level", infeasiblePer},
           {"fallbacks", s.fallbacks},
           {"fallbacks_per_level", fallbackPer},
+          {"inflated_solves", s.inflatedSolves},
+          {"inflated_solves_per_level", inflatedPer},
+          {"max_inflation_per_level", inflationMax},
           {"fallbacks_without_guarantee", s.fallbacksWithoutGuarantee},
           {"fallbacks_without_guarantee_per_level", unguaranteedPer},
           {"deadline_fallbacks", s.deadlineFallbacks},
@@ -79,7 +84,7 @@ json toJson(const sim::RunSummary& s) {
           {"deadline_iterates_applied", s.deadlineIteratesApplied},
           {"step_latency_ms", {{"p50", s.perIteration.median}, {"p99", s.perIteration.p99}, {"max", s.perIteration.max}}},
           {"async_parent", {{"adopted", s.async.adopted}, {"late", s.async.late}, {"dropped", s.async.dropped},
-                            {"synchronous", s.async.synchronous}, {"max_wait_ms", s.async.maxWaitMs}}},
+                            {"synchronous", s.async.synchronous}, {"rejected", s.async.rejected}, {"max_wait_ms", s.async.maxWaitMs}}},
           {"triggered_parent_resolves", s.triggeredParentResolves},
           {"deferred_handovers", s.deferredHandovers},
           {"phase_switch_steps", s.phaseSwitchSteps},

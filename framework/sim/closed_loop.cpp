@@ -107,6 +107,8 @@ RunResult runClosedLoop(hierarchy::Controller& c, const design::System& sys, con
     l.fallbacks = st.fallbacks;
     l.deadlineFallbacks = st.deadlineFallbacks;
     l.fallbacksWithoutGuarantee = st.fallbacksWithoutGuarantee;
+    l.inflatedSolves = st.inflatedSolves;
+    l.maxInflation = st.maxInflation;
     l.solveMs = timeStats(st.solveMs);
     if (std::isfinite(st.maxWarmStartViolation)) l.maxWarmStartViolation = st.maxWarmStartViolation;
     s.levels.push_back(std::move(l));
@@ -114,11 +116,13 @@ RunResult runClosedLoop(hierarchy::Controller& c, const design::System& sys, con
     s.fallbacks += st.fallbacks;
     s.deadlineFallbacks += st.deadlineFallbacks;
     s.fallbacksWithoutGuarantee += st.fallbacksWithoutGuarantee;
+    s.inflatedSolves += st.inflatedSolves;
     s.deadlineIteratesApplied += st.deadlineIterates;
     s.async.adopted += st.asyncAdopted;
     s.async.late += st.asyncLate;
     s.async.dropped += st.asyncDropped;
     s.async.synchronous += st.asyncSynchronous;
+    s.async.rejected += st.asyncRejected;
     s.async.maxWaitMs = std::max(s.async.maxWaitMs, st.asyncMaxWaitMs);
   }
   std::vector<double> total;

@@ -29,13 +29,15 @@ struct LevelSummary {
   double maxResidual = 0.0;
   int infeasible = 0, fallbacks = 0, deadlineFallbacks = 0;
   int fallbacksWithoutGuarantee = 0;  ///< hierarchy::LevelStats::fallbacksWithoutGuarantee
+  int inflatedSolves = 0;             ///< hierarchy::LevelStats::inflatedSolves
+  double maxInflation = 0.0;
   TimeStats solveMs;
   std::optional<double> maxWarmStartViolation;  ///< levels under a parent (Theorem 2's warm start)
 };
 
 /// The asynchronous Parent's counts, summed over the levels (hierarchy::LevelStats).
 struct AsyncSummary {
-  int adopted = 0, late = 0, dropped = 0, synchronous = 0;
+  int adopted = 0, late = 0, dropped = 0, synchronous = 0, rejected = 0;
   double maxWaitMs = 0.0;
 };
 
@@ -57,6 +59,7 @@ struct RunSummary {
   std::vector<LevelSummary> levels;
   int infeasibleSolves = 0, fallbacks = 0, deadlineFallbacks = 0, deadlineIteratesApplied = 0;
   int fallbacksWithoutGuarantee = 0;  ///< summed over the levels
+  int inflatedSolves = 0;             ///< summed over the levels
   TimeStats perIteration;  ///< the step's computation (StepRecord::totalMs); the step latency
   AsyncSummary async;
   int triggeredParentResolves = 0, deferredHandovers = 0;

@@ -49,6 +49,7 @@ pcmpc_test(test_level)
 pcmpc_test(test_design)
 pcmpc_test(test_reach)
 pcmpc_test(test_async_parent)
+pcmpc_test(test_theorem1_count)
 if(NOT PCMPC_SANITIZE)  # it replaces malloc, which the sanitizers own
   pcmpc_test(test_allocations)
   target_link_libraries(test_allocations PRIVATE dl)

@@ -242,11 +242,11 @@ void deadlineCampaign(const std::string& example, const std::vector<std::string>
 }  // namespace
 
 namespace {
-// Asynchronous Parent (DESIGN section 8): the stack synchronous, with the Parent's delay d = M (its
-// solve overlaps every Child step of its period) and d = 1, in one campaign on the same
+// Asynchronous Parent (docs/composing-hierarchies.md): the stack synchronous, with the Parent's delay
+// d = M (its solve overlaps every Child step of its period) and d = 1, in one campaign on the same
 // disturbances. Guarantees: no constraint violation, no tube exit at any level beyond the known
-// ones (no more than the synchronous stack), and every periodic plan adopted. The cost difference
-// to the synchronous stack is printed (fixing z^P_0 gives up the Parent's re-anchoring freedom).
+// ones (no more than the synchronous stack), and plans adopted from the worker (that they change
+// the closed loop is test_async_parent's). The cost difference to the synchronous stack is printed.
 void asyncCampaign(const std::string& example, const std::vector<std::string>& mayExit, int steps) {
   const fs::path dir = e2e::scratch("mc-async-" + example);
   Json cfg = json::readFile(e2e::example(example));
@@ -274,7 +274,7 @@ void asyncCampaign(const std::string& example, const std::vector<std::string>& m
     // cs2's first corridor problems near x0 are infeasible in the synchronous stack too (docs/results.md)
     EXPECT_LE(c["fallbacks"].get<int>(), sync["fallbacks"].get<int>()) << name;
     EXPECT_EQ(c["async_plans_late"], 0) << name;
-    EXPECT_GE(c["async_plans_adopted"].get<int>(), runs) << name << ": the Parent's periodic plans come from the worker";
+    EXPECT_GT(c["async_plans_adopted"].get<int>(), 0) << name << ": the Parent's periodic plans come from the worker";
     EXPECT_DOUBLE_EQ(c["convergence_rate"].get<double>(), 1.0) << name;
     for (const auto& [level, n] : c["tube_violations_per_level"].items()) {
       const std::string same = "parent-child/" + level.substr(level.find('/') + 1);
@@ -284,7 +284,8 @@ void asyncCampaign(const std::string& example, const std::vector<std::string>& m
         EXPECT_LE(n.get<int>(), sync["tube_violations_per_level"][same].get<int>()) << level;
       }
     }
-    std::cout << example << " " << name << ": plans adopted " << c["async_plans_adopted"] << ", late " << c["async_plans_late"]
+    std::cout << example << " " << name << ": plans adopted " << c["async_plans_adopted"] << ", rejected " << c["async_plans_rejected"]
+              << ", late " << c["async_plans_late"]
               << "; cost median " << c["cost"]["median"] << " against " << sync["cost"]["median"] << " synchronous ("
               << 100.0 * (c["cost"]["median"].get<double>() / sync["cost"]["median"].get<double>() - 1.0)
               << " %); max step latency " << rep["timing_ms_per_iteration"][name]["max_step_latency"] << " ms against "

@@ -15,10 +15,6 @@ namespace pcmpc::hierarchy {
 
 using Eigen::VectorXd;
 
-namespace {
-// Largest distance of the states of `lower` at times k..k+N (N its horizon) beyond the tube
-// z^up_j (+) E around `upper`'s states (paper eq. state2 / Theorem 1), and whether any exceeds the
-// tolerance.
 std::pair<double, bool> planOutsideTube(const Plan& lower, const Plan& upper, const sets::Polytope& E, long k, VectorXd& diff) {
   // round-off of a solved plan scales with the plan's largest state, not with each state's own
   const long last = std::min(lower.lastState(), upper.lastState());
@@ -37,7 +33,6 @@ std::pair<double, bool> planOutsideTube(const Plan& lower, const Plan& upper, co
   }
   return {worst, out};
 }
-}  // namespace
 
 namespace {
 // The status of a solve for a log line at `lvl`, built only when the line is logged (a step that

@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hierarchy/controller.hpp"
@@ -26,6 +27,12 @@ struct TubeTolerance {
   }
 };
 inline constexpr TubeTolerance kTubeTolerance{};
+
+/// Theorem 1 / paper eq. (state2), as every new plan of a level is counted against its parent's:
+/// the largest distance of `lower`'s states at every time from k to the end of the shorter plan
+/// beyond the tube z^up_t (+) E around `upper`'s states, and whether any exceeds kTubeTolerance (its
+/// norms taken over the plans). `diff` is scratch (size n).
+std::pair<double, bool> planOutsideTube(const Plan& lower, const Plan& upper, const sets::Polytope& E, long k, Eigen::VectorXd& diff);
 
 /// When the Parents are re-solved besides their update period.
 enum class ResolveTrigger {

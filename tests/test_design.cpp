@@ -271,3 +271,52 @@ TEST(Design, AModelErrorTubeStillRejectsTheSystemsDisturbance) {
   EXPECT_NEAR(l.tightenedState.lower(0), -50 + l.maxAbsE(0), 1e-9);
   EXPECT_NEAR(l.tightenedInput.upper(0), 5 - l.maxAbsKe(0), 1e-9);
 }
+
+// A Parent's hand-given W^P (its tube designer's `disturbance`) is checked against the gap between
+// the model below and the Parent's prediction, f_below(x, u) - (A x + B u), over the box the level
+// below stays in: case study 2's gap is sin x1 - 0.46 x1 in x2 (2.79 at |x1| = 4 pi / 3, computed
+// here in closed form), which the paper's 0.4 does not cover: 'none'. A W^P that covers the gap
+// makes the Parent 'sampled' (the gap above a nonlinear level is sampled, not proven); above a
+// linear level with the same (A, B) the gap is 0 exactly: 'certified'.
+TEST(Design, AParentsDisturbanceIsCheckedAgainstTheGapToTheModelBelow) {
+  json::Json c = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs2-nonlinear.json");
+  {
+    const config::Setup s = config::loadSetup(c, "", {"parent-child"});
+    const auto& parent = s.controllers[0].controller->level(1).spec();
+    EXPECT_EQ(parent.tube.guarantee.state, tube::Guarantee::None) << parent.tube.guarantee.note;
+    const double x1 = 4.0 * M_PI / 3.0, gap = std::abs(std::sin(x1) - 0.46 * x1);  // the largest |x1| the Child reaches
+    EXPECT_NEAR(gap, 2.79, 0.01);
+    char want[32];
+    std::snprintf(want, sizeof want, "%.4g", gap);
+    EXPECT_NE(parent.tube.guarantee.note.find(want), std::string::npos) << parent.tube.guarantee.note << " (want " << want << ")";
+    bool warned = false;
+    for (const auto& w : s.warnings) warned = warned || w.find("parent 1") != std::string::npos && w.find("does not cover") != std::string::npos;
+    EXPECT_TRUE(warned);
+  }
+  // the Child kept to |x_i| <= 2: there max |sin x1 - 0.46 x1| = 0.385 (at cos x1 = 0.46), inside
+  // the paper's 0.4: covered, by samples
+  c["controllers"]["parent-child"]["levels"][1]["state_set"] = {{"half_widths", {2.0, 2.0}}};
+  c["simulation"]["x0"] = {1.0, 1.0};
+  {
+    const config::Setup s = config::loadSetup(c, "", {"parent-child"});
+    const auto& parent = s.controllers[0].controller->level(1).spec();
+    EXPECT_EQ(parent.tube.guarantee.state, tube::Guarantee::Sampled) << parent.tube.guarantee.note;
+    const double x1 = std::acos(0.46);
+    EXPECT_NEAR(std::sin(x1) - 0.46 * x1, 0.385, 0.001);
+  }
+  json::Json lin = json::readFile(std::string(PCMPC_SOURCE_DIR) + "/examples/cs1-linear.json");
+  {
+    const config::Setup s = config::loadSetup(lin, "", {"parent-child"});
+    EXPECT_EQ(s.controllers[0].controller->level(1).spec().tube.guarantee.state, tube::Guarantee::Certified);
+  }
+  // a Parent predicting with another linear model than the Child's: the exact affine gap
+  // (A_b - A) x + (B_b - B) u over the Child's box is not covered by a W^P of {0}
+  lin["controllers"]["parent-child"]["levels"][0]["model"] = {{"plugin", "linear"},
+                                                              {"options", {{"A", {{1, 1}, {0, 1.001}}}, {"B", {{0}, {1}}}}}};
+  {
+    const config::Setup s = config::loadSetup(lin, "", {"parent-child"});
+    const auto& g = s.controllers[0].controller->level(1).spec().tube.guarantee;
+    EXPECT_EQ(g.state, tube::Guarantee::None) << g.note;
+    EXPECT_NE(g.note.find("exact: both linear"), std::string::npos) << g.note;
+  }
+}

@@ -78,15 +78,30 @@ struct Case {
   std::string file, controller;
 };
 
+// A stable linear system whose reach along x1 is bounded by z_0 in X: a TMPC whose tube absorbed a
+// (here zero) model-error bound constrains z_0 too (LevelSpec::initialStateInX). z_1 = 0.5 z_0 + v
+// alone would allow z_0 up to about 2 (|v| <= 0.1); z_0 in X allows about 1 - |e|.
+json::Json stableSystem() {
+  return json::Json::parse(R"({
+    "system": {"model": {"plugin": "linear", "options": {"A": [[0.5, 0], [0, 0.5]], "B": [[1, 0], [0, 1]]}},
+               "state_bounds": {"lower": [-1, -1], "upper": [1, 1]}, "input_bounds": {"lower": [-0.2, -0.2], "upper": [0.2, 0.2]},
+               "disturbance": {"lower": [-0.01, -0.01], "upper": [0.01, 0.01]}},
+    "cost": {"Q": [[1, 0], [0, 1]], "R": [[1, 0], [0, 1]]},
+    "controllers": {"tmpc": {"type": "tmpc", "horizon": 5, "ancillary": {"K": [[0, 0], [0, 0]]},
+                             "tube": {"designer": "mrpi-outer", "model_error": {}}, "terminal": {"set": "max-invariant"}}},
+    "simulation": {"x0": [0.9, 0], "steps": 5}})");
+}
+
 }  // namespace
 
 TEST(Reach, TheReportedReachNeverExceedsTheLevelsOwnFirstProblem) {
   const std::vector<Case> cases = {{"cs1-linear.json", "tmpc"},          {"cs1-linear.json", "parent-child"},
                                    {"cs2-nonlinear.json", "parent-child"}, {"cart-pole.json", "parent-child"},
-                                   {"triple-integrator.json", "three-level"}, {"point-mass-2d.json", "parent-child"}};
+                                   {"triple-integrator.json", "three-level"}, {"point-mass-2d.json", "parent-child"},
+                                   {"stable", "tmpc"}};
   for (const Case& c : cases) {
     SCOPED_TRACE(c.file + " " + c.controller);
-    auto s = config::loadSetup(example(c.file), "", {c.controller});
+    auto s = config::loadSetup(c.file == "stable" ? stableSystem() : example(c.file), "", {c.controller});
     ASSERT_EQ(s.controllers.size(), 1u);
     const auto& cs = s.controllers[0];
     ASSERT_TRUE(cs.report.ray.has_value());

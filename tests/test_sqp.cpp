@@ -180,3 +180,33 @@ TEST(Sqp, AStartOutsideAVariableBoundIsRestoredWhenItsMultiplierExceedsOne) {
   EXPECT_NEAR(r.x(0), 1.0, 1e-9);
   EXPECT_LE(r.iterations, 3);
 }
+
+// A real-time iteration's point (status one iteration) is applied rolled out through the model: the
+// Child's plan is then a trajectory of its model to round-off (the SQP's own point after one
+// iteration meets the dynamics only to its residual), and satisfies its rows, or the warm start is
+// applied. Checked after every step of case study 2's stack while the Child plans under its Parent.
+TEST(Sqp, ARealTimeIterationIsAppliedAsATrajectoryOfTheModel) {
+  Json cfg = file("examples/cs2-nonlinear.json");
+  cfg["controllers"]["parent-child"]["levels"][1]["solver"] = {{"plugin", "sqp"}, {"options", {{"max_iterations", 1}}}};
+  config::Setup s = config::loadSetup(cfg, "", {"parent-child"});
+  auto& c = *s.controllers[0].controller;
+  const Eigen::MatrixXd w = sim::makeDisturbance(s.simulation.disturbance, s.system.W, s.simulation.steps, "");
+  c.reset();
+  Eigen::VectorXd x = s.simulation.x0;
+  const model::Model& f = *c.level(0).spec().model;
+  int checked = 0;
+  hierarchy::StepRecord rec;
+  for (long k = 0; k < s.simulation.steps; ++k) {
+    c.step(k, x, rec);
+    if (rec.phase == hierarchy::Phase::Parents && c.stats()[0].solves > 0) {
+      const hierarchy::Plan& p = c.plans()[0];
+      double dyn = 0.0;
+      for (Eigen::Index i = 0; i + 1 < p.z.cols(); ++i)
+        dyn = std::max(dyn, (p.z.col(i + 1) - f.step(p.z.col(i), p.v.col(i))).lpNorm<Eigen::Infinity>());
+      EXPECT_LE(dyn, 1e-12 * (1.0 + p.z.lpNorm<Eigen::Infinity>())) << "k = " << k;
+      ++checked;
+    }
+    x = s.system.model->step(x, rec.u) + w.col(k);
+  }
+  EXPECT_GT(checked, 2);
+}

@@ -64,6 +64,7 @@ std::string LevelResult::describe() const {
   std::string t = toString(status);
   if (status == LevelStatus::ModelFault) t += ": " + fault;
   if (deadlineIterate) t += "; its last iterate (feasible, cheaper than the candidate) applied";
+  if (oneIterationRefused) t += "; its rolled-out iterate violates a row, so the candidate is applied";
   return t;
 }
 
@@ -1237,7 +1238,7 @@ LevelResult Level::solve(const LevelRequest& req) {
 
 void Level::solve(const LevelRequest& req, LevelResult& res) {
   const auto t0 = std::chrono::steady_clock::now();
-  res.solved = res.infeasible = res.deadlineFallback = res.deadlineIterate = false;
+  res.solved = res.infeasible = res.deadlineFallback = res.deadlineIterate = res.oneIterationRefused = false;
   res.inflation = std::max(0.0, req.tubeInflation);
   res.status = LevelStatus::NumericalFailure;
   res.fault.clear();
@@ -1635,6 +1636,42 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       }
     }
   }
+  // The solver's point y as a trajectory of the level's model: its inputs (v_i = Kp z_i + w_blk(i)
+  // + o_i) rolled out from its z_0, so the plan is the model's whatever the point's residual; false
+  // when the roll-out is not finite or the model faults.
+  auto rollOut = [&](Plan& it) {
+    it.k0 = req.k;
+    it.z.resize(n, st.N + 1);
+    it.v.resize(m, st.N);
+    it.z.col(0) = y.segment(st.zCol(0), n);
+    model::ModelData& data = warm_.get(*spec_.model);
+    bool finite = it.z.col(0).allFinite();
+    for (int i = 0; i < st.N && finite; ++i) {
+      it.v.col(i) = st.Kp * it.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
+      try {
+        spec_.model->calc(data, it.z.col(i), it.v.col(i));
+      } catch (const model::ModelFault&) {
+        return false;
+      }
+      it.z.col(i + 1) = data.xnext;
+      finite = it.z.col(i + 1).allFinite();
+    }
+    return finite;
+  };
+  if (res.solved && res.status == LevelStatus::OneIteration) {
+    // A real-time iteration's point is not an optimum and meets the dynamics only to its residual:
+    // like a cut solve's iterate, it is applied rolled out through the model and only when that
+    // roll-out satisfies every row; otherwise the candidate (the warm start) is
+    Plan it;
+    if (rollOut(it) && rowsViolation(st, it) <= 1e-9 * (1.0 + it.z.lpNorm<Eigen::Infinity>())) {
+      res.plan = std::move(it);
+      res.residual = 0.0;  // a trajectory of the model
+      res.solveMs = msSince(t0);
+      return;
+    }
+    res.solved = false;
+    res.oneIterationRefused = true;
+  }
   if (res.solved) {
     res.plan.k0 = req.k;
     res.plan.z.resize(n, st.N + 1);
@@ -1663,23 +1700,7 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
       // cheaper. Its inputs (v_i = Kp z_i + w_blk(i) + o_i) are rolled out through the level's model
       // from its z_0, so the plan is a trajectory of the model whatever the iterate's residual.
       Plan it;
-      it.k0 = req.k;
-      it.z.resize(n, st.N + 1);
-      it.v.resize(m, st.N);
-      it.z.col(0) = y.segment(st.zCol(0), n);
-      model::ModelData& data = warm_.get(*spec_.model);
-      bool finite = it.z.col(0).allFinite();
-      for (int i = 0; i < st.N && finite; ++i) {
-        it.v.col(i) = st.Kp * it.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
-        try {
-          spec_.model->calc(data, it.z.col(i), it.v.col(i));
-        } catch (const model::ModelFault&) {
-          finite = false;
-          break;
-        }
-        it.z.col(i + 1) = data.xnext;
-        finite = it.z.col(i + 1).allFinite();
-      }
+      const bool finite = rollOut(it);
       const double tol = 1e-9 * (1.0 + (finite ? it.z.lpNorm<Eigen::Infinity>() : 0.0));
       if (finite && rowsViolation(st, it) <= tol && planCost(it) < planCost(res.warmStart)) {
         res.plan = it;

@@ -151,6 +151,9 @@ struct LevelResult {
   /// start) was applied; not counted as a solver failure.
   bool deadlineFallback = false;
   bool deadlineIterate = false;  ///< ... and the solver's last iterate replaced the candidate (feasible, cheaper)
+  /// Status OneIteration (a real-time iteration): its point, rolled out through the model, violated a
+  /// row, so it was not applied (solved false: the warm start is the fallback).
+  bool oneIterationRefused = false;
   /// The plan solves the problem with its tube rows inflated by this factor (LevelRequest::
   /// tubeInflation; StackController's fallback for an infeasible problem), 0 for the paper's problem.
   double inflation = 0.0;

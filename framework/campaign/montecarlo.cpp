@@ -66,6 +66,8 @@ json recordFromSummary(json rec, const sim::RunSummary& s) {
   rec["async_plans_adopted"] = s.async.adopted;
   rec["async_plans_late"] = s.async.late;
   rec["async_plans_rejected"] = s.async.rejected;
+  rec["inflated_solves"] = s.inflatedSolves;
+  rec["fallbacks_without_guarantee"] = s.fallbacksWithoutGuarantee;
   rec["input_saturations"] = s.inputSaturations;
   rec["converged"] = s.converged;
   rec["ms_per_iteration_mean"] = s.perIteration.mean;  // timing (ms_*): not reproducible
@@ -300,7 +302,8 @@ json campaignReport(const json& identity, std::vector<json> records) {
     auto summarise = [&](const std::string& kind) {
       int n = 0, complete = 0, errors = 0, cvRuns = 0, cvSteps = 0, tube = 0, tubeRuns = 0, infeasible = 0, infRuns = 0,
           fallbacks = 0, fbRuns = 0, converged = 0, saturations = 0, stateSteps = 0, inputSteps = 0, deferred = 0,
-          deadlineFallbacks = 0, deadlineIterates = 0, asyncAdopted = 0, asyncLate = 0, asyncRejected = 0;
+          deadlineFallbacks = 0, deadlineIterates = 0, asyncAdopted = 0, asyncLate = 0, asyncRejected = 0,
+          inflated = 0, unguaranteed = 0;
       double maxViol = 0;
       std::vector<double> costs;
       json perLevel = json::object();
@@ -334,6 +337,8 @@ json campaignReport(const json& identity, std::vector<json> records) {
         deadlineIterates += r.value("deadline_iterates_applied", 0);
         asyncAdopted += r.value("async_plans_adopted", 0);
         asyncRejected += r.value("async_plans_rejected", 0);
+        inflated += r.value("inflated_solves", 0);
+        unguaranteed += r.value("fallbacks_without_guarantee", 0);
         asyncLate += r.value("async_plans_late", 0);
         converged += r["converged"].get<bool>();
         costs.push_back(r["total_cost"].get<double>());
@@ -357,6 +362,8 @@ json campaignReport(const json& identity, std::vector<json> records) {
                 {"deadline_iterates_applied", deadlineIterates},
                 {"async_plans_adopted", asyncAdopted},
                 {"async_plans_rejected", asyncRejected},
+                {"inflated_solves", inflated},
+                {"fallbacks_without_guarantee", unguaranteed},
                 {"async_plans_late", asyncLate},
                 {"input_saturations", saturations},
                 {"deferred_handovers", deferred},

@@ -231,14 +231,23 @@ double StackController::adoptAsync(long k) {
   return waited;
 }
 
+namespace {
+constexpr double kMaxCorridorInflation = 100.0;   // under a parent: z_j in z^P_j (+) (1 + a) E_P
+constexpr double kMaxInitialTubeInflation = 1.0;  // a top level: x in z_0 (+) (1 + a) E
+}  // namespace
+
 void StackController::solveInflated(Level& L, LevelRequest& req, LevelResult& r) {
   // paper Theorem 2: a level's problem is feasible when its premise holds; when it fails (a model
   // error outside W^P, x outside the feasible region), the plan of the smallest tube inflation that
   // the solver finds feasible leaves the tube by the least (bracketed by factors of 4 from 0.01 up
   // to 100, then bisected to 1 % of the bracket); otherwise the warm start follows
+  // A top level's initial tube is inflated at most to twice its size: a plan whose z_0 lies further
+  // from x asks the ancillary law for inputs the tube was not made for (a start far outside the
+  // feasible region), where the warm start (z_0 = x, the terminal law) is the better fallback.
+  const double cap = req.parent ? kMaxCorridorInflation : kMaxInitialTubeInflation;
   double ms = r.solveMs, lo = 0.0, hi = 0.0;
   bool found = false;
-  for (double a = 0.01; a <= 100.0 && !found; a *= 4.0) {
+  for (double a = std::min(0.01, cap), last = 0.0; a > last && !found; last = a, a = std::min(cap, 4.0 * a)) {
     req.tubeInflation = a;
     L.solve(req, inflateTrial_);
     ms += inflateTrial_.solveMs;

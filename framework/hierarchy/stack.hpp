@@ -125,7 +125,8 @@ class StackController final : public Controller {
   void prepareLevels();  ///< set-up of every level's roles (Level::prepare)
   /// After an infeasible solve of `L` for `req`: the smallest inflation of its tube rows (LevelRequest::
   /// tubeInflation) that the solver finds feasible, to about 1 % of it, into `r` (r.solved, r.inflation);
-  /// `r` unchanged but for its time when none up to 100 is. `req` is left as it came.
+  /// `r` unchanged but for its time when none up to the cap is (100 for a corridor, 1 for a top
+  /// level's initial tube). `req` is left as it came.
   void solveInflated(Level& L, LevelRequest& req, LevelResult& r);
   LevelResult inflateTrial_, inflateBest_;
 };

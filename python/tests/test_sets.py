@@ -5,6 +5,8 @@ import pytest
 import pcmpc
 from pcmpc import Polytope
 
+from conftest import example
+
 
 def box(lo, hi):
     return Polytope.box(np.array(lo, float), np.array(hi, float))
@@ -81,6 +83,18 @@ def test_the_design_sets_are_polytopes(cs1):
     assert top["terminal_set"].contains(top["target"])  # the top's terminal set holds its target
     report = cs1.sets_report()["controllers"]["parent-child"]["levels"][1]
     assert report["tube_support"]["max_abs_e"][0] == pytest.approx(child["tube"].support(np.array([1.0, 0.0])), rel=1e-9)
+    # case study 1 is linear with one model at every level: each tube is certified, as sets.json says
+    for lv, rl in zip(pc["levels"], cs1.sets_report()["controllers"]["parent-child"]["levels"]):
+        assert lv["tube_guarantee"] == "certified" and lv["tube_guarantee_note"] == ""
+        assert rl["tube"]["certificate"]["guarantee"] == "certified"
+
+
+def test_a_parent_whose_disturbance_misses_the_model_gap_has_no_guarantee():
+    h = pcmpc.load(example("cs2-nonlinear.json"))
+    levels = h.sets()["parent-child"]["levels"]
+    parent, child = levels[0], levels[1]
+    assert parent["tube_guarantee"] == "none" and "does not cover" in parent["tube_guarantee_note"]
+    assert child["tube_guarantee"] == "sampled" and "sampled maximum" in child["tube_guarantee_note"]
 
 
 def test_the_feasible_region_holds_x0_and_the_ray_shooting_distance(cs1):

@@ -7,7 +7,7 @@
 // adopted, the old plan kept until a forced or covering re-solve). If the worker's plans carried
 // nothing measured (a plan made from the old plan alone returns that plan's tail, by the principle
 // of optimality), the adopted and the never-adopted runs would be the same trajectory; the test
-// requires them to differ. The premise (the Child's prediction for the adoption step lies in the new
+// requires them to differ; with d = 1 the asynchronous plans are the synchronous ones. The premise (the Child's prediction for the adoption step lies in the new
 // plan's tube) is checked here from the plans after each adoption, not taken from the stack's count.
 #include <gtest/gtest.h>
 
@@ -55,9 +55,9 @@ double maxDifference(const sim::RunResult& a, const sim::RunResult& b) {
   return (a.x - b.x).lpNorm<Eigen::Infinity>() / (1.0 + a.x.lpNorm<Eigen::Infinity>());
 }
 
-void expectPlansCarryTheMeasurements(const std::string& file, int delay, int steps) {
+Runs expectPlansCarryTheMeasurements(const std::string& file, int delay, int steps) {
   SCOPED_TRACE(file + ", delay " + std::to_string(delay));
-  const Runs r = runThree(file, delay, steps);
+  Runs r = runThree(file, delay, steps);
   const auto& a = r.adopted.summary.async;
   const auto& l = r.late.summary.async;
   EXPECT_GT(a.adopted, 0);
@@ -74,12 +74,19 @@ void expectPlansCarryTheMeasurements(const std::string& file, int delay, int ste
     EXPECT_EQ(run->summary.constraintViolationSteps, 0);
     EXPECT_EQ(run->summary.inputSaturations, 0);
   }
+  return r;
 }
 
 }  // namespace
 
 TEST(AsyncParent, AdoptedPlansChangeTheClosedLoopCaseStudy1) { expectPlansCarryTheMeasurements("cs1-linear.json", 6, 80); }
-TEST(AsyncParent, AdoptedPlansChangeTheClosedLoopCaseStudy1DelayOne) { expectPlansCarryTheMeasurements("cs1-linear.json", 1, 80); }
+// With d = 1 the plan for k + 1 is made after the Child's solve at k, anchored to z^C_{k+1|k}: the
+// very problem the synchronous Parent solves at k + 1. So the closed loops agree to round-off.
+TEST(AsyncParent, AdoptedPlansChangeTheClosedLoopCaseStudy1DelayOne) {
+  const Runs r = expectPlansCarryTheMeasurements("cs1-linear.json", 1, 80);
+  EXPECT_LT(maxDifference(r.adopted, r.sync), 1e-12) << "d = 1 solves the synchronous Parent's problems";
+  EXPECT_EQ(r.adopted.summary.async.rejected, 0);
+}
 TEST(AsyncParent, AdoptedPlansChangeTheClosedLoopCaseStudy2) { expectPlansCarryTheMeasurements("cs2-nonlinear.json", 2, 40); }
 
 // Theorem 2's premise at every adoption, checked from the outside: after each step at which a plan

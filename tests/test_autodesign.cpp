@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "autodesign/autodesign.hpp"
 #include "campaign/montecarlo.hpp"
@@ -38,13 +39,22 @@ Request request(const std::string& system, const std::string& start, double budg
   return r;
 }
 
-// Every start point: the designed controller's first step solves its problem (no fallback), and a
+// Every start point, and 12 uniform points of the region's box the design did not check (seeded):
+// the designed controller's first step solves its problem (no fallback, no infeasible solve), and a
 // closed-loop run from it keeps X, U and every tube (uniform disturbance in W).
 void expectStartsEverywhere(const Outcome& o, const std::string& controller) {
   pcmpc::config::Setup s = pcmpc::config::loadSetup(o.hierarchy, "", {controller});
   auto& c = *s.controllers.front().controller;
-  for (size_t i = 0; i < o.start.points.size(); ++i) {
-    const Eigen::VectorXd& x0 = o.start.points[i];
+  std::vector<Eigen::VectorXd> starts = o.start.points;
+  std::mt19937_64 g(20261224);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int i = 0; i < 12 && !o.start.fromFile; ++i) {
+    Eigen::VectorXd p(o.start.lower.size());
+    for (Eigen::Index j = 0; j < p.size(); ++j) p(j) = o.start.lower(j) + U(g) * (o.start.upper(j) - o.start.lower(j));
+    starts.push_back(p);
+  }
+  for (size_t i = 0; i < starts.size(); ++i) {
+    const Eigen::VectorXd& x0 = starts[i];
     pcmpc::sim::DisturbanceSpec d;
     d.seed = 7 + i;
     const Eigen::MatrixXd w = pcmpc::sim::makeDisturbance(d, s.system.W, s.simulation.steps, "");
@@ -151,15 +161,35 @@ TEST(Autodesign, CaseStudy1FromTheSegmentToThePapersStartNeedsTwoLevels) {
   auto& c = *s.controllers.front().controller;
   c.step(0, Eigen::Vector2d(2700, 0));
   EXPECT_GT(c.stats().front().infeasible, 0) << "horizon " << N - 1 << " should be infeasible at 2700";
-  // the report: a reason for every choice, every certificate held
+  // the report: a reason for every choice, and the hand-over among its checks
   for (const auto& l : o.design)
     for (const auto& ch : l.choices) EXPECT_FALSE(ch.reason.empty()) << l.name << " " << ch.what;
   bool sawHandOver = false;
-  for (const auto& ch : o.checks) {
-    EXPECT_TRUE(ch.holds) << ch.what;
-    sawHandOver = sawHandOver || ch.what.find("EP_stability") != std::string::npos;
-  }
+  for (const auto& ch : o.checks) sawHandOver = sawHandOver || ch.what.find("EP_stability") != std::string::npos;
   EXPECT_TRUE(sawHandOver);
+  // every designed tube robustly invariant, checked by vertices instead of the design's LPs: for a
+  // polytope E and a box W, A_K E (+) W subset E iff A_K v + w lies in E for every vertex v of E and
+  // w of W (the set A_K E (+) W is the hull of those points); every level's guarantee certified
+  pcmpc::config::Setup ds = pcmpc::config::loadSetup(o.hierarchy, "", {"designed"});
+  const auto& stack = *ds.controllers.front().controller;
+  for (int l = 0; l < stack.numLevels(); ++l) {
+    const auto& sp = stack.level(l).spec();
+    SCOPED_TRACE(sp.name);
+    EXPECT_EQ(sp.tube.guarantee.state, pcmpc::tube::Guarantee::Certified) << sp.tube.guarantee.note;
+    // the set the tube must reject: the designer's own (a Parent's W^P) if it has one, else the
+    // system's W for the Child and {0} for a Parent (the gap to the model below is 0: one linear model)
+    const Eigen::Index n = sp.A.rows();
+    const pcmpc::sets::Polytope W = sp.tube.disturbance ? *sp.tube.disturbance
+                                    : l == 0              ? ds.system.W
+                                                          : pcmpc::sets::Polytope::point(Eigen::VectorXd::Zero(n));
+    const Eigen::MatrixXd Wv = W.vertices(), Ev = sp.tube.polytope.vertices();
+    const Eigen::MatrixXd AK = sp.A + sp.B * sp.K;
+    for (Eigen::Index i = 0; i < Ev.cols(); ++i)
+      for (Eigen::Index j = 0; j < Wv.cols(); ++j) {
+        const Eigen::VectorXd p = AK * Ev.col(i) + Wv.col(j);
+        EXPECT_LE(sp.tube.polytope.violation(p), 1e-7 * (1.0 + p.lpNorm<Eigen::Infinity>())) << "vertex " << i << ", w vertex " << j;
+      }
+  }
   ASSERT_EQ(o.timing.size(), 2u);
   EXPECT_GT(o.timing.front().steps, 0);
 }

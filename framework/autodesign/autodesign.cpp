@@ -813,7 +813,9 @@ Outcome designHierarchy(const Request& req) {
       for (const auto& lr : rep.levels) {
         const bool cert = lr.tube.certificate.robustlyInvariant;
         o.checks.push_back({c.name + " / " + lr.name + ": tube certificate (A_K E (+) W inside E)", cert,
-                            std::to_string(lr.tube.certificate.facets) + " facets, worst excess " + num(lr.tube.certificate.worstExcess)});
+                            std::to_string(lr.tube.certificate.facets) + " facets, worst excess " + num(lr.tube.certificate.worstExcess) +
+                                "; guarantee " + tube::toString(lr.tube.guarantee.state) +
+                                (lr.tube.guarantee.note.empty() ? std::string() : " (" + lr.tube.guarantee.note + ")")});
         if (lr.epStability)
           o.checks.push_back({c.name + " / " + lr.name + ": hand-over (paper eq. EP_stability) against " + lr.epStability->checkedAgainst,
                               lr.epStability->shown,
@@ -837,7 +839,7 @@ Outcome designHierarchy(const Request& req) {
                                 " uniform points of the region, seed 1; the region is sampled, not certified)",
                             tmpcCovers(*tmpcN) && bad < 0,
                             "horizon " + std::to_string(*tmpcN) + (bad >= 0 ? ", fails at " + str(interior[static_cast<size_t>(bad)]) : std::string())});
-        o.regionGuarantee = "sampled";
+        if (c.name == "designed") o.regionGuarantee = "sampled";
       }
       if (ctl.numLevels() > 1)
         o.checks.push_back({c.name + ": nesting (M_l < N_l - N_(l-1), update periods nest, tightened sets nonempty)", true, "checked by the loader"});

@@ -396,20 +396,22 @@ struct Designer::Impl {
     // certificate is checked against, until the final E's own bound lies inside that R (the
     // fixed point closes: R >= bound(E) for the E designed for W (+) R); R grows by 0.1 % a try
     bool closed = false;
-    VectorXd rFinal;
+    VectorXd rFinal, rDesigned;
     for (int extra = 0; extra < 20 && !closed; ++extra) {
       tube::TubeContext c = ctx;
       c.W = ctx.W.minkowskiSum(Polytope::symmetricBox(r));
       t = design(c);
       t.disturbance = c.W;
+      rDesigned = r;
       rFinal = boundFor(widths(t));
       closed = (rFinal.array() <= r.array() * (1 + 1e-12) + 1e-15).all();
       if (!closed) r = rFinal.cwiseMax(r) * (1 + 1e-3);
       ++it;
     }
+    r = rDesigned;  // the R the tube was designed (and is certified) for
     if (!closed) {
       t.guarantee = {tube::Guarantee::None, "the model-error fixed point did not close: the final tube's own bound " + vectorString(rFinal) +
-                                                " exceeds the R it was designed for, " + vectorString(r)};
+                                                " exceeds the R it was designed for, " + vectorString(rDesigned)};
     }
     t.modelErrorBounded = true;
     tube::ModelErrorReport me;
@@ -466,11 +468,13 @@ struct Designer::Impl {
   // W^P as given). Exact when both models are linear (an affine map's range over a box), sampled
   // otherwise. Levels whose tube absorbed a model-error bound, or whose law cancels the
   // nonlinearity (compensate), are covered by their own design.
-  void checkModelGap(hierarchy::LevelSpec& s, const Below& below, bool isChild, const Polytope& Wbelow, const std::string& name,
-                     const std::string& p) {
+  void checkModelGap(hierarchy::LevelSpec& s, const Below& below, bool isChild, const Polytope& Wbelow, const Polytope& Wcertified,
+                     const std::string& name, const std::string& p) {
     tube::Tube& t = s.tube;
-    if (!t.guarantee.holds() || t.modelErrorBounded || s.compensate) return;
-    if (s.model.get() == below.model.get()) return;  // the same model: no gap
+    if (!t.guarantee.holds() || t.modelErrorBounded) return;
+    // the same model: no gap (a compensated law cancels the level's own nonlinearity, not a gap to
+    // another model, so it is checked like any other level)
+    if (s.model.get() == below.model.get()) return;
     const Index n = s.model->nx(), m = s.model->nu();
     // the box of (x, u): a Child's x in X, u in U; a Parent's z below in (Z^P (+) E^P) cap X_below,
     // its input in V_below (Theorem 2's warm start: v below = v^P + K^P (z below - z^P))
@@ -510,11 +514,14 @@ struct Designer::Impl {
       tube::SamplingOptions so;  // 4000 uniform points and the box's corners, seed 1
       try {
         gap = tube::modelDifferenceBound(*below.model, *s.model, xb.first, xb.second, ub.first, ub.second, so);
-      } catch (const Error& e) {
-        throw ConfigError(ptr(p, "tube"), std::string("sampling the gap between the model below and this level's prediction failed: ") + e.what());
+      } catch (const Error& e) {  // (an unbounded box, a model fault): no bound, so no guarantee
+        t.guarantee = {tube::Guarantee::None, std::string("the gap between the model below and this level's prediction could not be "
+                                                          "sampled (") + e.what() + "), so the tube's disturbance set is not shown to cover it"};
+        warnings.push_back(name + " (" + p + "): tube guarantees do not hold: " + t.guarantee.note);
+        return;
       }
     }
-    const Polytope& Wc = t.disturbance ? *t.disturbance : Polytope::point(VectorXd::Zero(n));
+    const Polytope& Wc = Wcertified;  // what certifyTube checked the tube against
     const bool bounded = gap.allFinite();
     const Polytope need = bounded ? Wbelow.minkowskiSum(Polytope::symmetricBox(gap)) : Wbelow;
     const std::string what = isChild ? "the plant's model and the Child's prediction" : "the model below (" + below.model->name() + ") and this level's prediction";
@@ -523,8 +530,8 @@ struct Designer::Impl {
        << " over the box " << vectorString(xb.first) << " .. " << vectorString(xb.second) << " of the state below";
     if (!bounded || !Wc.contains(need, 1e-9)) {
       const auto wb = Wc.boundingBox();
-      os << ", which the disturbance set the tube was checked against (" << (t.disturbance ? "within " + vectorString(wb.first) + " .. " + vectorString(wb.second) : std::string("none: {0}"))
-         << (isChild ? ", the system's W" : ", W^P") << ") does not cover: the tube can be left; design it with tube \"model_error\" or give a disturbance that covers the gap";
+      os << ", which the disturbance set the tube was checked against (within " << vectorString(wb.first) << " .. " << vectorString(wb.second)
+         << (t.disturbance ? (isChild ? ", the designer's" : ", W^P") : (isChild ? ", the system's W" : ", {0}: no W^P given")) << ") does not cover: the tube can be left; design it with tube \"model_error\" or give a disturbance that covers the gap";
       t.guarantee = {tube::Guarantee::None, os.str()};
       warnings.push_back(name + " (" + p + "): tube guarantees do not hold: " + os.str());
       return;
@@ -640,7 +647,8 @@ struct Designer::Impl {
     if (s.V.isEmpty())
       throw ConfigError(ptr(p, "tube"), "the tightened input set V (-) K E is empty: K E does not fit in the input constraints (input set: box " +
                                             boxString(below.V) + ")");
-    checkModelGap(s, below, isChild, isChild ? sys.W : Polytope::point(VectorXd::Zero(n)), name, p);
+    checkModelGap(s, below, isChild, isChild ? sys.W : Polytope::point(VectorXd::Zero(n)), s.tube.disturbance ? *s.tube.disturbance : ctx.W,
+                  name, p);
     stage.emplace(name + ": terminal set");
     // terminal set and cost
     const std::string tp = ptr(p, "terminal");
@@ -943,9 +951,12 @@ std::vector<std::string> checkInitialState(const std::vector<const ControllerRep
     else if (r.x0Distance < r.nearest)
       os << c->controller << ": along x0's direction it is feasible from " << r.nearest << " to " << r.distance << " only, x0 is at "
          << r.x0Distance << " (the region does not hold the origin)";
-    else
+    else {
       os << c->controller << ": feasible up to " << r.distance << " along x0's direction, x0 is at " << r.x0Distance << " ("
-         << r.x0Distance - r.distance << " outside, " << r.x0Distance / r.distance << " times the feasible distance)";
+         << r.x0Distance - r.distance << " outside";
+      if (r.distance > 0) os << ", " << r.x0Distance / r.distance << " times the feasible distance";
+      os << ")";
+    }
     outside.push_back(os.str());
   }
   if (!anyInsideOrUnknown) {

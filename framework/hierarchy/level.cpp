@@ -1064,6 +1064,7 @@ class StageRows final : public solver::RowProduct {
 // The per-solve workspace: every buffer of a step's problem, kept between solves.
 struct Level::Work {
   Structure st;
+  Plan roll;  ///< a real-time iteration's point rolled out through the model (Level::solve)
   VectorXd psi, hiBuf, offBuf, y, Z, shift, wc, wh, dyn, yc, zc;
   MatrixXd wLo, wHi;
   solver::QpProblem qp;
@@ -1647,7 +1648,8 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
     model::ModelData& data = warm_.get(*spec_.model);
     bool finite = it.z.col(0).allFinite();
     for (int i = 0; i < st.N && finite; ++i) {
-      it.v.col(i) = st.Kp * it.z.col(i) + y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
+      it.v.col(i) = y.segment(st.wCol(st.blk[static_cast<size_t>(i)]), m) + st.o.col(i);
+      it.v.col(i).noalias() += st.Kp * it.z.col(i);
       try {
         spec_.model->calc(data, it.z.col(i), it.v.col(i));
       } catch (const model::ModelFault&) {
@@ -1661,10 +1663,12 @@ void Level::solve(const LevelRequest& req, LevelResult& res) {
   if (res.solved && res.status == LevelStatus::OneIteration) {
     // A real-time iteration's point is not an optimum and meets the dynamics only to its residual:
     // like a cut solve's iterate, it is applied rolled out through the model and only when that
-    // roll-out satisfies every row; otherwise the candidate (the warm start) is
-    Plan it;
-    if (rollOut(it) && rowsViolation(st, it) <= 1e-9 * (1.0 + it.z.lpNorm<Eigen::Infinity>())) {
-      res.plan = std::move(it);
+    // roll-out satisfies every row (to kWarmStartTolerance, the rule for any applied plan: the
+    // roll-out adds the linearisation's second-order error on active rows); otherwise the
+    // candidate (the warm start) is
+    Plan& it = wk.roll;
+    if (rollOut(it) && rowsViolation(st, it) <= kWarmStartTolerance * (1.0 + it.z.lpNorm<Eigen::Infinity>())) {
+      std::swap(res.plan, it);
       res.residual = 0.0;  // a trajectory of the model
       res.solveMs = msSince(t0);
       return;

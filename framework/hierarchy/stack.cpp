@@ -204,8 +204,15 @@ double StackController::adoptAsync(long k) {
     // asynchronous Parent"). If it does not, the old plan, whose corridor the Child's plan keeps,
     // stays.
     const Plan& child = plans_[0];
-    const double out = child.covers(k, 0) ? ps.tube.polytope.distance(child.state(k) - r.plan.state(k)) : 0.0;
-    if (child.covers(k, 0) && out > kTubeTolerance.at(child.state(k), r.plan.state(k))) {
+    double out = 0.0, tol = 0.0;
+    if (child.covers(k, 0)) {
+      scratchZ_ = child.state(k);
+      scratchE_ = scratchZ_ - r.plan.state(k);
+      out = ps.tube.polytope.distance(scratchE_);
+      tol = kTubeTolerance.absolute + kTubeTolerance.relative * std::max(scratchZ_.lpNorm<Eigen::Infinity>(),
+                                                                        r.plan.z.col(0).lpNorm<Eigen::Infinity>());
+    }
+    if (child.covers(k, 0) && out > tol) {
       ++st.asyncRejected;
       spdlog::debug("{}: k={} the asynchronous {} plan leaves the Child's prediction outside its tube (by {:.3g}); keeping the old plan",
                     name_, k, ps.name, out);
@@ -245,6 +252,10 @@ void StackController::solveInflated(Level& L, LevelRequest& req, LevelResult& r)
   // from x asks the ancillary law for inputs the tube was not made for (a start far outside the
   // feasible region), where the warm start (z_0 = x, the terminal law) is the better fallback.
   const double cap = req.parent ? kMaxCorridorInflation : kMaxInitialTubeInflation;
+  struct Restore {  // req is the level's reused request: never left inflated, also when a solve throws
+    LevelRequest& q;
+    ~Restore() { q.tubeInflation = 0.0; }
+  } restore{req};
   double ms = r.solveMs, lo = 0.0, hi = 0.0;
   bool found = false;
   for (double a = std::min(0.01, cap), last = 0.0; a > last && !found; last = a, a = std::min(cap, 4.0 * a)) {
@@ -261,7 +272,8 @@ void StackController::solveInflated(Level& L, LevelRequest& req, LevelResult& r)
       lo = a;
     }
   }
-  for (int it = 0; found && hi - lo > 0.01 * hi && hi > 1e-12 && it < 60; ++it) {
+  // to 1 % of the inflation, and no finer than 1e-6 (a start on the region's boundary needs ~1e-7)
+  for (int it = 0; found && hi - lo > 0.01 * hi && hi > 1e-6 && it < 40; ++it) {
     req.tubeInflation = 0.5 * (lo + hi);
     L.solve(req, inflateTrial_);
     ms += inflateTrial_.solveMs;
@@ -288,14 +300,20 @@ void StackController::launchAsync(long k) {
   const LevelSpec& ps = levels_[1].spec();
   const long d = ps.asyncDelay;
   const Plan& old = plans_[1];
+  // a plan given up earlier (a forced re-solve, a late plan): with wait on, it is awaited and
+  // dropped now, so that the next launch does not depend on the worker's timing (deterministic runs)
+  if (w.inFlight && w.adoptAt < 0 && ps.asyncWait) dropAsync();
   if (w.inFlight || lastSolve_[1] < 0 || k + d - lastSolve_[1] < ps.updateEvery || !old.covers(k + d, 0)) return;
   // The plan for k + d is the synchronous Parent's problem at k + d (paper eq. Parent, initi2),
-  // anchored to the Child's latest prediction for k + d, z^C_{k+d|k-1} (it carries the measurements
-  // up to x_{k-1}): feasible, since that prediction lies in the old corridor z^{P,old}_{k+d} (+) E^P
-  // and the old plan's tail is a point of the problem. Its warm start is that tail. At k + d the
-  // premise of Theorem 2 under the new plan is checked (adoptAsync).
+  // anchored to the Child's prediction for k + d made at this step, z^C_{k+d|k} (it carries the
+  // measurement x_k): feasible, since the Child's plan keeps that prediction in the current
+  // corridor z^{P,old}_{k+d} (+) E^P, so the old plan's tail is a point of the problem. Its warm
+  // start is that tail. At k + d the premise of Theorem 2 under the new plan is checked (adoptAsync).
   const Plan& child = plans_[0];
-  w.anchor = child.covers(k + d, 0) ? VectorXd(child.state(k + d)) : VectorXd(old.state(k + d));
+  if (child.covers(k + d, 0) && child.k0 >= lastSolve_[1])
+    w.anchor = child.state(k + d);
+  else
+    w.anchor = old.state(k + d);  // (a Child horizon shorter than d: the Parent's own prediction)
   w.previous = old;
   w.req.k = k + d;
   w.req.anchor = w.anchor;
@@ -506,7 +524,6 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
   auto planAt = [&](int l) -> Plan& { return l == 0 && second ? secondaryPlan_ : plans_[static_cast<size_t>(l)]; };
   const size_t lowStats = second ? stats_.size() - 1 : 0;
   for (int l = top_; l >= 0; --l) {
-    if (async && l == 0) launchAsync(k);  // before the Child's solve, which it overlaps
     if (!due[static_cast<size_t>(l)]) continue;
     if (async && l == 1) {  // a synchronous solve of the asynchronous Parent: its plan in flight is given up, not awaited
       giveUpAsync();
@@ -581,7 +598,7 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
         const auto loud = st.fallbacksWithoutGuarantee++ == 0 ? spdlog::level::warn : spdlog::level::info;
         spdlog::log(loud, "{}: k={} {} solve {}; applying {}, which violates the level's constraints by {:.3g}: the recursive "
                      "feasibility of paper Theorems 1-2 is lost at this step (no constraint or tube guarantee holds from here on)",
-                     name_, k, L.spec().name, r.describe(), what, r.warmStartViolation);
+                     name_, k, L.spec().name, statusFor(loud, r), what, r.warmStartViolation);
       } else {
         spdlog::log(lvl, "{}: k={} {} solve {}; applying {}", name_, k, L.spec().name, statusFor(lvl, r), what);
       }
@@ -591,6 +608,9 @@ void StackController::step(long k, const VectorXd& x, StepRecord& rec) {
       forceResolve(k + 1, true);  // the Child invokes the Parent: the Parents solved before it, so at k+1
     }
   }
+  // after the Child's solve: its plan of this step, made under the Parent's current plan, is the
+  // anchor of the worker's plan for k + d
+  if (async && top_ == 1 && !inSecondary_) launchAsync(k);
   // Theorem 1 / paper eq. (state2): every step j of each new plan of a level (solution or fallback)
   // lies in its parent's tube z^l_j (+) E_l.
   for (int l = 1; l <= top_; ++l) {

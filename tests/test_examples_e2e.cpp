@@ -176,9 +176,14 @@ TEST(ExamplesE2E, CaseStudy2NonlinearChildThroughTheCli) {
   EXPECT_GT(paper["tube_violations"]["parent-child-paper/child"].get<int>(), 0);
   EXPECT_FALSE(paper["levels_without_tube_guarantee"].empty());
   EXPECT_EQ(paper["constraint_violation_steps"].get<int>(), 0);
-  // docs/results.md: the costs are comparable (within 20 %)
+  // the paper: the costs are comparable; an independent implementation of the paper's design
+  // (examples/data/README.md) is 1.05 % above its TMPC with a disturbance and 0.85 % without.
+  // Within 2 %: the stacks' first corridor problems, infeasible near x0, take the smallest
+  // feasible inflation (the warm start instead costs 7-9 %: docs/results.md)
   const double ratio = pc["total_cost"].get<double>() / ext["total_cost"].get<double>();
-  EXPECT_LT(std::abs(ratio - 1.0), 0.2);
+  EXPECT_LT(std::abs(ratio - 1.0), 0.02) << pc["total_cost"] << " vs " << ext["total_cost"];
+  const double paperRatio = paper["total_cost"].get<double>() / ext["total_cost"].get<double>();
+  EXPECT_LT(std::abs(paperRatio - 1.0), 0.02) << paper["total_cost"];
 }
 
 TEST(ExamplesE2E, CaseStudy2WithTheIpoptChild) {

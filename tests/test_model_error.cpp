@@ -34,6 +34,19 @@ TEST(ModelError, JacobianDeviationOfTheSineModelIsTheClosedForm) {
   EXPECT_LT((M - expected).cwiseAbs().maxCoeff(), 1e-9) << M;
 }
 
+// The sampled bound's maximum inside the box, not at a corner: x2+ = sin(x1) + 0.7 u against the
+// linear x2+ = 0.7 u differs by |sin x1|, whose largest value over |x1| <= 3 is 1, at x1 = pi/2
+// (the corners give only sin 3 = 0.14). The uniform samples must find it, and never exceed it.
+TEST(ModelError, TheDifferenceBoundFindsAnInteriorMaximum) {
+  const auto f = load("cs2-sine", {{"a", 1.0}, {"b", 0.7}});
+  const auto g = load("linear", {{"A", {{0, 1}, {0, 0}}}, {"B", {{0}, {0.7}}}});
+  const VectorXd d = tube::modelDifferenceBound(*f, *g, VectorXd::Constant(2, -3), VectorXd::Constant(2, 3), VectorXd::Constant(1, -1),
+                                                VectorXd::Constant(1, 1));
+  EXPECT_EQ(d(0), 0.0);
+  EXPECT_LE(d(1), 1.0);
+  EXPECT_GT(d(1), 1.0 - 1e-4) << "the interior maximum was missed";
+}
+
 TEST(ModelError, ALinearModelHasNoJacobianDeviation) {
   const auto f = load("double-integrator");
   const auto [A, B] = f->linearize(VectorXd::Zero(2), VectorXd::Zero(1));
